@@ -104,10 +104,12 @@ def _settings(args, logged: dict | None = None):
 
 def _add_trial_options(p) -> None:
     p.add_argument("--overt-history", choices=("events", "sensors"), default=None,
-                   help="overt history: full events (the paper; default) or laser only (the original implementation)")
-    p.add_argument("--fallback", choices=("search", "straight"), default=None,
+                   help="overt history: laser only (default: as the reference implementation ran the paper's "
+                        "experiment) or full events e_t = (u_{t-1}, y_t) (the paper's Section 4)")
+    p.add_argument("--fallback", choices=("search", "straight", "reference"), default=None,
                    help="what drives an overt robot while PSL predicts nothing: look around on the spot for a "
-                        "demonstrated view (default), or straight on with obstacle avoidance")
+                        "demonstrated view (default), straight on with obstacle avoidance, or the reference "
+                        "implementation's obstacle avoidance plus straight on")
     p.add_argument("--overt-first-event", choices=("no_command", "at_rest"), default=None,
                    help="motor part of an overt run's first event: none, e_1 = (∅, y_1) (default), or the zero "
                         "command of a robot at rest")
@@ -147,6 +149,7 @@ def _add_run_all(sub) -> None:
     p.add_argument("--resume", action="store_true", help="complete an interrupted run in --out without duplicating trials")
     p.add_argument("--repetitions", type=_positive_int("--repetitions"), default=None, help="override the profile's repetitions per condition and mode")
     p.add_argument("--epochs", type=_positive_int("--epochs"), default=None, help="override the profile's training epochs")
+    _add_train_skip(p)
     p.add_argument("-v", "--verbose", action="store_true", help="print one line per finished trial")
     _add_trial_options(p)
     _add_learner_options(p)
@@ -164,11 +167,18 @@ def _add_run_all(sub) -> None:
         cfg = RunConfig(profile=args.profile, seed=args.seed, map_path=None if args.map is None else str(args.map),
                         settings=_settings(args), epochs=args.epochs, repetitions=args.repetitions,
                         learner=args.learner, knn_k=args.knn_k, verify_runs=_verify_runs(args),
-                        strict_verify=args.strict_verify)
+                        strict_verify=args.strict_verify,
+                        psl_overrides=() if args.train_skip is None else (("train_skip", args.train_skip),))
         run_all(cfg, out=args.out, workers=args.workers, resume=args.resume, verbose=args.verbose)
         return 0
 
     p.set_defaults(func=run)
+
+
+def _add_train_skip(p) -> None:
+    p.add_argument("--train-skip", type=_int_option("--train-skip", 0, MAX_COUNT), default=None, metavar="N",
+                   help="events after e_1 of each demonstration not taught as targets (default 20, as the reference "
+                        "trainer did; 0: every event, as the paper's text has it; docs/psl.md)")
 
 
 def _add_train(sub) -> None:
@@ -177,11 +187,14 @@ def _add_train(sub) -> None:
     p.add_argument("--out", type=Path, default=None, help="model file to write (default: model.npz beside the log)")
     p.add_argument("--epochs", type=_positive_int("--epochs"), default=8, help="training epochs (default 8)")
     p.add_argument("--seed", type=_seed, default=0, help="seed (default 0)")
+    _add_train_skip(p)
 
     def run(args) -> int:
+        from dataclasses import replace
+
         from psl_repro import eventlog
         from psl_repro.demos.record import load_demos
-        from psl_repro.experiment import progress_enabled, record_model, train_model, train_seed
+        from psl_repro.experiment import progress_enabled, psl_params, record_model, train_model, train_seed
 
         from psl_repro import paths
 
@@ -194,7 +207,8 @@ def _add_train(sub) -> None:
         con.close()
         if not demos:
             raise UsageError(f"{args.db}: holds no demonstrations")
-        psl, records, secs = train_model(demos, args.epochs, args.seed, show=progress_enabled())
+        params = psl_params() if args.train_skip is None else replace(psl_params(), train_skip=args.train_skip)
+        psl, records, secs = train_model(demos, args.epochs, args.seed, params=params, show=progress_enabled())
         psl.save(out)
         con = eventlog.open_log(args.db)
         try:

@@ -15,7 +15,7 @@ from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
 
 #: Trial settings a log may lack because it was written before they existed, with the value
 #: the code of that time used (the fallback looked around only from this version on).
-LEGACY_SETTINGS = {"fallback": "straight", "overt_first_event": "no_command"}
+LEGACY_SETTINGS = {"overt_history": "events", "fallback": "straight", "overt_first_event": "no_command"}
 
 
 def logged_settings(db: Path) -> dict:

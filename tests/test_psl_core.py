@@ -250,3 +250,30 @@ def test_context_predictions_are_per_context_argmax():
     preds = psl.context_predictions(np.array([[0.0]]))
     assert preds["A"][0] == 5.0 and preds["B"][0] == -5.0
     assert psl.context_predictions(np.array([[50.0]])) == {"A": None, "B": None}
+
+
+def test_train_skip_leaves_the_first_targets_out_but_keeps_their_history():
+    """The reference trainer's skip (docs/psl.md): no target from steps 1..skip."""
+    rng = np.random.default_rng(0)
+    seq = rng.uniform(0, 10, size=(30, 2))
+    plain = PSL(PSLParams(widths=(0.5, 0.5)), ["A"])
+    plain.fit([("A", seq)], epochs=1, rng=np.random.default_rng(1))
+    steps = sorted({int(s[1]) for s in plain.sources() if s[0] >= 0})
+    assert steps[0] == 1
+    skipped = PSL(PSLParams(widths=(0.5, 0.5), train_skip=5), ["A"])
+    skipped.fit([("A", seq)], epochs=1, rng=np.random.default_rng(1))
+    steps = sorted({int(s[1]) for s in skipped.sources() if s[0] >= 0})
+    assert steps[0] == 6 and len(skipped) < len(plain)
+    # an explicit skip wins over the parameter
+    again = PSL(PSLParams(widths=(0.5, 0.5), train_skip=5), ["A"])
+    again.fit([("A", seq)], epochs=1, rng=np.random.default_rng(1), skip=0)
+    assert len(again) == len(plain)
+    with pytest.raises(ValueError, match="train_skip"):
+        PSLParams(widths=(1.0,), train_skip=-1)
+    with pytest.raises(ValueError, match="skip"):
+        plain.fit([("A", seq)], epochs=1, rng=np.random.default_rng(1), skip=1.5)
+    # parameters of files written before the setting existed read as 0
+    import json
+    d = json.loads(PSLParams(widths=(1.0,)).to_json())
+    d.pop("train_skip")
+    assert PSLParams.from_json(json.dumps(d)).train_skip == 0

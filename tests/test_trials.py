@@ -308,3 +308,40 @@ def test_trial_reruns_take_the_settings_the_log_was_written_with(tmp_path):
     s = _settings(SimpleNamespace(**{**vars(none_given), "fallback": "straight"}), new)  # an option wins
     assert (s.fallback, s.lam_other) == ("straight", 0.0)
     assert _settings(none_given) == TrialSettings()  # run-all without options: the defaults
+
+
+def test_reference_fallback_hand_computed():
+    """The reference's vector sum of obstacle avoidance and 1 m/s straight on (trials/fallback.py)."""
+    import math
+
+    from psl_repro.trials.fallback import reference_command
+
+    # one echo straight ahead at 2 m: both side weights (0.1 + pi/10) * 4, no turn,
+    # brake 0.03 / weight; the mean with the 1 m/s target command
+    w = (0.1 + math.pi / 10) * 4.0
+    assert reference_command([2.0], [0.0]) == pytest.approx(((1 - 0.03 / w) / 2, 0.0))
+    # one echo at +pi/10 (to the left) at 1 m: weights 0.1 + 2pi/10 and 0.1; it turns right
+    left, right = 0.1 + 2 * math.pi / 10, 0.1
+    u_lin, u_ang = reference_command([1.0], [math.pi / 10])
+    assert u_ang == pytest.approx((0.08 / left - 0.08 / right) / 2) and u_ang < 0
+    assert u_lin == pytest.approx((1 - 0.03 / right) / 2)
+    # the brake is limited to 0.5 m/s: a wall 5 cm ahead still leaves 0.25 m/s
+    assert reference_command([0.05], [0.0])[0] == pytest.approx(0.25)
+    # echoes behind the scanner do not count; mirrored scans turn the other way
+    assert reference_command([0.3, 2.0], [math.radians(120), 0.0]) == reference_command([2.0], [0.0])
+    ranges = np.linspace(1.0, 5.0, 271)
+    a, b = reference_command(ranges), reference_command(ranges[::-1])
+    assert a[0] == pytest.approx(b[0]) and a[1] == pytest.approx(-b[1]) and a[1] != 0
+
+
+def test_reference_fallback_drives_a_trial():
+    from psl_repro.trials.fallback import ReferenceFallback, make_fallback
+
+    fb = make_fallback("reference")
+    assert isinstance(fb, ReferenceFallback)
+    fb.predicted(0.7, 0.3)  # no memory: the reference takes the reactive command at once
+    assert fb.command(np.full(20, 6.0), np.full(271, 6.0)) == pytest.approx(fb.command(None, np.full(271, 6.0)))
+    with pytest.raises(ValueError, match="raw scan"):
+        fb.command(np.full(20, 6.0))
+    with pytest.raises(ValueError, match="fallback"):
+        TrialSettings(fallback="wander")

@@ -643,17 +643,26 @@ class PSL:
         epochs: int,
         rng: np.random.Generator,
         progress: Callable[[EpochRecord], None] | None = None,
+        skip: int | None = None,
     ) -> list[EpochRecord]:
         """Train on ``demos`` = [(context, events (T, D)), ...] for ``epochs`` epochs (Section 5).
 
         Each epoch presents every demonstration once, in an order drawn from ``rng``; within a
-        demonstration the history starts empty, and teach steps run for t = 1 .. T-1. A
+        demonstration the history starts empty, and teach steps run for t = 1 + skip .. T-1. A
         hypothesis created at step t of ``demos[i]`` has provenance ``(i, t)``: its target is
         ``demos[i][1][t]``.
+
+        ``skip`` (default: ``params.train_skip``) leaves the first ``skip`` events after e_1 out
+        as targets; they still form the history of later steps. The paper's text teaches every
+        event (0); the reference trainer, which produced the published numbers, skipped 20
+        (docs/psl.md, "Paper versus reference").
         """
         rng = self._rng(rng)
+        skip = self.params.train_skip if skip is None else skip
         if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)) or epochs < 0:
             raise ValueError(f"epochs: must be an integer >= 0, got {epochs!r}")
+        if isinstance(skip, bool) or not isinstance(skip, (int, np.integer)) or skip < 0:
+            raise ValueError(f"skip: must be an integer >= 0, got {skip!r}")
         checked = []
         for i, item in enumerate(demos):
             try:
@@ -674,7 +683,7 @@ class PSL:
             correct = steps = 0
             for i in rng.permutation(len(checked)):
                 c, ev = checked[i]
-                for t in range(1, ev.shape[0]):
+                for t in range(1 + int(skip), ev.shape[0]):
                     lo = max(0, t - (self._max_depth + 1))
                     correct += self._teach(ev[lo:t], ev[t], c, rng, (int(i), t))
                     steps += 1

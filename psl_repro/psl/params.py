@@ -31,6 +31,10 @@ class PSLParams:
         A parent is only extended once its combined hits or misses reach these (docs/psl.md, Learning).
     max_length
         Optional cap on hypothesis length; ``None`` (default) means no cap.
+    train_skip
+        Events after e_1 of each training sequence that are not taught as targets (they still
+        form the history). 0 (default) teaches every event, as the paper's text does; the
+        reference trainer skipped 20 (docs/psl.md, "Paper versus reference").
     """
 
     widths: tuple[float, ...]
@@ -40,6 +44,7 @@ class PSLParams:
     growth_hits: float = 3.0
     growth_misses: float = 3.0
     max_length: int | None = None
+    train_skip: int = 0
 
     def __post_init__(self) -> None:
         try:
@@ -70,6 +75,9 @@ class PSLParams:
             if isinstance(self.max_length, bool) or not isinstance(self.max_length, (int, np.integer)) or self.max_length < 1:
                 raise ValueError(f"max_length: must be None or an integer >= 1, got {self.max_length!r}")
             object.__setattr__(self, "max_length", int(self.max_length))
+        if isinstance(self.train_skip, bool) or not isinstance(self.train_skip, (int, np.integer)) or self.train_skip < 0:
+            raise ValueError(f"train_skip: must be an integer >= 0, got {self.train_skip!r}")
+        object.__setattr__(self, "train_skip", int(self.train_skip))
 
     @property
     def n_dims(self) -> int:

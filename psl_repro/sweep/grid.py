@@ -25,13 +25,13 @@ from psl_repro.errors import UsageError
 
 #: Grid keys in canonical order (point ids list them in this order), with their checks.
 GRID_KEYS = ("learner", "confidence", "selection", "overt_history", "fallback", "overt_first_event", "lam_other", "laser_width", "alpha_hat",
-             "epochs", "repetitions", "seed")
+             "train_skip", "epochs", "repetitions", "seed")
 CHOICES = {
     "learner": ("psl", "knn"),
     "confidence": ("squared", "linear"),
     "selection": ("roulette", "max"),
     "overt_history": ("events", "sensors"),
-    "fallback": ("search", "straight"),
+    "fallback": ("search", "straight", "reference"),
     "overt_first_event": ("no_command", "at_rest"),
 }
 TOP_KEYS = ("profile", "max_steps", "point_reports", "description", "grid")
@@ -65,6 +65,7 @@ def _choice(key, v):
 CHECKS = {
     "seed": _int_at_least(0),
     "epochs": _int_at_least(1),
+    "train_skip": _int_at_least(0),
     "repetitions": _int_at_least(1),
     "lam_other": _number(0.0),
     "laser_width": _number(0.0, lo_open=True),

@@ -50,6 +50,8 @@ VARIANT_NOTES = {
     "laser_width": "ε, the membership width of a laser sector (1.6 m in the paper): how far a percept may be from a "
                    "stored one and still match.",
     "alpha_hat": "α̂, the match threshold of Section 4.2 (0.9 in the paper).",
+    "train_skip": "events after e_1 of each demonstration not taught as targets: 20 in the reference trainer "
+                  "(the paper profile), 0 in the paper's text (docs/psl.md).",
     "epochs": "training epochs (8 in the paper).",
     "repetitions": "runs per condition and mode (20 in the paper).",
 }
@@ -184,7 +186,7 @@ def fig_parameter(h: pd.DataFrame, key: str, path: Path) -> Path:
     plt = _plt()
     fin = h[h["status"] == "finished"]
     vals = list(dict.fromkeys(fin[key].tolist()))
-    numeric = key in ("lam_other", "laser_width", "alpha_hat", "epochs", "repetitions")
+    numeric = key in ("lam_other", "laser_width", "alpha_hat", "train_skip", "epochs", "repetitions")
     xs = {v: (float(v) if numeric else i) for i, v in enumerate(vals)}
     fig, axes = plt.subplots(1, len(PANELS), figsize=(14, 3.6), sharey=True)
     for ax, (prefix, title, mode) in zip(axes, PANELS):

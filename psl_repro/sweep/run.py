@@ -23,7 +23,7 @@ from psl_repro.errors import UsageError
 from psl_repro.sweep.grid import GRID_KEYS, Grid, Point, load_grid, point_config
 
 SWEEP_DB = "sweep.duckdb"
-SQL_TYPES = {"seed": "INTEGER", "epochs": "INTEGER", "repetitions": "INTEGER", "lam_other": "DOUBLE",
+SQL_TYPES = {"seed": "INTEGER", "epochs": "INTEGER", "repetitions": "INTEGER", "train_skip": "INTEGER", "lam_other": "DOUBLE",
              "laser_width": "DOUBLE", "alpha_hat": "DOUBLE"}
 
 

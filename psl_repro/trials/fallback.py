@@ -31,7 +31,11 @@ the demonstrated states or drives away from them. The rules, each with its reaso
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from psl_repro.world.laser import BEAM_ANGLES
 
 HOLD_STEPS = 10  # 0.5 s at 20 Hz
 SEARCH_RATE = 0.6  # rad/s, turning on the spot
@@ -71,7 +75,7 @@ class Fallback:
         self.lost = 0
         self.turn = 0.8 * self.turn + 0.2 * float(u_ang)
 
-    def command(self, sectors: np.ndarray) -> tuple[float, float]:
+    def command(self, sectors: np.ndarray, ranges: np.ndarray | None = None) -> tuple[float, float]:
         self.lost += 1
         s = np.asarray(sectors, float)
         clear = s[FRONT].min() > 0.6
@@ -88,3 +92,53 @@ class Fallback:
         if n <= k < 3 * n:  # the other way, past the start
             d = -d
         return (SEARCH_CREEP if clear else 0.0), d * SEARCH_RATE
+
+
+# The reference implementation's fallback (docs/psl.md, "Paper versus reference"): the mean of
+# a reactive obstacle-avoidance command and the target command (1 m/s straight on), taken at
+# once whenever nothing matches. Our reading of its rule, on the 271 raw beams:
+REF_TARGET_SPEED = 1.0  # m/s, the target command's linear speed (angular 0)
+REF_TURN_POWER = 0.08
+REF_SPEED_POWER = 0.03
+REF_MAX_BRAKE = 0.5  # m/s, limit of the avoidance component's linear part
+REF_SIDE_ANGLE = math.pi / 10
+REF_MIN_FRONT = 0.01  # m: only echoes ahead of the scanner count
+
+
+def reference_command(ranges: np.ndarray, angles: np.ndarray = BEAM_ANGLES) -> tuple[float, float]:
+    """(u_lin, u_ang) of the reference fallback for one scan (beam angles positive to the left).
+
+    Each echo ahead weighs as an obstacle to either side by its squared range times its
+    angular distance from +-pi/10; the avoidance component turns by the difference of the
+    inverse weights and brakes by the smallest; the target component drives straight on.
+    """
+    d = np.asarray(ranges, float)
+    a = np.asarray(angles, float)
+    ahead = np.cos(a) * d > REF_MIN_FRONT
+    if not ahead.any():
+        return REF_TARGET_SPEED / 2, 0.0
+    d2 = d[ahead] ** 2
+    left = float(((0.1 + np.abs(REF_SIDE_ANGLE + a[ahead])) * d2).min())
+    right = float(((0.1 + np.abs(REF_SIDE_ANGLE - a[ahead])) * d2).min())
+    turn = REF_TURN_POWER / left - REF_TURN_POWER / right
+    brake = max(-REF_MAX_BRAKE, -REF_SPEED_POWER / min(left, right) * REF_TARGET_SPEED)
+    return (brake + REF_TARGET_SPEED) / 2, turn / 2
+
+
+class ReferenceFallback:
+    """The reference fallback as a per-trial object with :class:`Fallback`'s interface."""
+
+    def predicted(self, u_lin: float, u_ang: float) -> None:
+        pass
+
+    def command(self, sectors: np.ndarray, ranges: np.ndarray | None = None) -> tuple[float, float]:
+        if ranges is None:
+            raise ValueError("the reference fallback needs the raw scan")
+        return reference_command(ranges)
+
+
+def make_fallback(name: str):
+    """The fallback of a trial setting: ``search``, ``straight`` or ``reference``."""
+    if name == "reference":
+        return ReferenceFallback()
+    return Fallback(search=name == "search")

@@ -23,14 +23,14 @@ import numpy as np
 from psl_repro import events as E
 from psl_repro.psl import PSL, ContextConfidence, prediction_error
 from psl_repro.trials.conditions import TrialSpec, trial_generators
-from psl_repro.trials.fallback import Fallback
+from psl_repro.trials.fallback import make_fallback
 from psl_repro.trials.goals import GoalWatch, RestWatch, SensoryClassifier, first_goal, outcome
 from psl_repro.trials.places import PlaceTable
 from psl_repro.world.kinematics import Unicycle, clip_command
 from psl_repro.world.robot import World
 
 OVERT_HISTORIES = ("events", "sensors")
-FALLBACKS = ("search", "straight")  # trials/fallback.py
+FALLBACKS = ("search", "straight", "reference")  # trials/fallback.py
 OVERT_FIRST_EVENTS = ("no_command", "at_rest")
 
 
@@ -38,10 +38,15 @@ OVERT_FIRST_EVENTS = ("no_command", "at_rest")
 class TrialSettings:
     """Settings of the trial runners.
 
+    overt_history
+        ``sensors`` (default): an overt run's history holds the laser only, as the reference
+        implementation that produced the paper's numbers ran it; ``events``: the full event
+        ``e_t = (u_{t-1}, y_t)`` of Section 4 (docs/psl.md, "Paper versus reference").
     fallback
         What drives while PSL predicts nothing (``psl_repro/trials/fallback.py``): ``search``
         looks around on the spot for a demonstrated view, ``straight`` goes straight on with
-        obstacle avoidance (the earlier fallback).
+        obstacle avoidance (the earlier fallback), ``reference`` is the reference
+        implementation's vector sum of obstacle avoidance and straight on.
     sigma
         Width of the context-confidence update (eq. 15). 0.1: a context whose predictions
         are off by a typical wrong-context error (delta ~ 0.2-0.3) loses most of its share
@@ -52,7 +57,7 @@ class TrialSettings:
     max_steps: int = 1000
     lam_goal: float = 1.0
     lam_other: float = 0.1
-    overt_history: str = "events"
+    overt_history: str = "sensors"
     fallback: str = "search"
     overt_first_event: str = "no_command"
     sigma: float = 0.1
@@ -192,7 +197,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     watch = GoalWatch(ctx.goals)
     window = psl.history_length
     prev_cpreds = None
-    fallback = Fallback(search=s.fallback == "search")
+    fallback = make_fallback(s.fallback)
     end_reason = "step_limit"
     n = n_max
     collisions = 0
@@ -224,7 +229,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
             end_reason, n = "no_prediction", t + 1
             break
         else:
-            u_lin, u_ang = fallback.command(e_t[E.LASER])
+            u_lin, u_ang = fallback.command(e_t[E.LASER], world.ranges)
             log.fallback[t] = True
         log.u_lin[t], log.u_ang[t] = u_lin, u_ang
         if covert:
