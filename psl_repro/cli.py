@@ -149,7 +149,7 @@ def _add_run_all(sub) -> None:
     p.add_argument("--resume", action="store_true", help="complete an interrupted run in --out without duplicating trials")
     p.add_argument("--repetitions", type=_positive_int("--repetitions"), default=None, help="override the profile's repetitions per condition and mode")
     p.add_argument("--epochs", type=_positive_int("--epochs"), default=None, help="override the profile's training epochs")
-    _add_train_skip(p)
+    _add_training_options(p)
     p.add_argument("-v", "--verbose", action="store_true", help="print one line per finished trial")
     _add_trial_options(p)
     _add_learner_options(p)
@@ -168,17 +168,25 @@ def _add_run_all(sub) -> None:
                         settings=_settings(args), epochs=args.epochs, repetitions=args.repetitions,
                         learner=args.learner, knn_k=args.knn_k, verify_runs=_verify_runs(args),
                         strict_verify=args.strict_verify,
-                        psl_overrides=() if args.train_skip is None else (("train_skip", args.train_skip),))
+                        psl_overrides=_train_overrides(args))
         run_all(cfg, out=args.out, workers=args.workers, resume=args.resume, verbose=args.verbose)
         return 0
 
     p.set_defaults(func=run)
 
 
-def _add_train_skip(p) -> None:
+def _add_training_options(p) -> None:
     p.add_argument("--train-skip", type=_int_option("--train-skip", 0, MAX_COUNT), default=None, metavar="N",
                    help="events after e_1 of each demonstration not taught as targets (default 20, as the reference "
                         "trainer did; 0: every event, as the paper's text has it; docs/psl.md)")
+    p.add_argument("--train-order", choices=("rounds", "shuffled"), default=None,
+                   help="demonstrations in an epoch: one of each behaviour per round (default, as the reference "
+                        "trainer did) or all in random order (the paper's Section 5; docs/psl.md)")
+
+
+def _train_overrides(args) -> tuple:
+    o = [("train_order", args.train_order), ("train_skip", args.train_skip)]
+    return tuple((k, v) for k, v in o if v is not None)
 
 
 def _add_train(sub) -> None:
@@ -187,7 +195,7 @@ def _add_train(sub) -> None:
     p.add_argument("--out", type=Path, default=None, help="model file to write (default: model.npz beside the log)")
     p.add_argument("--epochs", type=_positive_int("--epochs"), default=8, help="training epochs (default 8)")
     p.add_argument("--seed", type=_seed, default=0, help="seed (default 0)")
-    _add_train_skip(p)
+    _add_training_options(p)
 
     def run(args) -> int:
         from dataclasses import replace
@@ -207,7 +215,7 @@ def _add_train(sub) -> None:
         con.close()
         if not demos:
             raise UsageError(f"{args.db}: holds no demonstrations")
-        params = psl_params() if args.train_skip is None else replace(psl_params(), train_skip=args.train_skip)
+        params = replace(psl_params(), **dict(_train_overrides(args)))
         psl, records, secs = train_model(demos, args.epochs, args.seed, params=params, show=progress_enabled())
         psl.save(out)
         con = eventlog.open_log(args.db)

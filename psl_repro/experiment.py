@@ -85,17 +85,19 @@ def default_out(profile: str, seed: int) -> Path:
 #: Events after e_1 of each demonstration that the reference trainer did not teach as targets
 #: (docs/psl.md, "Paper versus reference"); the paper's text teaches them all (0).
 REFERENCE_TRAIN_SKIP = 20
+#: The reference trainer's epoch: one demonstration of every behaviour per round.
+REFERENCE_TRAIN_ORDER = "rounds"
 
 
 def psl_params() -> PSLParams:
     """The paper's parameters as run: widths 1.6 m (laser), 0.15 rad/s, 0.2 m/s; alpha-hat 0.9;
-    the reference trainer's skip of the first 20 targets."""
-    return PSLParams(widths=tuple(default_widths()), train_skip=REFERENCE_TRAIN_SKIP)
+    the reference trainer's skip of the first 20 targets and its epoch order."""
+    return PSLParams(widths=tuple(default_widths()), train_skip=REFERENCE_TRAIN_SKIP, train_order=REFERENCE_TRAIN_ORDER)
 
 
 # ------------------------------------------------------------------ learner and PSL overrides
 #: PSL parameters a run (or a sweep point) may change from the paper's.
-PSL_OVERRIDES = ("alpha_hat", "confidence", "laser_width", "selection", "train_skip")
+PSL_OVERRIDES = ("alpha_hat", "confidence", "laser_width", "selection", "train_order", "train_skip")
 
 
 def check_run_options(config: "RunConfig") -> None:
@@ -122,7 +124,7 @@ def check_run_options(config: "RunConfig") -> None:
 
 def run_psl_params(config: "RunConfig") -> PSLParams:
     """The paper's PSL parameters with the run's overrides applied."""
-    o = {"train_skip": REFERENCE_TRAIN_SKIP, **dict(config.psl_overrides)}
+    o = {"train_skip": REFERENCE_TRAIN_SKIP, "train_order": REFERENCE_TRAIN_ORDER, **dict(config.psl_overrides)}
     widths = default_widths(laser=float(o.pop("laser_width"))) if "laser_width" in o else default_widths()
     return PSLParams(widths=tuple(widths), **o)
 

@@ -277,3 +277,18 @@ def test_train_skip_leaves_the_first_targets_out_but_keeps_their_history():
     d = json.loads(PSLParams(widths=(1.0,)).to_json())
     d.pop("train_skip")
     assert PSLParams.from_json(json.dumps(d)).train_skip == 0
+
+
+def test_train_order_rounds_presents_one_sequence_of_every_context_per_round():
+    """The reference trainer's epoch (docs/psl.md): round k holds the k-th sequence of each context."""
+    seqs = [("A", np.zeros((3, 1)))] * 3 + [("B", np.ones((3, 1)))] * 2 + [("C", np.full((3, 1), 2.0))]
+    psl = PSL(PSLParams(widths=(1.0,), train_order="rounds"), ["A", "B", "C"])
+    checked = [(psl.contexts.index(c), ev) for c, ev in seqs]
+    for seed in range(5):
+        order = psl._epoch_order(checked, np.random.default_rng(seed))
+        assert sorted(order) == list(range(6))
+        assert sorted(order[:3]) == [0, 3, 5] and sorted(order[3:5]) == [1, 4] and order[5] == 2
+    shuffled = PSL(PSLParams(widths=(1.0,)), ["A", "B", "C"])._epoch_order(checked, np.random.default_rng(0))
+    assert shuffled == [int(i) for i in np.random.default_rng(0).permutation(6)]  # unchanged draw
+    with pytest.raises(ValueError, match="train_order"):
+        PSLParams(widths=(1.0,), train_order="sorted")

@@ -681,7 +681,7 @@ class PSL:
         for epoch in range(int(epochs)):
             t0 = time.perf_counter()
             correct = steps = 0
-            for i in rng.permutation(len(checked)):
+            for i in self._epoch_order(checked, rng):
                 c, ev = checked[i]
                 for t in range(1 + int(skip), ev.shape[0]):
                     lo = max(0, t - (self._max_depth + 1))
@@ -693,6 +693,21 @@ class PSL:
                 progress(rec)
         self.freeze()
         return records
+
+    def _epoch_order(self, checked: list, rng: np.random.Generator) -> list[int]:
+        """Indices of the training sequences in one epoch's order (``params.train_order``)."""
+        if self.params.train_order == "shuffled":
+            return [int(i) for i in rng.permutation(len(checked))]
+        by_context: dict[int, list[int]] = {}
+        for i, (c, _) in enumerate(checked):
+            by_context.setdefault(c, []).append(i)
+        groups = list(by_context.values())
+        order = []
+        for k in range(max(len(g) for g in groups) if groups else 0):
+            for g in rng.permutation(len(groups)):
+                if k < len(groups[g]):
+                    order.append(groups[g][k])
+        return order
 
     # ------------------------------------------------------------------ save / load
     def _arrays(self) -> dict[str, np.ndarray]:

@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 CONFIDENCE_FORMS = ("squared", "linear")
+TRAIN_ORDERS = ("shuffled", "rounds")
 SELECTIONS = ("roulette", "max")
 
 
@@ -45,6 +46,7 @@ class PSLParams:
     growth_misses: float = 3.0
     max_length: int | None = None
     train_skip: int = 0
+    train_order: str = "shuffled"
 
     def __post_init__(self) -> None:
         try:
@@ -78,6 +80,8 @@ class PSLParams:
         if isinstance(self.train_skip, bool) or not isinstance(self.train_skip, (int, np.integer)) or self.train_skip < 0:
             raise ValueError(f"train_skip: must be an integer >= 0, got {self.train_skip!r}")
         object.__setattr__(self, "train_skip", int(self.train_skip))
+        if self.train_order not in TRAIN_ORDERS:
+            raise ValueError(f"train_order: unknown order {self.train_order!r} (known: {', '.join(TRAIN_ORDERS)})")
 
     @property
     def n_dims(self) -> int:

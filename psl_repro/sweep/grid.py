@@ -25,13 +25,14 @@ from psl_repro.errors import UsageError
 
 #: Grid keys in canonical order (point ids list them in this order), with their checks.
 GRID_KEYS = ("learner", "confidence", "selection", "overt_history", "fallback", "overt_first_event", "lam_other", "laser_width", "alpha_hat",
-             "train_skip", "epochs", "repetitions", "seed")
+             "train_skip", "train_order", "epochs", "repetitions", "seed")
 CHOICES = {
     "learner": ("psl", "knn"),
     "confidence": ("squared", "linear"),
     "selection": ("roulette", "max"),
     "overt_history": ("events", "sensors"),
     "fallback": ("search", "straight", "reference"),
+    "train_order": ("shuffled", "rounds"),
     "overt_first_event": ("no_command", "at_rest"),
 }
 TOP_KEYS = ("profile", "max_steps", "point_reports", "description", "grid")

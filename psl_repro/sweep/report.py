@@ -52,6 +52,9 @@ VARIANT_NOTES = {
     "alpha_hat": "α̂, the match threshold of Section 4.2 (0.9 in the paper).",
     "train_skip": "events after e_1 of each demonstration not taught as targets: 20 in the reference trainer "
                   "(the paper profile), 0 in the paper's text (docs/psl.md).",
+    "train_order": "order of the demonstrations in an epoch: `rounds`, one of every behaviour per round, as the "
+                   "reference trainer did (the paper profile), or `shuffled`, all 12 in random order as Section 5 "
+                   "describes it (docs/psl.md).",
     "epochs": "training epochs (8 in the paper).",
     "repetitions": "runs per condition and mode (20 in the paper).",
 }
