@@ -187,7 +187,9 @@ def test_dask_missing_is_a_one_line_error(monkeypatch, tiny_grid, tmp_path):
 
 EXPECTED = {  # shipped grid -> (profile, swept keys, number of points)
     "paper-10-seeds.toml": ("paper", {"seed"}, 10),
-    "paper-10-seeds-sensors.toml": ("paper", {"overt_history", "seed"}, 10),
+    "paper-10-seeds-text.toml": ("paper", {"overt_history", "train_skip", "train_order", "seed"}, 10),
+    "ablation-as-run.toml": ("paper", {"train_order", "fallback", "seed"}, 12),
+    "ablation-train-skip.toml": ("paper", {"train_skip", "seed"}, 6),
     "epsilon.toml": ("paper", {"laser_width", "seed"}, 15),
     "epsilon-one-seed.toml": ("paper", {"laser_width", "seed"}, 3),
     "ablation-confidence.toml": ("paper", {"confidence", "seed"}, 6),
