@@ -169,14 +169,7 @@ def section_title(d: Doc, r, plan, figures, timing) -> None:
         f"95 %, percentile method, {R.metrics.N_RESAMPLES} resamples, seed {r.seed}.")
     facts = [f"learner **{run.get('learner', 'psl')}**" + (" (the nearest-neighbour baseline, docs/baselines.md)"
                                                          if run.get("learner") == "knn" else "")]
-    st = run.get("settings") or {}
-    if st:
-        hist = st.get("overt_history", "events")
-        facts += [f"overt history **{hist}** ("
-                  + ("the paper's event, command and laser; the reference implementation used the laser only, and "
-                     "with it overt runs come closer to the paper's: docs/world.md" if hist == "events" else
-                     "laser only, as the reference implementation; the paper's event also holds the command")
-                  + f"), fallback **{st.get('fallback', 'straight')}** (docs/world.md)"]
+    facts += as_run_facts(run.get("settings") or {}, (r.model or {}).get("params") or {})
     facts += [f"profile **{run.get('profile', '?')}**, seed {run.get('seed', '?')}, {len(r.trials)} trials "
              f"({', '.join(f'{m}: {n}' for m, n in r.trials.groupby('mode').size().items())}) on map '{plan.name}'"]
     if r.model:
