@@ -180,6 +180,32 @@ def section_title(d: Doc, r, plan, figures, timing) -> None:
     d.ul(facts)
 
 
+#: Where the paper's text and the authors' code disagree (docs/psl.md, "Paper versus reference"):
+#: setting -> (row, value the code ran, what it means, what the text has instead).
+AS_RUN = {
+    "overt_history": (4, "sensors", "laser only, as the authors' code ran it", "the text's event also holds the command"),
+    "train_skip": (5, 20, "the first 20 targets of each demonstration skipped, as the authors' trainer",
+                   "the text teaches every event"),
+    "train_order": (6, "rounds", "one demonstration of every behaviour per round, as the authors' trainer",
+                    "the text shuffles all 12"),
+    "fallback": (7, "reference", "the authors' obstacle avoidance plus straight on", "the text describes none"),
+}
+#: What a log written before a setting existed used.
+AS_RUN_LEGACY = {"overt_history": "events", "train_skip": 0, "train_order": "shuffled", "fallback": "straight"}
+
+
+def as_run_facts(settings: dict, params: dict) -> list[str]:
+    """One line per text-versus-code choice of the run (rows 4-7 of docs/psl.md's table)."""
+    values = {**AS_RUN_LEGACY, **{k: v for k, v in {**params, **settings}.items() if k in AS_RUN}}
+    lines = []
+    for key, (row, code, means, text) in AS_RUN.items():
+        v = values[key]
+        side = "the authors' code" if v == code else "not the authors' code"
+        lines.append(f"{key} **{v}** ({side}; docs/psl.md, Paper versus reference, row {row}: "
+                     + (f"{means}; {text})" if v == code else f"the code ran {code!r}: {means})"))
+    return lines
+
+
 def section_hypotheses(d: Doc, r, plan, figures, timing) -> None:
     from analysis import paper, verdicts
 
