@@ -18,6 +18,7 @@ import numpy as np
 
 from psl_repro import __version__
 from psl_repro.errors import UsageError
+from psl_repro.settings import MAX_COUNT, SEED_MAX, Setting, add_option, parse_int  # noqa: F401 (SEED_MAX)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -31,12 +32,11 @@ def _add_bench(sub) -> None:
                     "(a missed target is marked MISSED). The default is a quick bench of under a "
                     "minute; --full runs the full sizes (about 10 minutes on 2 cores).")
     p.add_argument("what", nargs="*", default=[], help="benchmarks to run (default: all); e.g. psl")
-    p.add_argument("--seed", type=_seed, default=0, help="seed for synthetic data and draws")
+    option(p, "seed", default=0, help="seed for synthetic data and draws")
     size = p.add_mutually_exclusive_group()
     size.add_argument("--full", action="store_true", help="the full sizes (about 10 minutes)")
     size.add_argument("--quick", action="store_true", help="the quick sizes (the default; kept for old scripts)")
-    p.add_argument("--learner", choices=("psl", "knn"), default="psl",
-                   help="with trial: knn times the nearest-neighbour baseline's steps beside PSL's")
+    option(p, "learner", default="psl", help="with trial: knn times the nearest-neighbour baseline's steps beside PSL's")
 
     def run(args) -> int:
         from psl_repro import benches
@@ -46,38 +46,25 @@ def _add_bench(sub) -> None:
     p.set_defaults(func=run)
 
 
-#: seeds are stored as DuckDB BIGINT (runs.seed, trials.seed): 0 <= seed <= SEED_MAX
-SEED_MAX = 2**63 - 1
-#: upper bounds of the counting options: far beyond any sensible run, small enough that a
-#: typo (an extra zero or three) is refused at once instead of allocating or running for days
-MAX_STEPS = 100_000  # 5000 s of robot time per trial
-MAX_COUNT = 10_000  # repetitions, epochs, frames
-MAX_WORKERS = 1024
 TRIAL_ID_MAX = 2**31 - 1  # trials.trial_id is INTEGER
 
 
 def _int_option(name: str, minimum: int, maximum: int):
-    """An argparse type: an integer in [minimum, maximum], else a one-line UsageError naming the option."""
-
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise UsageError(f"{name}: not an integer: {text!r}") from None
-        if v < minimum:
-            raise UsageError(f"{name}: must be {'a positive integer' if minimum == 1 else f'>= {minimum}'}, got {v}")
-        if v > maximum:
-            raise UsageError(f"{name}: must be <= {maximum}, got {v}")
-        return v
-
-    return parse
+    """An argparse type for an option that is not a setting (an id, a frame count)."""
+    return parse_int(Setting(name, int, None, "", lo=minimum, hi=maximum), name)
 
 
-def _positive_int(name: str, maximum: int = MAX_COUNT):
-    return _int_option(name, 1, maximum)
+def option(p, name: str, default=None, help: str | None = None, **kw):
+    """The command-line option of setting ``name``, generated from its definition
+    (psl_repro/config.py, docs/settings.md); ``help`` replaces the definition's help."""
+    from psl_repro.config import find
 
-
-_seed = _int_option("--seed", 0, SEED_MAX)
+    s = find(name)
+    text = help or s.help
+    shown = default if default is not None else s.default
+    if s.kind is not bool and shown is not None and "default" not in text:
+        text += f" (default {shown})"
+    return add_option(p, s, default=default, help=text, **kw)
 
 
 def _add_parser(sub, name: str, help: str, description: str | None = None):
@@ -87,15 +74,14 @@ def _add_parser(sub, name: str, help: str, description: str | None = None):
 
 def _settings(args, logged: dict | None = None):
     """Trial settings: the options given, else those ``logged`` by the run (``trial``), else the defaults."""
-    from dataclasses import fields
-
+    from psl_repro.config import SETTINGS
     from psl_repro.trials.runner import TrialSettings
 
-    known = {f.name for f in fields(TrialSettings)}
+    known = {s.name for s in SETTINGS["trial"]}
     values = {k: v for k, v in (logged or {}).items() if k in known}
-    for k in ("max_steps", "overt_history", "fallback", "overt_first_event"):
-        if getattr(args, k) is not None:
-            values[k] = getattr(args, k)
+    for s in SETTINGS["trial"]:
+        if s.cli and getattr(args, s.name) is not None:
+            values[s.name] = getattr(args, s.name)
     try:
         return TrialSettings(**values)
     except (TypeError, ValueError) as exc:
@@ -103,33 +89,24 @@ def _settings(args, logged: dict | None = None):
 
 
 def _add_trial_options(p) -> None:
-    p.add_argument("--overt-history", choices=("events", "sensors"), default=None,
-                   help="overt history: full events (the paper; default) or laser only (the original implementation)")
-    p.add_argument("--fallback", choices=("search", "straight"), default=None,
-                   help="what drives an overt robot while PSL predicts nothing: look around on the spot for a "
-                        "demonstrated view (default), or straight on with obstacle avoidance")
-    p.add_argument("--overt-first-event", choices=("no_command", "at_rest"), default=None,
-                   help="motor part of an overt run's first event: none, e_1 = (∅, y_1) (default), or the zero "
-                        "command of a robot at rest")
-    p.add_argument("--max-steps", type=_positive_int("--max-steps", MAX_STEPS), default=None,
-                   help="step limit of a trial (default 1000 = 50 s; trial: the logged run's)")
+    """Every trial setting with an option (default: the logged run's for ``trial``, else the definition's)."""
+    from psl_repro.config import SETTINGS
+
+    for s in SETTINGS["trial"]:
+        if s.cli:
+            option(p, s.name)
 
 
 def _add_learner_options(p) -> None:
-    p.add_argument("--learner", choices=("psl", "knn"), default="psl",
-                   help="psl (default) or knn, the nearest-neighbour baseline (docs/baselines.md)")
-    p.add_argument("--knn-k", type=_positive_int("--knn-k"), default=1,
-                   help="with --learner knn: neighbours per context (default 1)")
+    option(p, "learner", default="psl")
+    option(p, "knn_k", default=1)
 
 
 def _add_verify_options(p) -> None:
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--verify-runs", type=_int_option("--verify-runs", 0, 1000), default=None, metavar="N",
-                   help="the paper's demonstration check (Section 5): N overt runs per behaviour with PSL trained "
-                        "on that behaviour alone (default: 10 for the paper profile, 0 for quick)")
+    option(g, "verify_runs", metavar="N", help=None)
     g.add_argument("--no-verify", action="store_true", help="skip the demonstration check")
-    p.add_argument("--strict-verify", action="store_true",
-                   help="a behaviour under 9 of 10 in the check is an error (default: a warning)")
+    option(p, "strict_verify")
 
 
 def _verify_runs(args) -> int | None:
@@ -139,14 +116,14 @@ def _verify_runs(args) -> int | None:
 def _add_run_all(sub) -> None:
     p = _add_parser(sub, "run-all", "the whole experiment: demonstrate, train, 360 trials, analysis, figures, report",
                     description="Demonstrate, train, run every trial, analyse, draw the figures and write the report.")
-    p.add_argument("--profile", default="paper", help="paper (default: 8 epochs, 20 repetitions, 360 trials) or quick (2 epochs, 1 repetition, 18 trials)")
+    option(p, "profile", default="paper")
     p.add_argument("--out", type=Path, default=None, help="output directory (default runs/<profile>-seed<seed>)")
-    p.add_argument("--seed", type=_seed, default=0, help="run seed (default 0)")
-    p.add_argument("--workers", type=_positive_int("--workers", MAX_WORKERS), default=None, help="worker processes (default: all CPUs)")
+    option(p, "seed", default=0)
+    option(p, "workers")
     p.add_argument("--map", type=Path, default=None, help="a floor-plan TOML file (default: the built-in apartment)")
     p.add_argument("--resume", action="store_true", help="complete an interrupted run in --out without duplicating trials")
-    p.add_argument("--repetitions", type=_positive_int("--repetitions"), default=None, help="override the profile's repetitions per condition and mode")
-    p.add_argument("--epochs", type=_positive_int("--epochs"), default=None, help="override the profile's training epochs")
+    option(p, "repetitions")
+    option(p, "epochs")
     p.add_argument("-v", "--verbose", action="store_true", help="print one line per finished trial")
     _add_trial_options(p)
     _add_learner_options(p)
@@ -175,13 +152,17 @@ def _add_train(sub) -> None:
     p = _add_parser(sub, "train", "train and save a PSL model from a log's demonstrations")
     p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (from demonstrate or run-all)")
     p.add_argument("--out", type=Path, default=None, help="model file to write (default: model.npz beside the log)")
-    p.add_argument("--epochs", type=_positive_int("--epochs"), default=8, help="training epochs (default 8)")
-    p.add_argument("--seed", type=_seed, default=0, help="seed (default 0)")
+    from psl_repro.trials.conditions import PROFILES
+
+    option(p, "epochs", default=PROFILES["paper"].epochs, help="training epochs")
+    option(p, "seed", default=0, help="seed")
 
     def run(args) -> int:
         from psl_repro import eventlog
         from psl_repro.demos.record import load_demos
-        from psl_repro.experiment import progress_enabled, record_model, train_model, train_seed
+        from psl_repro.experiment import progress_enabled
+        from psl_repro.learners import record_model, train_model
+        from psl_repro.seeding import train_seed
 
         from psl_repro import paths
 
@@ -216,7 +197,7 @@ def _add_trial(sub) -> None:
     p.add_argument("--db", type=Path, required=True, help="a run's log (its map, demonstrations and model are used)")
     p.add_argument("--condition", required=True, help="start-goal, e.g. bed-kitchen")
     p.add_argument("--mode", required=True, choices=("overt", "covert"))
-    p.add_argument("--seed", type=_seed, required=True, help="the trial seed (trials.seed in a log)")
+    option(p, "seed", required=True, help="the trial seed (trials.seed in a log)")
     p.add_argument("--model", type=Path, default=None, help="model file (default: the log's newest model)")
     p.add_argument("--trial-id", type=_int_option("--trial-id", 0, TRIAL_ID_MAX), default=0, help="trial_id to write with --out (default 0)")
     p.add_argument("--out", type=Path, default=None, help="also write the trial to this new log file")
@@ -333,7 +314,7 @@ def _open_log_ro(path: Path):
 def _add_analyze(sub) -> None:
     p = _add_parser(sub, "analyze", "print the key tables of a run's log (goal rates, t-tests, agreement, distortions)")
     p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
-    p.add_argument("--seed", type=_seed, default=None, help="bootstrap seed (default: the analysis' fixed seed)")
+    option(p, "seed", help="bootstrap seed (default: the analysis' fixed seed)")
 
     def run(args) -> int:
         from analysis import metrics, results
@@ -395,7 +376,7 @@ def _add_replay(sub) -> None:
     p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
     p.add_argument("--trial", type=_int_option("--trial", 0, TRIAL_ID_MAX), required=True, help="trial_id (see: query --db FILE \"SELECT * FROM trials\")")
     p.add_argument("--out", type=Path, required=True, help="the GIF to write, e.g. trial.gif")
-    p.add_argument("--frames", type=_positive_int("--frames"), default=60, help="at most this many frames (default 60)")
+    p.add_argument("--frames", type=_int_option("--frames", 1, MAX_COUNT), default=60, help="at most this many frames (default 60)")
 
     def run(args) -> int:
         from psl_repro.replay import replay
@@ -446,11 +427,12 @@ def _add_demonstrate(sub) -> None:
                                    "DIR/figures/fig04_environment.png.")
     p.add_argument("--out", required=True, metavar="DIR", help="run folder (the log is DIR/log.duckdb)")
     p.add_argument("--map", metavar="FILE", help="floor plan TOML (default: the packaged apartment)")
-    p.add_argument("--seed", type=_seed, default=0, help="run seed (default 0)")
+    option(p, "seed", default=0)
     _add_verify_options(p)
 
     def run(args) -> int:
         from paper_figures import fig04_environment
+        from psl_repro import verification as V
         from psl_repro.demos.record import behavior_overlaps, record_demonstrations, route_spread, write_demos
         from psl_repro.eventlog import open_log
         from psl_repro.world.floorplan import load_map
@@ -481,10 +463,8 @@ def _add_demonstrate(sub) -> None:
         for name, sp in route_spread(plan, demos).items():
             print(f"  spread of {name}'s demonstrations across the route: median {sp['median']:.2f} m, "
                   f"90th percentile {sp['p90']:.2f} m, at doors {sp['doors']:.2f} m ({sp['stations']} stations)")
-        runs = 10 if args.verify_runs is None else _verify_runs(args)
+        runs = V.DEFAULT_RUNS if args.verify_runs is None else _verify_runs(args)
         if runs:
-            from psl_repro import verification as V
-
             with _progress(len(plan.behaviors), "demonstration check") as bar:
                 results = V.verify_demonstrations(plan, demos, V.PAPER_EPOCHS, seed, runs, progress=lambda v: bar.update(1))
             con = open_log(log_path)
@@ -492,7 +472,7 @@ def _add_demonstrate(sub) -> None:
                 V.write_verifications(con, "demonstrate", results, V.PAPER_EPOCHS)
             finally:
                 con.close()
-            print("demonstration check (paper, Section 5: PSL trained on one behaviour drives it, 8 epochs):")
+            print(f"demonstration check (paper, Section 5: PSL trained on one behaviour drives it, {V.PAPER_EPOCHS} epochs):")
             V.announce(results, args.strict_verify, print, lambda line: print(line, file=sys.stderr))
         print(f"log: {log_path}")
         print(f"figure: {fig}")
@@ -555,8 +535,7 @@ def _add_sweep(sub) -> None:
                    help="processes (default: a local process pool) or dask (needs the [dask] extra)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="with --executor dask: an existing scheduler, e.g. tcp://host:8786 (default: a LocalCluster)")
-    p.add_argument("--workers", type=_positive_int("--workers"), default=None,
-                   help="parallel points (default: all CPUs); each point runs its trials serially")
+    option(p, "workers", help="parallel points (default: all CPUs); each point runs its trials serially")
     p.add_argument("--resume", action="store_true", help="complete an interrupted sweep: finished points are skipped")
     p.add_argument("--map", type=Path, default=None, help="a floor-plan TOML file (default: the built-in apartment)")
 

@@ -1,6 +1,8 @@
 """``run-all``: demonstrate -> train -> all trials -> analysis -> figures -> report.
 
-Data flow is one way. The parent process alone opens the log for writing; trial workers
+This module composes the engine (demonstrations, training, trials, the log) with the
+report step (``psl_repro/report.py``, which uses ``analysis/`` and ``paper_figures/``);
+docs/architecture.md. The parent process alone opens the log for writing; trial workers
 get a read-only context (plan, model, goal percepts) once, and return each trial's columns,
 which the parent writes in one transaction per trial. Trial seeds come from the run seed
 and the trial's identity, so ``--workers 1`` and ``--workers N`` give identical logs, and
@@ -12,25 +14,26 @@ from __future__ import annotations
 import concurrent.futures as cf
 import datetime as dt
 import functools
-import hashlib
 import json
 import multiprocessing as mp
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from psl_repro import __version__
 from psl_repro import eventlog
+from psl_repro.config import (PSL_OVERRIDES, RunConfig, check_run_options, check_workers,  # noqa: F401 (re-exported)
+                               psl_params, run_psl_params, settings_differences)
 from psl_repro.errors import UsageError
-from psl_repro.events import default_widths
-from psl_repro.psl import PSL, PSLParams
-from psl_repro.trials.conditions import Profile, TrialSpec, get_profile, trial_list
-from psl_repro.trials.goals import SensoryClassifier, goal_prototypes
+from psl_repro.learner import Learner
+from psl_repro.learners import fit_learner, load_model, model_id_of, record_model, train_model  # noqa: F401 (re-exported)
+from psl_repro.seeding import train_seed
+from psl_repro.trials.conditions import Profile, TrialSpec, trial_list
+from psl_repro.trials.from_demos import demo_classifier, demo_places
+from psl_repro.trials.goals import SensoryClassifier
 from psl_repro.trials.places import PlaceTable
 from psl_repro.trials.runner import TrialContext, TrialResult, TrialSettings, run_trial
 
@@ -42,99 +45,8 @@ def progress_enabled() -> bool:
     return sys.stderr.isatty() and os.environ.get("PSL_REPRO_NO_PROGRESS") is None
 
 
-@dataclass(frozen=True)
-class RunConfig:
-    profile: str = "paper"
-    seed: int = 0
-    map_path: str | None = None
-    settings: TrialSettings = field(default_factory=TrialSettings)
-    epochs: int | None = None  # None: the profile's
-    repetitions: int | None = None  # None: the profile's
-    learner: str = "psl"  # psl | knn (docs/baselines.md)
-    knn_k: int = 1
-    psl_overrides: tuple = ()  # ((name, value), ...) of PSL_OVERRIDES, sorted by name
-    verify_runs: int | None = None  # the demonstration check's runs per behaviour; None: the profile's
-    strict_verify: bool = False  # a failed check stops the run (otherwise a warning)
-
-    def __post_init__(self):
-        check_run_options(self)
-
-    def resolved_profile(self) -> Profile:
-        p = get_profile(self.profile)
-        return Profile(
-            p.name,
-            epochs=p.epochs if self.epochs is None else self.epochs,
-            repetitions=p.repetitions if self.repetitions is None else self.repetitions,
-            max_steps=self.settings.max_steps,
-            verify_runs=p.verify_runs if self.verify_runs is None else self.verify_runs,
-        )
-
-    def to_json(self, map_id: str) -> str:
-        d = asdict(self)
-        d["map_id"] = map_id
-        d["map_path"] = None if self.map_path is None else str(self.map_path)
-        p = self.resolved_profile()
-        d["epochs"], d["repetitions"], d["verify_runs"] = p.epochs, p.repetitions, p.verify_runs
-        return json.dumps(d, sort_keys=True)
-
-
 def default_out(profile: str, seed: int) -> Path:
     return Path("runs") / f"{profile}-seed{seed}"
-
-
-def psl_params() -> PSLParams:
-    """The paper's parameters: widths 1.6 m (laser), 0.15 rad/s, 0.2 m/s; alpha-hat 0.9."""
-    return PSLParams(widths=tuple(default_widths()))
-
-
-# ------------------------------------------------------------------ learner and PSL overrides
-#: PSL parameters a run (or a sweep point) may change from the paper's.
-PSL_OVERRIDES = ("alpha_hat", "confidence", "laser_width", "selection")
-
-
-def check_run_options(config: "RunConfig") -> None:
-    """Learner, k and PSL overrides of a RunConfig: one UsageError naming a bad value."""
-    from psl_repro.learners import check_learner
-
-    try:
-        check_learner(config.learner)
-        if isinstance(config.knn_k, bool) or not isinstance(config.knn_k, int) or config.knn_k < 1:
-            raise ValueError(f"--knn-k: must be a positive integer, got {config.knn_k!r}")
-        names = [k for k, _ in config.psl_overrides]
-        for k in names:
-            if k not in PSL_OVERRIDES:
-                raise ValueError(f"psl override: unknown parameter {k!r} (known: {', '.join(PSL_OVERRIDES)})")
-        v = config.verify_runs
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 1000):
-            raise ValueError(f"--verify-runs: must be an integer in 0..1000, got {v!r}")
-        if names != sorted(set(names)):
-            raise ValueError(f"psl overrides: need unique names in sorted order, got {names}")
-        run_psl_params(config)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-
-
-def run_psl_params(config: "RunConfig") -> PSLParams:
-    """The paper's PSL parameters with the run's overrides applied."""
-    o = dict(config.psl_overrides)
-    widths = default_widths(laser=float(o.pop("laser_width"))) if "laser_width" in o else default_widths()
-    return PSLParams(widths=tuple(widths), **o)
-
-
-def fit_learner(config: "RunConfig", demos, epochs: int, seed: int, show: bool = False):
-    """Train the run's learner; (model, epoch records, seconds)."""
-    params = run_psl_params(config)
-    if config.learner == "knn":
-        from psl_repro.learners import fit_knn
-
-        return fit_knn(demos, params.widths, k=config.knn_k,
-                       selection=dict(config.psl_overrides).get("selection", "max"))
-    return train_model(demos, epochs, seed, params=params, show=show)
-
-
-def train_seed(run_seed: int) -> int:
-    ss = np.random.SeedSequence(int(run_seed), spawn_key=(0x7EA1,))
-    return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
 # ------------------------------------------------------------------ phases
@@ -149,7 +61,7 @@ def _phase(con, run_id: str, phase: str, event: str, seconds: float | None = Non
 def ensure_verification(con, run_id: str, plan, demos, profile: Profile, config: "RunConfig", say) -> None:
     """The paper's demonstration check (Section 5), once per run; logged in demo_verifications.
 
-    A behaviour under 9 of 10 is a warning in the output and the report; with
+    A behaviour under ``verification.required(runs)`` correct is a warning in the output and the report; with
     ``strict_verify`` (``--strict-verify``) it stops the run with an error naming it.
     """
     from psl_repro import verification as V
@@ -182,57 +94,8 @@ def ensure_demos(con, plan, seed: int, say) -> list:
     return demos
 
 
-def train_model(demos, epochs: int, seed: int, params: PSLParams | None = None, show: bool = False):
-    """Train PSL on ``demos`` under their behaviours' contexts (paper, Section 4; docs/psl.md)."""
-    from psl_repro.demos.record import demo_training_set
-
-    training = demo_training_set(demos)
-    contexts = tuple(dict.fromkeys(c for c, _ in training))
-    psl = PSL(params or psl_params(), contexts)
-    bar = tqdm(total=epochs, desc="training", unit="epoch", disable=not show, leave=False)
-
-    def tick(rec):
-        bar.update(1)
-        bar.set_postfix(hypotheses=rec.n_hypotheses, correct=f"{rec.correct_fraction:.0%}")
-
-    t0 = time.perf_counter()
-    records = psl.fit(training, epochs=epochs, rng=np.random.default_rng(train_seed(seed)), progress=tick)
-    bar.close()
-    return psl, records, time.perf_counter() - t0
-
-
-def model_id_of(path: Path) -> str:
-    return "m-" + hashlib.sha256(path.read_bytes()).hexdigest()[:12]
-
-
-def record_model(con, run_id: str | None, psl: PSL, records, seconds: float, path: Path, seed: int, log_dir: Path) -> str:
-    model_id = model_id_of(path)
-    summary = psl.summary()
-    try:
-        rel = str(path.resolve().relative_to(log_dir.resolve()))
-    except ValueError:
-        rel = str(path.resolve())
-    with eventlog.transaction(con):
-        eventlog.append(con, "models", {
-            "model_id": [model_id], "run_id": [run_id], "n_hypotheses": [len(psl)],
-            "epochs": [len(records)], "train_seconds": [seconds], "params_json": [psl.params.to_json()],
-            "n_roots": [summary["n_roots"]], "summary_json": [json.dumps(summary, sort_keys=True)],
-            "model_file": [rel], "train_seed": [seed],
-        })
-        eventlog.append(con, "training_epochs", {
-            "model_id": [model_id] * len(records),
-            "epoch": [r.epoch for r in records],
-            "n_hypotheses": [r.n_hypotheses for r in records],
-            "correct_fraction": [r.correct_fraction for r in records],
-            "seconds": [r.seconds for r in records],
-        })
-    return model_id
-
-
 def ensure_model(con, run_id: str, demos, profile: Profile, seed: int, out: Path, say, show: bool,
-                 config: RunConfig | None = None) -> tuple[PSL, str, Path]:
-    from psl_repro.learners import load_model
-
+                 config: RunConfig | None = None) -> tuple[Learner, str, Path]:
     path = out / MODEL_FILE
     row = eventlog.one(con, "SELECT model_id FROM models WHERE run_id = ?", [run_id])
     if row is not None and path.is_file() and model_id_of(path) == row[0]:
@@ -246,22 +109,10 @@ def ensure_model(con, run_id: str, demos, profile: Profile, seed: int, out: Path
         return psl, row[0], path
     model_id = record_model(con, run_id, psl, records, secs, path, train_seed(seed), out)
     s = psl.summary()
-    say(f"model: {model_id}, {len(psl)} hypotheses ({s['n_roots']} roots, mean length {s['mean_length']:.2f}) "
+    roots = f"{s['n_roots']} roots, " if "n_roots" in s else ""
+    say(f"model: {model_id}, {len(psl)} hypotheses ({roots}mean length {s['mean_length']:.2f}) "
         f"after {len(records)} epochs in {secs:.1f} s")
     return psl, model_id, path
-
-
-def demo_classifier(demos, plan) -> SensoryClassifier:
-    goals = {g: plan.goal_circle(g) for g in plan.goal_areas}
-    x = np.concatenate([d.columns()["x"] for d in demos])
-    y = np.concatenate([d.columns()["y"] for d in demos])
-    laser = np.concatenate([d.columns()["laser"] for d in demos])
-    return SensoryClassifier(goal_prototypes(x, y, laser, goals))
-
-
-def demo_places(demos) -> PlaceTable:
-    """Training sequence -> demo id and poses, in the order train_model gives them to PSL.fit."""
-    return PlaceTable.from_tracks((d.demo_id, d.x, d.y) for d in demos)
 
 
 # ------------------------------------------------------------------ trial execution
@@ -273,8 +124,6 @@ def _init_worker(model_path: str, map_source: str, map_name: str, prototypes: di
     global _WORKER
     from psl_repro.workers import exit_with_parent
     from psl_repro.world.floorplan import load_map_from_source
-
-    from psl_repro.learners import load_model
 
     exit_with_parent()
     _WORKER = TrialContext(load_map_from_source(map_source, map_name), load_model(model_path),
@@ -343,14 +192,13 @@ def check_out(out: Path, resume: bool, config_json: str) -> str:
         con.close()
     if "config_json" not in meta:
         raise UsageError(f"{log}: holds no run-all run (demonstrations only?); choose another --out")
+    diff = settings_differences(meta["config_json"], config_json)
     if not finished and n_trials == 0:
-        return take_over(out, meta["config_json"] == config_json)
+        return take_over(out, not diff)
     if not resume:
         state = "a finished run" if finished else "an unfinished run"
         raise UsageError(f"--out {out}: already holds {state}; add --resume to complete it, or choose another --out")
-    if meta["config_json"] != config_json:
-        old, new = json.loads(meta["config_json"]), json.loads(config_json)
-        diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+    if diff:
         raise UsageError(f"--resume: {log} was started with different settings ({', '.join(diff)})")
     return "finished" if finished else "resume"
 
@@ -373,9 +221,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
     from psl_repro.world.floorplan import load_map
 
     say = say or functools.partial(print, flush=True)
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    if workers < 1:
-        raise UsageError(f"--workers: must be a positive integer, got {workers}")
+    workers = (os.cpu_count() or 1) if workers is None else check_workers(workers)
     profile = config.resolved_profile()
     plan = load_map(config.map_path)
     out = default_out(profile.name, config.seed) if out is None else Path(out)

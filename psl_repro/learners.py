@@ -1,19 +1,25 @@
-"""The learners a run can use (``run-all --learner psl|knn``), behind one interface.
+"""Fitting, saving and loading the learners a run can use (``run-all --learner psl|knn``).
 
-The trial runner sees only ``contexts``, ``params.widths``, ``history_length`` and
-``predict_with_contexts``; this module fits, saves and loads either learner, so nothing
-downstream branches on which one it holds.
+Both implement the contract in ``psl_repro/learner.py``; the trial runner and the experiment
+see only that, so nothing downstream branches on which learner it holds. Training moved
+here from ``experiment.py`` so that the demonstration check (``verification.py``) and
+``run-all`` share it without an import cycle.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import time
 import zipfile
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-LEARNERS = ("psl", "knn")
+from psl_repro import eventlog
+from psl_repro.learner import LEARNERS, Learner
+from psl_repro.seeding import train_seed
 
 
 def check_learner(name: str) -> str:
@@ -22,16 +28,30 @@ def check_learner(name: str) -> str:
     return name
 
 
-def learner_of(model) -> str:
-    from psl_repro.baselines.knn import KNN
+def train_model(demos, epochs: int, seed: int, params=None, show: bool = False):
+    """Train PSL on ``demos`` under their behaviours' contexts (paper, Section 4; docs/psl.md);
+    (model, epoch records, seconds). ``seed`` is the run seed (``seeding.train_seed``)."""
+    from psl_repro.config import psl_params
+    from psl_repro.demos.record import demo_training_set
+    from psl_repro.psl import PSL
 
-    return "knn" if isinstance(model, KNN) else "psl"
+    training = demo_training_set(demos)
+    contexts = tuple(dict.fromkeys(c for c, _ in training))
+    psl = PSL(params or psl_params(), contexts)
+    bar = tqdm(total=epochs, desc="training", unit="epoch", disable=not show, leave=False)
+
+    def tick(rec):
+        bar.update(1)
+        bar.set_postfix(hypotheses=rec.n_hypotheses, correct=f"{rec.correct_fraction:.0%}")
+
+    t0 = time.perf_counter()
+    records = psl.fit(training, epochs=epochs, rng=np.random.default_rng(train_seed(seed)), progress=tick)
+    bar.close()
+    return psl, records, time.perf_counter() - t0
 
 
 def fit_knn(demos, widths, k: int = 1, selection: str = "max"):
     """A kNN baseline on ``demos``' events; returns (model, records, seconds) like train_model."""
-    import time
-
     from psl_repro.baselines.knn import KNN, KNNParams
     from psl_repro.demos.record import demo_training_set
 
@@ -40,6 +60,17 @@ def fit_knn(demos, widths, k: int = 1, selection: str = "max"):
     t0 = time.perf_counter()
     records = knn.fit(training)
     return knn, records, time.perf_counter() - t0
+
+
+def fit_learner(config, demos, epochs: int, seed: int, show: bool = False):
+    """Train the run's learner (``config.learner``); (model, epoch records, seconds)."""
+    from psl_repro.config import run_psl_params
+
+    params = run_psl_params(config)
+    if config.learner == "knn":
+        return fit_knn(demos, params.widths, k=config.knn_k,
+                       selection=dict(config.psl_overrides).get("selection", "max"))
+    return train_model(demos, epochs, seed, params=params, show=show)
 
 
 def load_model(path: str | Path):
@@ -54,3 +85,31 @@ def load_model(path: str | Path):
     except (OSError, ValueError, zipfile.BadZipFile):
         fmt = None
     return KNN.load(path) if fmt == KNN_FORMAT else PSL.load(path)
+
+
+def model_id_of(path: Path) -> str:
+    return "m-" + hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+
+
+def record_model(con, run_id: str | None, psl: Learner, records, seconds: float, path: Path, seed: int, log_dir: Path) -> str:
+    model_id = model_id_of(path)
+    summary = psl.summary()
+    try:
+        rel = str(path.resolve().relative_to(log_dir.resolve()))
+    except ValueError:
+        rel = str(path.resolve())
+    with eventlog.transaction(con):
+        eventlog.append(con, "models", {
+            "model_id": [model_id], "run_id": [run_id], "n_hypotheses": [len(psl)],
+            "epochs": [len(records)], "train_seconds": [seconds], "params_json": [psl.params.to_json()],
+            "n_roots": [summary.get("n_roots")], "summary_json": [json.dumps(summary, sort_keys=True)],
+            "model_file": [rel], "train_seed": [seed],
+        })
+        eventlog.append(con, "training_epochs", {
+            "model_id": [model_id] * len(records),
+            "epoch": [r.epoch for r in records],
+            "n_hypotheses": [r.n_hypotheses for r in records],
+            "correct_fraction": [r.correct_fraction for r in records],
+            "seconds": [r.seconds for r in records],
+        })
+    return model_id

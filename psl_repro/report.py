@@ -344,17 +344,19 @@ def section_differences(d: Doc, r, plan, figures, timing) -> None:
 
 def section_control(d: Doc, r, plan, figures, timing) -> None:
     from analysis.results import pct
+    from psl_repro.verification import required
 
     d.h(2, "Overt control")
     v = r.verifications
     if len(v):
         bad = v[~v["passed"]]
+        runs = int(v["runs"].iloc[0])
         d.p("**The paper's demonstration check** (Section 5): PSL trained on one behaviour's demonstrations alone "
             f"drives that behaviour's own condition ({int(v['runs'].iloc[0])} overt runs each, {int(v['epochs'].iloc[0])} "
-            "epochs). A behaviour passes with at least 9 of 10 correct. "
+            f"epochs). A behaviour passes with at least {required(runs)} of {runs} correct. "
             + ("All behaviours pass." if not len(bad) else
                f"**Warning: {', '.join(f'{b} {c}/{n}' for b, c, n in bad[['behavior', 'correct', 'runs']].itertuples(index=False))} "
-               "below 9 of 10** (the paper: all passed); docs/world.md gives the measured causes."))
+               f"below {required(runs)} of {runs}** (the paper: all passed); docs/world.md gives the measured causes."))
         t = v.assign(correct=v["correct"].astype(str) + " / " + v["runs"].astype(str),
                      fallback_share=v["fallback_share"].map(pct),
                      collisions=v["collisions"].astype(str) + " / " + v["runs"].astype(str),

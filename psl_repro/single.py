@@ -1,37 +1,34 @@
 """``trial``: one trial from a run's log, by condition, mode and seed.
 
-At the experiment layer: it reads the log (eventlog), its demonstrations (demos) and the
-model, and runs the trial with the trial runner."""
+It reads the log (eventlog), its demonstrations (demos) and the model, and runs the trial
+with the trial runner: engine layer (docs/architecture.md)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from psl_repro import eventlog
+from psl_repro.config import with_legacy
 from psl_repro.errors import UsageError
 from psl_repro.trials.conditions import TrialSpec, get_condition
 from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
 
 
-#: Trial settings a log may lack because it was written before they existed, with the value
-#: the code of that time used (the fallback looked around only from this version on).
-LEGACY_SETTINGS = {"fallback": "straight", "overt_first_event": "no_command"}
-
-
 def logged_settings(db: Path) -> dict:
-    """The trial settings of the run that wrote the log, with ``LEGACY_SETTINGS`` for keys it predates."""
+    """The trial settings of the run that wrote the log, with each setting's legacy value
+    for the keys it predates (``psl_repro.config.with_legacy``)."""
     con = eventlog.open_log(Path(db), read_only=True)
     try:
-        logged = eventlog.logged_settings(con)
+        return with_legacy(eventlog.logged_settings(con))
     finally:
         con.close()
-    return {**LEGACY_SETTINGS, **logged} if logged else {}
 
 
 def context_from_log(db: Path, settings: TrialSettings, model: Path | None = None) -> TrialContext:
     """The map, goal percepts and model a log's run used, as a trial context."""
     from psl_repro.demos.record import load_demos
-    from psl_repro.experiment import demo_classifier, demo_places, model_id_of
+    from psl_repro.learners import model_id_of
+    from psl_repro.trials.from_demos import demo_classifier, demo_places
     from psl_repro.world.floorplan import load_map_from_source
 
     con = eventlog.open_log(db, read_only=True)

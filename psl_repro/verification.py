@@ -4,29 +4,31 @@
 behavior and letting PSL act as a controller for the robot" (Section 5). For every behaviour
 we train PSL on that behaviour's demonstrations alone (its own context only, the run's
 epochs), then run ``runs`` overt trials of its own condition (start area -> goal area) from
-the trial start distribution. A behaviour passes with at least ``PASS_RUNS`` correct of 10.
+the trial start distribution. A behaviour passes with at least ``required(runs)`` correct:
+9 of 10, scaled to other run counts.
 
-This module sits at the experiment layer: it combines demonstrations, training and the
-trial runner, and returns plain rows; the caller logs them (``demo_verifications``).
+It combines demonstrations, training (``learners.py``) and the trial runner, and returns
+plain rows; the caller logs them (``demo_verifications``). docs/architecture.md.
 """
 
 from __future__ import annotations
 
 import time
-import zlib
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
 from psl_repro.errors import UsageError
-from psl_repro.trials.conditions import Condition, TrialSpec
+from psl_repro.seeding import verification_seed
+from psl_repro.learners import train_model
+from psl_repro.trials.conditions import PROFILES, Condition, TrialSpec
 from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
 from psl_repro.trials.goals import SensoryClassifier
 
-DEFAULT_RUNS = 10
-PAPER_EPOCHS = 8  # the paper's training (Section 5), used by ``demonstrate``
-PASS_FRACTION = 0.9  # 9 of 10 (issue: "a behaviour under 9/10 is an error")
+DEFAULT_RUNS = PROFILES["paper"].verify_runs
+PAPER_EPOCHS = PROFILES["paper"].epochs  # the paper's training (Section 5), used by ``demonstrate``
+PASS_FRACTION = 0.9  # 9 of 10
 
 
 @dataclass(frozen=True)
@@ -53,18 +55,9 @@ def required(runs: int) -> int:
     return int(np.ceil(PASS_FRACTION * runs - 1e-9))
 
 
-def verification_seed(run_seed: int, behavior: str, repetition: int | None) -> int:
-    """Seed of one check run (``repetition``) or of the check's training (``None``)."""
-    key = (0x5EF1, zlib.crc32(behavior.encode()), 0 if repetition is None else 1 + int(repetition))
-    ss = np.random.SeedSequence(int(run_seed), spawn_key=key)
-    return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
-
-
 def verify_behavior(plan, behavior, demos: Sequence, epochs: int, run_seed: int, runs: int = DEFAULT_RUNS,
                     settings: TrialSettings | None = None, params=None) -> Verification:
     """Train on ``behavior``'s demonstrations alone and drive its own condition ``runs`` times."""
-    from psl_repro.experiment import train_model  # experiment layer; imported late to avoid a cycle
-
     own = [d for d in demos if d.behavior == behavior.name]
     if not own:
         raise UsageError(f"demonstration check: behaviour {behavior.name!r} has no demonstrations")

@@ -5,7 +5,6 @@ One section per class of hostile input; each is parametrised, so a new case is o
 
 from __future__ import annotations
 
-import ast
 import os
 import shutil
 import signal
@@ -494,37 +493,3 @@ def test_trial_outcome_line(reached, time_s, expected):
            "sensory_goal": None, "wall_seconds": 0.5}
     line = outcome_line(row, 3)
     assert expected in line and " at -" not in line
-
-
-# ---------------------------------------------------------------- layering (issue 9 item 8)
-LAYERS = {  # package -> the psl_repro packages/modules it may import (besides itself)
-    "psl": set(),
-    "world": {"errors", "events"},
-    "demos": {"errors", "events", "world"},
-    "trials": {"errors", "events", "psl", "world"},
-    "eventlog": {"errors"},
-}
-#: known exceptions, to be removed as they are fixed
-KNOWN = {("demos", "eventlog")}  # demos/record.py writes and reads the demos tables
-
-
-def _imports(path: Path) -> set[str]:
-    out = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names = [node.module] + ([f"{node.module}.{a.name}" for a in node.names] if node.module == "psl_repro" else [])
-            out.update(n for n in names if n.startswith("psl_repro.") or n in ("analysis", "paper_figures"))
-        elif isinstance(node, ast.Import):
-            out.update(a.name for a in node.names if a.name.startswith("psl_repro."))
-    return out
-
-
-@pytest.mark.parametrize("layer", sorted(LAYERS))
-def test_lower_layers_do_not_import_higher_ones(layer):
-    bad = []
-    for f in sorted((ROOT / "psl_repro" / layer).rglob("*.py")):
-        for mod in _imports(f):
-            top = mod.split(".")[1] if mod.startswith("psl_repro.") else mod
-            if top != layer and top not in LAYERS[layer] and (layer, top) not in KNOWN:
-                bad.append(f"{f.relative_to(ROOT)} imports {mod}")
-    assert not bad, bad

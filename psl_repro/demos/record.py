@@ -11,13 +11,12 @@ them can be re-recorded alone with :func:`record_demonstration`.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from psl_repro import eventlog
+from psl_repro import eventlog, seeding
 from psl_repro.errors import DemoError
 from psl_repro.events import events_from_log
 from psl_repro.world.floorplan import Behavior, FloorPlan
@@ -74,21 +73,15 @@ class Demo:
 
 
 # -- seeding ------------------------------------------------------------------------------
-def _name_key(name: str) -> int:
-    return int.from_bytes(hashlib.sha256(name.encode("utf-8")).digest()[:4], "little")
-
-
 def demo_seed(run_seed: int, behavior: str, repetition: int) -> int:
     """The demonstration's own seed (63 bits), from the run seed and its identity."""
     if isinstance(run_seed, bool) or not isinstance(run_seed, (int, np.integer)) or run_seed < 0:
         raise DemoError(f"seed must be a non-negative integer, got {run_seed!r}")
-    ss = np.random.SeedSequence(int(run_seed), spawn_key=(_name_key(behavior), int(repetition)))
-    return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
+    return seeding.demo_seed(run_seed, behavior, repetition)
 
 
 def _generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    drive, laser = np.random.SeedSequence(seed).spawn(2)
-    return np.random.default_rng(drive), np.random.default_rng(laser)
+    return seeding.generators(seed, 2)
 
 
 # -- recording ----------------------------------------------------------------------------

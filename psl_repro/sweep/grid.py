@@ -3,7 +3,7 @@
 A grid file is TOML::
 
     profile = "paper"          # or "quick"
-    max_steps = 1000           # optional, the trial step limit of every point
+    max_steps = 1000           # optional, the trial step limit of every point (docs/settings.md)
     point_reports = true       # optional: each point also draws its figures and report
     [grid]
     seed = [0, 1, 2]
@@ -16,61 +16,46 @@ naming the key or value, raised before anything runs.
 from __future__ import annotations
 
 import itertools
-import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from psl_repro.errors import UsageError
+from psl_repro.settings import Setting
 
-#: Grid keys in canonical order (point ids list them in this order), with their checks.
-GRID_KEYS = ("learner", "confidence", "selection", "overt_history", "fallback", "overt_first_event", "lam_other", "laser_width", "alpha_hat",
-             "epochs", "repetitions", "seed")
-CHOICES = {
-    "learner": ("psl", "knn"),
-    "confidence": ("squared", "linear"),
-    "selection": ("roulette", "max"),
-    "overt_history": ("events", "sensors"),
-    "fallback": ("search", "straight"),
-    "overt_first_event": ("no_command", "at_rest"),
-}
+#: Point ids (and point folders) list their keys in this order, fixed so that existing sweeps
+#: resume; a grid key defined later follows these, in the order of psl_repro.config.SETTINGS.
+POINT_ID_ORDER = ("learner", "confidence", "selection", "overt_history", "fallback", "overt_first_event", "lam_other",
+                  "laser_width", "alpha_hat", "epochs", "repetitions", "seed")
+
+
+def _grid_settings() -> dict[str, Setting]:
+    """The settings a ``[grid]`` may vary (``grid="list"`` in their definition), by name."""
+    from psl_repro.config import SETTINGS
+
+    return {s.name: s for group in SETTINGS.values() for s in group if s.grid == "list"}
+
+
+def _grid_keys() -> tuple[str, ...]:
+    known = _grid_settings()
+    return tuple(k for k in POINT_ID_ORDER if k in known) + tuple(k for k in known if k not in POINT_ID_ORDER)
+
+
+#: Grid keys in canonical order (point ids list them in this order).
+GRID_KEYS = _grid_keys()
+#: Settings a grid file may give at its top level (one value for every point), and the sweep's own keys.
+TOP_SETTINGS = ("profile", "max_steps")
 TOP_KEYS = ("profile", "max_steps", "point_reports", "description", "grid")
 
 
-def _int_at_least(lo: int):
-    def check(key, v):
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise UsageError(f"grid {key}: values must be integers >= {lo}, got {v!r}")
-        return v
-    return check
-
-
-def _number(lo: float, hi: float | None = None, lo_open: bool = False):
-    def check(key, v):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise UsageError(f"grid {key}: values must be numbers, got {v!r}")
-        if (v <= lo if lo_open else v < lo) or (hi is not None and v > hi):
-            rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]" if hi is not None else f"{'>' if lo_open else '>='} {lo:g}"
-            raise UsageError(f"grid {key}: values must lie in {rng}, got {v!r}")
-        return float(v)
-    return check
-
-
-def _choice(key, v):
-    if v not in CHOICES[key]:
-        raise UsageError(f"grid {key}: unknown value {v!r} (known: {', '.join(CHOICES[key])})")
-    return v
-
-
-CHECKS = {
-    "seed": _int_at_least(0),
-    "epochs": _int_at_least(1),
-    "repetitions": _int_at_least(1),
-    "lam_other": _number(0.0),
-    "laser_width": _number(0.0, lo_open=True),
-    "alpha_hat": _number(0.0, 1.0, lo_open=True),
-    **{k: _choice for k in CHOICES},
-}
+def check_grid_value(key: str, v):
+    """A ``[grid]`` value checked against its setting's definition (UsageError naming key and value)."""
+    s = _grid_settings()[key]
+    try:
+        s.check(v, f"grid {key}")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    return float(v) if s.kind is float else v
 
 
 @dataclass(frozen=True)
@@ -87,7 +72,7 @@ class Grid:
     profile: str
     keys: tuple[str, ...]  # in GRID_KEYS order
     values: dict  # key -> list of values, in file order
-    max_steps: int = 1000
+    max_steps: int = field(default_factory=lambda: _max_steps().default)
     point_reports: bool = True
     description: str = ""
 
@@ -101,6 +86,12 @@ class Grid:
     def to_dict(self) -> dict:
         return {"profile": self.profile, "max_steps": self.max_steps, "point_reports": self.point_reports,
                 "grid": {k: list(self.values[k]) for k in self.keys}}
+
+
+def _max_steps() -> Setting:
+    from psl_repro.config import find
+
+    return find("max_steps")
 
 
 def format_value(v) -> str:
@@ -127,9 +118,11 @@ def parse_grid(data: dict, source: str = "grid") -> Grid:
     if not isinstance(data["profile"], str):
         raise UsageError(f"{source}: profile must be a string, got {data['profile']!r}")
     get_profile(data["profile"])
-    max_steps = data.get("max_steps", 1000)
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
-        raise UsageError(f"{source}: max_steps must be a positive integer, got {max_steps!r}")
+    max_steps = data.get("max_steps", _max_steps().default)
+    try:
+        _max_steps().check(max_steps, f"{source}: max_steps")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     reports = data.get("point_reports", True)
     if not isinstance(reports, bool):
         raise UsageError(f"{source}: point_reports must be true or false, got {reports!r}")
@@ -141,11 +134,11 @@ def parse_grid(data: dict, source: str = "grid") -> Grid:
         raise UsageError(f"{source}: needs a non-empty [grid] table of lists")
     values = {}
     for k, v in grid.items():
-        if k not in CHECKS:
+        if k not in GRID_KEYS:
             raise UsageError(f"grid: unknown key {k!r} (known: {', '.join(GRID_KEYS)})")
         if not isinstance(v, list) or not v:
             raise UsageError(f"grid {k}: must be a non-empty list, got {v!r}")
-        vals = [CHECKS[k](k, x) for x in v]
+        vals = [check_grid_value(k, x) for x in v]
         if len(set(vals)) != len(vals):
             raise UsageError(f"grid {k}: repeated value in {v!r}")
         values[k] = vals
@@ -168,12 +161,12 @@ def load_grid(path: str | Path) -> Grid:
 
 def point_config(grid: Grid, point: Point, map_path: str | None = None):
     """The RunConfig of one point: the profile, with the point's values applied."""
-    from psl_repro.experiment import PSL_OVERRIDES, RunConfig
+    from psl_repro.config import PSL_OVERRIDES, SETTINGS, RunConfig
     from psl_repro.trials.runner import TrialSettings
 
     v = point.as_dict()
-    settings = {k: v[k] for k in ("lam_other", "overt_history", "fallback", "overt_first_event") if k in v}
+    run = {s.name: v[s.name] for s in SETTINGS["run"] if s.name in v}
+    settings = {s.name: v[s.name] for s in SETTINGS["trial"] if s.name in v}
     overrides = tuple(sorted((k, v[k]) for k in PSL_OVERRIDES if k in v))
-    return RunConfig(profile=grid.profile, seed=v.get("seed", 0), map_path=map_path,
-                     settings=TrialSettings(max_steps=grid.max_steps, **settings), epochs=v.get("epochs"),
-                     repetitions=v.get("repetitions"), learner=v.get("learner", "psl"), psl_overrides=overrides)
+    return RunConfig(profile=grid.profile, map_path=map_path, settings=TrialSettings(max_steps=grid.max_steps, **settings),
+                     psl_overrides=overrides, **run)

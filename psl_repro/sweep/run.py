@@ -19,6 +19,7 @@ import duckdb
 from tqdm import tqdm
 
 from psl_repro import __version__
+from psl_repro.config import check_workers
 from psl_repro.errors import UsageError
 from psl_repro.sweep.grid import GRID_KEYS, Grid, Point, load_grid, point_config
 
@@ -143,9 +144,7 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
 
     grid = load_grid(grid_path)
     out = Path(out)
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    if workers < 1:
-        raise UsageError(f"--workers: must be a positive integer, got {workers}")
+    workers = (os.cpu_count() or 1) if workers is None else check_workers(workers)
     points = grid.points()
     configs = {p.point_id: point_config(grid, p, map_path) for p in points}  # bad values fail here, before writing
     exe = make_executor(executor, workers, scheduler)

@@ -7,15 +7,12 @@ from the order in which trials happen to run.
 
 from __future__ import annotations
 
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from psl_repro.errors import UsageError
-
-MODES = ("overt", "covert")
-
+from psl_repro.seeding import MODES, generators, trial_seed  # noqa: F401 (trial_seed: re-exported)
 
 @dataclass(frozen=True)
 class Condition:
@@ -76,14 +73,6 @@ class TrialSpec:
     seed: int
 
 
-def trial_seed(run_seed: int, condition: str, mode: str, repetition: int) -> int:
-    """A 63-bit seed from the run seed and the trial's identity (SeedSequence spawn keys)."""
-    key = (0x7419, zlib.crc32(condition.encode()), MODES.index(mode), int(repetition))
-    ss = np.random.SeedSequence(int(run_seed), spawn_key=key)
-    hi, lo = ss.generate_state(2, np.uint32)
-    return int((int(hi) << 31) ^ int(lo)) & ((1 << 63) - 1)
-
-
 def trial_list(plan, profile: Profile, run_seed: int) -> list[TrialSpec]:
     specs = []
     for mode in MODES:
@@ -95,5 +84,4 @@ def trial_list(plan, profile: Profile, run_seed: int) -> list[TrialSpec]:
 
 def trial_generators(seed: int) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
     """(start jitter, laser noise, PSL draws) generators of one trial, spawned from its seed."""
-    a, b, c = np.random.SeedSequence(int(seed)).spawn(3)
-    return np.random.default_rng(a), np.random.default_rng(b), np.random.default_rng(c)
+    return generators(seed, 3)

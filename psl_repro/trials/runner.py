@@ -21,12 +21,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from psl_repro import events as E
-from psl_repro.psl import PSL, ContextConfidence, prediction_error
+from psl_repro.learner import Learner
+from psl_repro.psl import ContextConfidence, prediction_error
+from psl_repro.settings import check_fields, setting
 from psl_repro.trials.conditions import TrialSpec, trial_generators
 from psl_repro.trials.fallback import Fallback
 from psl_repro.trials.goals import GoalWatch, RestWatch, SensoryClassifier, first_goal, outcome
 from psl_repro.trials.places import PlaceTable
-from psl_repro.world.kinematics import Unicycle, clip_command
+from psl_repro.world.kinematics import DT, Unicycle, clip_command
 from psl_repro.world.robot import World
 
 OVERT_HISTORIES = ("events", "sensors")
@@ -36,50 +38,42 @@ OVERT_FIRST_EVENTS = ("no_command", "at_rest")
 
 @dataclass(frozen=True)
 class TrialSettings:
-    """Settings of the trial runners.
+    """Settings of the trial runners, each defined once (``psl_repro/settings.py``, docs/settings.md)."""
 
-    fallback
-        What drives while PSL predicts nothing (``psl_repro/trials/fallback.py``): ``search``
-        looks around on the spot for a demonstrated view, ``straight`` goes straight on with
-        obstacle avoidance (the earlier fallback).
-    sigma
-        Width of the context-confidence update (eq. 15). 0.1: a context whose predictions
-        are off by a typical wrong-context error (delta ~ 0.2-0.3) loses most of its share
-        within a few steps, while the small errors of the right context (delta ~ 0.02-0.05)
-        cost it little, so gamma moves between contexts as the route passes their parts.
-    """
-
-    max_steps: int = 1000
-    lam_goal: float = 1.0
-    lam_other: float = 0.1
-    overt_history: str = "events"
-    fallback: str = "search"
-    overt_first_event: str = "no_command"
-    sigma: float = 0.1
-    laser_noise: float = 0.01
-    rest_speed: float = 0.02  # the teleoperator's stick dead zone (psl_repro/demos/teleop.py)
-    rest_steps: int = 20  # 1 s at 20 Hz
-    start_jitter_xy: float = 0.15  # m, uniform
-    start_jitter_theta: float = math.radians(10.0)  # rad, uniform
+    max_steps: int = setting(1000, "step limit of a trial (steps of 0.05 s)", lo=1, hi=100_000, cli="--max-steps",
+                             grid="top")
+    lam_goal: float = setting(1.0, "responsibility λ of the goal's context", "Section 4.3", lo=0.0)
+    lam_other: float = setting(0.1, "responsibility λ of every other context", "Section 4.3", lo=0.0, grid="list")
+    overt_history: str = setting("events", "overt history: full events (the paper) or laser only (the original "
+                                 "implementation)", "docs/world.md, Overt control", choices=OVERT_HISTORIES,
+                                 cli="--overt-history", grid="list")
+    fallback: str = setting("search", "what drives an overt robot while PSL predicts nothing: look around on the "
+                            "spot for a demonstrated view, or straight on with obstacle avoidance",
+                            "psl_repro/trials/fallback.py", choices=FALLBACKS, cli="--fallback", grid="list",
+                            legacy="straight")
+    overt_first_event: str = setting("no_command", "motor part of an overt run's first event: none, "
+                                     "e_1 = (∅, y_1), or the zero command of a robot at rest", "Section 4.3",
+                                     choices=OVERT_FIRST_EVENTS, cli="--overt-first-event", grid="list",
+                                     legacy="no_command")
+    # 0.1: a context whose predictions are off by a typical wrong-context error (delta ~ 0.2-0.3)
+    # loses most of its share within a few steps, while the small errors of the right context
+    # (delta ~ 0.02-0.05) cost it little, so gamma moves between contexts as the route passes their parts.
+    sigma: float = setting(0.1, "width of the context-confidence update", "eq. 15", lo=0.0, lo_open=True)
+    laser_noise: float = setting(0.01, "laser range noise (sd, m)", lo=0.0)
+    rest_speed: float = setting(0.02, "speed below which a covert robot is at rest: the teleoperator's stick dead "
+                                "zone (psl_repro/demos/teleop.py)", lo=0.0)
+    rest_steps: int = setting(20, "steps at rest that end a covert trial (1 s at 20 Hz)", lo=1)
+    start_jitter_xy: float = setting(0.15, "start position jitter (m, uniform)", lo=0.0)
+    start_jitter_theta: float = setting(math.radians(10.0), "start heading jitter (rad, uniform)", lo=0.0)
 
     def __post_init__(self):
-        if self.overt_history not in OVERT_HISTORIES:
-            raise ValueError(f"overt_history: unknown value {self.overt_history!r} (known: {', '.join(OVERT_HISTORIES)})")
-        if self.fallback not in FALLBACKS:
-            raise ValueError(f"fallback: unknown value {self.fallback!r} (known: {', '.join(FALLBACKS)})")
-        if self.overt_first_event not in OVERT_FIRST_EVENTS:
-            raise ValueError(f"overt_first_event: unknown value {self.overt_first_event!r} "
-                             f"(known: {', '.join(OVERT_FIRST_EVENTS)})")
-        if self.max_steps < 1:
-            raise ValueError(f"max_steps: must be >= 1, got {self.max_steps}")
-        if self.rest_steps < 1:
-            raise ValueError(f"rest_steps: must be >= 1, got {self.rest_steps}")
+        check_fields(self)
 
 
 @dataclass
 class TrialContext:
     plan: object
-    psl: PSL
+    psl: Learner  # PSL or the kNN baseline (psl_repro/learner.py)
     classifier: SensoryClassifier
     settings: TrialSettings = field(default_factory=TrialSettings)
     run_id: str = ""
@@ -133,7 +127,7 @@ class _Log:
         ev = {
             "trial_id": np.full(n, trial_id, dtype=np.int32),
             "step": step,
-            "t": step * 0.05,
+            "t": step * DT,
             "u_lin": self.u_lin[:n],
             "u_ang": self.u_ang[:n],
             "laser": self.laser[:n],
@@ -250,7 +244,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
             step_times.append(clock() - t_step)
     ev, sig = log.columns(spec.trial_id, n, contexts, lam, ctx.places)
     sensory_goal, sensory_step = ctx.classifier.classify(ev["laser"])
-    goal_time = None if watch.goal is None else watch.step * 0.05
+    goal_time = None if watch.goal is None else watch.step * DT
     place_goal, place_step = place_reach(ev["place_x"], ev["place_y"], ctx.goals)
     row = {
         "trial_id": spec.trial_id,
@@ -271,10 +265,10 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
         "wall_seconds": time.perf_counter() - t_wall,
         "sensory_goal": sensory_goal,
         "sensory_outcome": outcome(cond.goal_area, sensory_goal),
-        "sensory_time_s": None if sensory_step is None else sensory_step * 0.05,
+        "sensory_time_s": None if sensory_step is None else sensory_step * DT,
         "place_goal": place_goal,
         "place_outcome": outcome(cond.goal_area, place_goal) if ctx.places is not None else None,
-        "place_time_s": None if place_step is None else place_step * 0.05,
+        "place_time_s": None if place_step is None else place_step * DT,
         "start_x": pose0[0],
         "start_y": pose0[1],
         "start_theta": pose0[2],

@@ -1,0 +1,194 @@
+"""A run's configuration: every setting of a run, defined once (``psl_repro/settings.py``).
+
+``RunConfig`` holds the run-level settings and the trial settings (``TrialSettings``,
+``psl_repro/trials/runner.py``); ``PSLOverrides`` the PSL parameters a run or a sweep point
+may change from the paper's; ``Execution`` the options that change how a run is executed
+but not what it logs. ``SETTINGS`` lists them all by group; the command line, the sweep
+grid, ``--resume`` and ``docs/settings.md`` are generated from it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+
+from psl_repro.errors import UsageError
+from psl_repro.events import default_widths
+from psl_repro.learner import LEARNERS
+from psl_repro.psl.params import CONFIDENCE_FORMS, SELECTIONS, PSLParams
+from psl_repro.settings import MAX_COUNT, SEED_MAX, Setting, check_fields, of, result_differences, setting
+from psl_repro.trials.conditions import Profile, get_profile
+from psl_repro.trials.runner import TrialSettings
+
+
+@dataclass(frozen=True)
+class PSLOverrides:
+    """PSL parameters a run may change from the paper's (None: the paper's; docs/psl.md)."""
+
+    confidence: str | None = setting(None, "confidence form: squared (the reference) or linear (eq. 7)", "eq. 7",
+                                     kind=str, choices=CONFIDENCE_FORMS, optional=True, grid="list")
+    selection: str | None = setting(None, "which matching hypothesis predicts: roulette (by power) or max",
+                                    "Section 4.1", kind=str, choices=SELECTIONS, optional=True, grid="list")
+    laser_width: float | None = setting(None, "membership width ε of the laser dimensions (m; paper: 1.6)",
+                                        "Section 5", kind=float, lo=0.0, lo_open=True, optional=True, grid="list")
+    alpha_hat: float | None = setting(None, "match/prediction threshold α̂ (paper: 0.9)", "Section 4.2",
+                                      kind=float, lo=0.0, hi=1.0, lo_open=True, optional=True, grid="list")
+
+
+#: PSL parameters a run (or a sweep point) may change from the paper's, sorted by name.
+PSL_OVERRIDES = tuple(sorted(s.name for s in of(PSLOverrides)))
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    profile: str = setting("paper", "paper (8 epochs, 20 repetitions, 360 trials, the check with 10 runs per "
+                           "behaviour) or quick (2 epochs, 1 repetition, 18 trials, no check)",
+                           "Section 5", cli="--profile", grid="top")
+    seed: int = setting(0, "run seed", lo=0, hi=SEED_MAX, cli="--seed", grid="list")
+    map_path: str | None = setting(None, "a floor-plan TOML file (default: the built-in apartment); compared on "
+                                   "--resume by its content (map_id), not its path", kind=os.PathLike, optional=True,
+                                   results=False)
+    settings: TrialSettings = field(default_factory=TrialSettings)
+    epochs: int | None = setting(None, "training epochs (default: the profile's)", "Section 5", kind=int, lo=1,
+                                 hi=MAX_COUNT, optional=True, cli="--epochs", grid="list")
+    repetitions: int | None = setting(None, "repetitions per condition and mode (default: the profile's)",
+                                      "Section 5", kind=int, lo=1, hi=MAX_COUNT, optional=True, cli="--repetitions",
+                                      grid="list")
+    learner: str = setting("psl", "psl, or knn: the nearest-neighbour baseline", "docs/baselines.md",
+                           choices=LEARNERS, cli="--learner", grid="list")
+    knn_k: int = setting(1, "with learner knn: neighbours per context", "docs/baselines.md", lo=1, hi=MAX_COUNT,
+                         cli="--knn-k")
+    psl_overrides: tuple = ()  # ((name, value), ...) of PSL_OVERRIDES, sorted by name
+    verify_runs: int | None = setting(None, "the paper's demonstration check: N overt runs per behaviour with PSL "
+                                      "trained on that behaviour alone (default: the profile's; 0 skips it)",
+                                      "Section 5", kind=int, lo=0, hi=1000, optional=True, cli="--verify-runs")
+    strict_verify: bool = setting(False, "a behaviour that fails the demonstration check stops the run "
+                                  "(default: a warning)", "Section 5", cli="--strict-verify", results=False)
+
+    def __post_init__(self):
+        check_run_options(self)
+
+    def resolved_profile(self) -> Profile:
+        p = get_profile(self.profile)
+        return Profile(
+            p.name,
+            epochs=p.epochs if self.epochs is None else self.epochs,
+            repetitions=p.repetitions if self.repetitions is None else self.repetitions,
+            max_steps=self.settings.max_steps,
+            verify_runs=p.verify_runs if self.verify_runs is None else self.verify_runs,
+        )
+
+    def to_json(self, map_id: str) -> str:
+        d = asdict(self)
+        d["map_id"] = map_id
+        d["map_path"] = None if self.map_path is None else str(self.map_path)
+        p = self.resolved_profile()
+        d["epochs"], d["repetitions"], d["verify_runs"] = p.epochs, p.repetitions, p.verify_runs
+        return json.dumps(d, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class Execution:
+    """How a run or sweep is executed; none of these changes what it logs."""
+
+    workers: int | None = setting(None, "worker processes (default: all CPUs)", kind=int, lo=1, hi=1024,
+                                  optional=True, cli="--workers", results=False)
+
+
+#: Every setting, by group (docs/settings.md).
+SETTINGS: dict[str, tuple[Setting, ...]] = {
+    "run": of(RunConfig),
+    "trial": of(TrialSettings),
+    "psl": of(PSLOverrides),
+    "execution": of(Execution),
+}
+
+
+def find(name: str) -> Setting:
+    """The definition of setting ``name`` (any group)."""
+    for group in SETTINGS.values():
+        for s in group:
+            if s.name == name:
+                return s
+    raise KeyError(name)
+
+
+def _label(s: Setting) -> str:
+    return s.cli or s.name
+
+
+def check_workers(workers) -> int | None:
+    try:
+        return find("workers").check(workers, "--workers")
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def check_run_options(config: RunConfig) -> None:
+    """The run-level settings of a RunConfig: one UsageError naming a bad value."""
+    try:
+        check_fields(config, _label)
+        names = [k for k, _ in config.psl_overrides]
+        for k, v in config.psl_overrides:
+            if k not in PSL_OVERRIDES:
+                raise ValueError(f"psl override: unknown parameter {k!r} (known: {', '.join(PSL_OVERRIDES)})")
+            find(k).check(v)
+        if names != sorted(set(names)):
+            raise ValueError(f"psl overrides: need unique names in sorted order, got {names}")
+        run_psl_params(config)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def psl_params() -> PSLParams:
+    """The paper's parameters: widths 0.15 rad/s, 0.2 m/s, 1.6 m (laser); alpha-hat 0.9."""
+    return PSLParams(widths=tuple(default_widths()))
+
+
+def run_psl_params(config: RunConfig) -> PSLParams:
+    """The paper's PSL parameters with the run's overrides applied."""
+    o = dict(config.psl_overrides)
+    widths = default_widths(laser=float(o.pop("laser_width"))) if "laser_width" in o else default_widths()
+    return PSLParams(widths=tuple(widths), **o)
+
+
+def settings_differences(old_json: str, new_json: str) -> list[str]:
+    """The result-changing settings on which two runs' ``config_json`` differ (``--resume``)."""
+    old, new = json.loads(old_json), json.loads(new_json)
+    flat = [s for group in SETTINGS.values() for s in group]
+    return result_differences(old, new, flat, {"settings": SETTINGS["trial"]})
+
+
+def with_legacy(logged: dict) -> dict:
+    """A log's trial settings, with the value the code of its time used for each setting it
+    predates (``Setting.legacy``); {} for a log without settings (not a run-all log)."""
+    if not logged:
+        return {}
+    legacy = {s.name: s.legacy for s in SETTINGS["trial"] if s.has_legacy}
+    return {**legacy, **logged}
+
+
+def settings_markdown() -> str:
+    """docs/settings.md, generated from the definitions (``python -m psl_repro.config > docs/settings.md``)."""
+    from psl_repro.settings import markdown_table
+
+    return (
+        "# Settings\n\n"
+        "Generated from the definitions (`psl_repro/config.py`, `psl_repro/trials/runner.py`) by\n"
+        "`python -m psl_repro.config > docs/settings.md`; a test fails when this file differs. Each\n"
+        "setting is defined once, with its type, default, bounds or choices, help and the paper's\n"
+        "section; the command-line options, the sweep grid's checks, what `--resume` compares and\n"
+        "this table come from that definition (`psl_repro/settings.py`).\n\n"
+        "Groups: `run` (RunConfig), `trial` (TrialSettings, in `config_json` under `settings`),\n"
+        "`psl` (PSL parameters a run or sweep point may change: `psl_overrides`), `execution`\n"
+        "(how a run is executed; never changes the log). A `[grid]` list may vary the settings\n"
+        "marked so (docs/sweeps.md). `--resume` refuses a run whose settings differ, except those\n"
+        "that cannot change results (`map_path`: the map is compared by content, `strict_verify`,\n"
+        "`workers`).\n\n"
+        + markdown_table(SETTINGS.items()) + "\n"
+    )
+
+
+if __name__ == "__main__":
+    print(settings_markdown(), end="")

@@ -1,0 +1,95 @@
+"""The learner contract: what a run needs from PSL and from the kNN baseline (docs/baselines.md).
+
+``Learner`` is the one interface the trial runner, the experiment and the model files use;
+``psl_repro.psl.PSL`` and ``psl_repro.baselines.knn.KNN`` are its two implementations, and
+:func:`check_conformance` (in the spirit of Gymnasium's environment checker) verifies that a
+fitted model keeps it. Fitting, saving and loading by name: ``psl_repro/learners.py``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Protocol, Sequence, runtime_checkable
+
+import numpy as np
+
+#: The learners a run can use (``--learner``), in the order of docs/baselines.md.
+LEARNERS = ("psl", "knn")
+
+#: Keys every ``summary()`` has; a learner may add its own (PSL: ``n_roots``, ``n_nodes``).
+SUMMARY_KEYS = ("n_hypotheses", "hypotheses_per_context", "length_histogram", "mean_length", "max_length")
+
+
+@runtime_checkable
+class Learner(Protocol):
+    """A next-event predictor over named contexts, driven by the responsibilities λ (Section 4)."""
+
+    contexts: tuple[str, ...]
+    params: object  # has ``widths``: the membership width per event dimension
+
+    @property
+    def history_length(self) -> int:
+        """How many of the latest events a prediction reads."""
+
+    def __len__(self) -> int:
+        """Number of hypotheses (kNN: stored successors)."""
+
+    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = ..., rng=..., progress=...) -> list:
+        """Learn from (context, events) pairs; one record per epoch."""
+
+    def predict_with_contexts(self, history, lam: Mapping[str, float], rng: np.random.Generator):
+        """(prediction under ``lam``, each context's own prediction or None)."""
+
+    def sources(self) -> np.ndarray:
+        """(n, 2) provenance of every target: (training sequence, step), -1 where unknown."""
+
+    def summary(self) -> dict:
+        """At least ``SUMMARY_KEYS``."""
+
+    def save(self, path: str | Path) -> Path:
+        """A ``.npz`` whose bytes depend only on the contents."""
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Learner":
+        """The model saved at ``path``."""
+
+
+def check_conformance(model, history: np.ndarray, tmp_dir: str | Path, rng_seed: int = 0) -> None:
+    """Raise AssertionError naming the first part of the contract a fitted ``model`` breaks.
+
+    ``history``: a few events (T, D) to predict from. Checks the attributes, the prediction's
+    fields and per-context predictions, that ``sources()`` covers every hypothesis id a
+    prediction names, that ``summary()`` has ``SUMMARY_KEYS``, and that save/load round-trips
+    to a model with the same predictions.
+    """
+    assert isinstance(model, Learner), f"{type(model).__name__}: does not have the Learner methods"
+    contexts = tuple(model.contexts)
+    assert contexts and all(isinstance(c, str) for c in contexts), f"contexts: {contexts!r}"
+    widths = np.asarray(model.params.widths, dtype=float)
+    assert widths.ndim == 1 and widths.size == history.shape[1], f"params.widths: {widths.shape} vs {history.shape}"
+    assert isinstance(model.history_length, int) and model.history_length >= 1, "history_length"
+    lam = {c: (1.0 if i == 0 else 0.1) for i, c in enumerate(contexts)}
+    window = history[-model.history_length:]
+    pred, per = model.predict_with_contexts(window, lam, np.random.default_rng(rng_seed))
+    assert set(per) == set(contexts), f"per-context predictions: {sorted(per)} vs {sorted(contexts)}"
+    for c, e in per.items():
+        assert e is None or np.shape(e) == (widths.size,), f"context {c}: prediction of shape {np.shape(e)}"
+    assert isinstance(pred.n_matching, (int, np.integer)) and pred.n_matching >= 0, "n_matching"
+    src = model.sources()
+    assert src.ndim == 2 and src.shape == (len(model), 2), f"sources(): shape {src.shape}, {len(model)} hypotheses"
+    if pred.event is not None:
+        assert np.shape(pred.event) == (widths.size,), "prediction event"
+        assert 0 <= pred.hypothesis_id < len(model), f"hypothesis_id {pred.hypothesis_id} of {len(model)}"
+        if pred.source is not None:
+            assert tuple(src[pred.hypothesis_id]) == tuple(pred.source), "prediction source vs sources()"
+    s = model.summary()
+    missing = [k for k in SUMMARY_KEYS if k not in s]
+    assert not missing, f"summary(): missing {missing}"
+    assert s["n_hypotheses"] == len(model), "summary()['n_hypotheses'] vs len()"
+    path = model.save(Path(tmp_dir) / "model.npz")
+    again = type(model).load(path)
+    assert tuple(again.contexts) == contexts, "load(): contexts"
+    p2, _ = again.predict_with_contexts(window, lam, np.random.default_rng(rng_seed))
+    same = (pred.event is None and p2.event is None) or (
+        pred.event is not None and p2.event is not None and np.array_equal(pred.event, p2.event, equal_nan=True))
+    assert same, "load(): predictions differ from the saved model's"

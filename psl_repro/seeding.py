@@ -1,0 +1,74 @@
+"""Every seed of a run, derived from the run seed and the identity of what it seeds.
+
+All derivations go through :func:`derive`: ``SeedSequence(run_seed, spawn_key=key)``, so a
+seed depends on the run seed and its identity alone, never on execution order (README,
+Reproducibility). The keys are fixed by today's logs: the golden tests
+(``tests/test_provenance.py``) pin a value of each derivation, so changing a key, a name
+hash or a bit layout below changes every log.
+
+===================  ==========================================================  ===========
+derivation           spawn key                                                   63-bit form
+===================  ==========================================================  ===========
+demo_seed            (sha256(behaviour)[:4] little-endian, repetition)             ``u64 >> 1``
+trial_seed           (0x7419, crc32(condition), mode index, repetition)            ``(hi << 31) ^ lo``
+verification_seed    (0x5EF1, crc32(behaviour), 0 for training / 1 + run)          ``u64 >> 1``
+train_seed           (0x7EA1,)                                                     ``u64 >> 1``
+===================  ==========================================================  ===========
+
+A derived seed is then split into a thing's own generators by :func:`generators`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import zlib
+
+import numpy as np
+
+MODES = ("overt", "covert")  # the order of the mode index in trial seeds
+
+_TRIAL, _VERIFICATION, _TRAIN = 0x7419, 0x5EF1, 0x7EA1
+_MASK63 = (1 << 63) - 1
+
+
+def derive(run_seed: int, key: tuple[int, ...]) -> np.random.SeedSequence:
+    return np.random.SeedSequence(int(run_seed), spawn_key=tuple(int(k) for k in key))
+
+
+def _u64_half(ss: np.random.SeedSequence) -> int:
+    return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def sha_key(name: str) -> int:
+    return int.from_bytes(hashlib.sha256(name.encode("utf-8")).digest()[:4], "little")
+
+
+def crc_key(name: str) -> int:
+    return zlib.crc32(name.encode())
+
+
+def demo_seed(run_seed: int, behavior: str, repetition: int) -> int:
+    """A demonstration's seed, from the run seed, its behaviour and repetition."""
+    return _u64_half(derive(run_seed, (sha_key(behavior), repetition)))
+
+
+def trial_seed(run_seed: int, condition: str, mode: str, repetition: int) -> int:
+    """A trial's seed, from the run seed and the trial's identity (condition, mode, repetition)."""
+    hi, lo = derive(run_seed, (_TRIAL, crc_key(condition), MODES.index(mode), repetition)).generate_state(2, np.uint32)
+    return int((int(hi) << 31) ^ int(lo)) & _MASK63
+
+
+def verification_seed(run_seed: int, behavior: str, repetition: int | None) -> int:
+    """Seed of one demonstration-check run (``repetition``) or of the check's training (``None``)."""
+    return _u64_half(derive(run_seed, (_VERIFICATION, crc_key(behavior), 0 if repetition is None else 1 + int(repetition))))
+
+
+def train_seed(run_seed: int) -> int:
+    """Seed of a run's training."""
+    return _u64_half(derive(run_seed, (_TRAIN,)))
+
+
+def generators(seed: int, n: int) -> tuple[np.random.Generator, ...]:
+    """``n`` independent generators spawned from one derived seed (trial: jitter, laser, PSL;
+    demonstration: drive, laser)."""
+    return tuple(np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(n))

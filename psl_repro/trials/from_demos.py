@@ -1,0 +1,21 @@
+"""What the trials take from the demonstrations: the goal percepts and the demonstrations' places."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from psl_repro.trials.goals import SensoryClassifier, goal_prototypes
+from psl_repro.trials.places import PlaceTable
+
+
+def demo_classifier(demos, plan) -> SensoryClassifier:
+    goals = {g: plan.goal_circle(g) for g in plan.goal_areas}
+    x = np.concatenate([d.columns()["x"] for d in demos])
+    y = np.concatenate([d.columns()["y"] for d in demos])
+    laser = np.concatenate([d.columns()["laser"] for d in demos])
+    return SensoryClassifier(goal_prototypes(x, y, laser, goals))
+
+
+def demo_places(demos) -> PlaceTable:
+    """Training sequence -> demo id and poses, in the order train_model gives them to PSL.fit."""
+    return PlaceTable.from_tracks((d.demo_id, d.x, d.y) for d in demos)
