@@ -146,7 +146,9 @@ def run_facts(con) -> dict:
         out.update(run_id=meta.get("run_id"), started_at=meta.get("started_at"), finished_at=None,
                    profile=cfg.get("profile"), seed=cfg.get("seed"))
     out["learner"] = _learner(con)
-    out["settings"] = eventlog.logged_settings(con)
+    from psl_repro.config import logged_trial_settings
+
+    out["settings"] = logged_trial_settings(con)
     ph = con.execute("SELECT phase, event, seconds FROM run_phases WHERE event = 'finish' ORDER BY logged_at").df()
     for _, p in ph.iterrows():
         out[f"{p['phase']}_seconds"] = p["seconds"]

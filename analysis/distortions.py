@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import data, metrics
+from psl_repro.events import WIDTH_LASER
 
 STORAGE = ("storage", "tv", "storage")  # start area, goal area, room (Figure 10)
 ABBREVIATION = ("bed", "elevator")  # Figure 11
@@ -31,7 +32,7 @@ APPROACH_M = 3.0
 THRESHOLD = 0.8
 DWELL = 5
 SKIP_M = 1.5
-WIDTH = 1.6
+WIDTH = WIDTH_LASER  # the sensory classifier's membership width (psl_repro/trials/goals.py)
 NEAR_ROUTE_M = 0.75  # a demonstration pose this close to the goal behaviour's route inherits its progress
 
 

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from psl_repro import events as E
+from psl_repro.trials.history import overt_events_from_log
 
 
 def scaled_gaps(event: np.ndarray, stored: np.ndarray, widths: np.ndarray) -> np.ndarray:
@@ -39,17 +40,10 @@ def nearest(event: np.ndarray, stored: np.ndarray, widths: np.ndarray) -> tuple[
 
 def trial_events_as_psl(u_lin, u_ang, laser, fallback, sensors_only: bool = False,
                         first_at_rest: bool = False) -> np.ndarray:
-    """The PSL events an overt runner built from its logged columns: e_t = (u[t-1], laser[t]),
-    no motor part at t = 0 (e_1 = (∅, y_1); a zero command with ``first_at_rest``), after a
-    fallback step, or in a laser-only history."""
-    ev = E.events_from_log(u_lin, u_ang, laser)
-    if not first_at_rest:
-        ev[0, E.MOTOR] = np.nan
-    fb = np.asarray(fallback, bool)
-    ev[1:][fb[:-1], E.MOTOR] = np.nan
-    if sensors_only:
-        ev[:, E.MOTOR] = np.nan
-    return ev
+    """The PSL events an overt runner built from its logged columns (the runner's own rules:
+    psl_repro/trials/history.py)."""
+    return overt_events_from_log(u_lin, u_ang, laser, fallback, "sensors" if sensors_only else "events",
+                                 "at_rest" if first_at_rest else "no_command")
 
 
 def first_losses(steps: pd.DataFrame, laser: np.ndarray, demo_events: np.ndarray, demo_keys: pd.DataFrame,
@@ -155,7 +149,7 @@ def _widths(con) -> np.ndarray:
 
 
 def _setting(con, key: str, default: str) -> str:
-    """A trial setting of the run that wrote the log (``default`` for logs written before it existed)."""
-    from psl_repro import eventlog
+    """A trial setting of the run that wrote the log (psl_repro.config.logged_trial_settings)."""
+    from psl_repro.config import logged_trial_settings
 
-    return eventlog.logged_settings(con).get(key, default)
+    return logged_trial_settings(con).get(key, default)

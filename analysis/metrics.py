@@ -10,6 +10,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from psl_repro.trials.goals import best_membership, first_dwell  # noqa: F401 (the classifier's rules, shared)
+
 OUTCOMES = ("correct", "wrong_goal", "failed")
 MODES = ("overt", "covert")
 DEFAULT_SEED = 20160330  # the paper's publication date: any fixed seed would do
@@ -207,41 +209,6 @@ def room_error_tests(steps: pd.DataFrame) -> pd.DataFrame:
 
 
 # ------------------------------------------------------------------ percept similarity
-def best_membership(percepts, prototypes, width: float = 1.6, chunk: int = 1024) -> tuple[np.ndarray, np.ndarray]:
-    """For each percept (T, 20): its largest event membership to any prototype (n, 20), and
-    the index of that prototype (-1 when there are none).
-
-    Membership is PSL's: min over sectors of the triangular membership with cone zero at
-    ``width`` metres, i.e. ``max(0, 1 - max_s |p_s - q_s| / width)``. Ties take the first
-    prototype.
-    """
-    P = np.asarray(percepts, dtype=np.float32)
-    QT = np.ascontiguousarray(np.asarray(prototypes, dtype=np.float32).reshape(-1, P.shape[1] if P.ndim == 2 else 20).T)
-    best = np.zeros(len(P))
-    arg = np.full(len(P), -1, dtype=np.int64)
-    if QT.shape[1] == 0 or len(P) == 0:
-        return best, arg
-    for i in range(0, len(P), chunk):
-        p = P[i:i + chunk]
-        d = np.abs(p[:, 0, None] - QT[0][None])  # max over sectors, one sector at a time (no 3-D array)
-        for s in range(1, P.shape[1]):
-            np.maximum(d, np.abs(p[:, s, None] - QT[s][None]), out=d)
-        j = d.argmin(axis=1)
-        arg[i:i + chunk] = j
-        best[i:i + chunk] = np.maximum(0.0, 1.0 - d[np.arange(len(j)), j] / width)
-    return best, arg
-
-
-def first_dwell(mask, dwell: int) -> int | None:
-    """First index at which ``mask`` holds for ``dwell`` consecutive steps, or None."""
-    m = np.asarray(mask, dtype=np.int64)
-    if dwell < 1 or len(m) < dwell:
-        return None
-    run = np.convolve(m, np.ones(dwell, dtype=np.int64), mode="valid")
-    hits = np.flatnonzero(run == dwell)
-    return int(hits[0]) if hits.size else None
-
-
 def path_length_to_end(x, y) -> np.ndarray:
     """Remaining path length from each point of a path to its last point."""
     seg = np.hypot(np.diff(x), np.diff(y))

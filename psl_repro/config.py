@@ -169,6 +169,14 @@ def with_legacy(logged: dict) -> dict:
     return {**legacy, **logged}
 
 
+def logged_trial_settings(con) -> dict:
+    """The one reader of a log's trial settings: what the run logged, with the legacy value of
+    each setting it predates; {} for a log without a run-all configuration."""
+    from psl_repro import eventlog
+
+    return with_legacy(eventlog.logged_settings(con))
+
+
 def settings_markdown() -> str:
     """docs/settings.md, generated from the definitions (``python -m psl_repro.config > docs/settings.md``)."""
     from psl_repro.settings import markdown_table

@@ -10,6 +10,8 @@ from typing import Mapping
 
 import numpy as np
 
+from psl_repro.events import WIDTH_LASER
+
 #: After a goal is first reached, the trial runs this many more steps (2 s).
 STEPS_AFTER_GOAL = 40
 
@@ -85,35 +87,59 @@ class SensoryClassifier:
     """
 
     prototypes: Mapping[str, np.ndarray]  # goal -> (n, 20) sectors
-    width: float = 1.6
+    width: float = WIDTH_LASER
     threshold: float = 0.6
     dwell: int = 5
 
     def resemblance(self, laser: np.ndarray) -> dict[str, np.ndarray]:
         """Per goal, the best membership of each step's percept to that goal's percepts."""
         laser = np.asarray(laser, float)
-        out = {}
-        for g, P in self.prototypes.items():
-            if len(P) == 0:
-                out[g] = np.zeros(len(laser))
-                continue
-            # (T, n): 1 - max_d |laser - P| / w, floored at 0
-            d = np.abs(laser[:, None, :] - np.asarray(P, float)[None, :, :]).max(axis=2) / self.width
-            out[g] = np.maximum(0.0, 1.0 - d).max(axis=1)
-        return out
+        return {g: best_membership(laser, P, self.width, dtype=np.float64)[0] for g, P in self.prototypes.items()}
 
     def classify(self, laser: np.ndarray) -> tuple[str | None, int | None]:
         """The sensory goal and the step at which its dwell began, or (None, None)."""
         first_name, first_step = None, None
         for g, r in self.resemblance(laser).items():
-            ok = (r >= self.threshold).astype(np.int64)
-            if ok.sum() < self.dwell:
-                continue
-            run = np.convolve(ok, np.ones(self.dwell, dtype=np.int64), mode="valid")
-            hits = np.flatnonzero(run == self.dwell)
-            if hits.size and (first_step is None or hits[0] < first_step):
-                first_name, first_step = g, int(hits[0])
+            k = first_dwell(r >= self.threshold, self.dwell)
+            if k is not None and (first_step is None or k < first_step):
+                first_name, first_step = g, k
         return first_name, first_step
+
+
+def best_membership(percepts, prototypes, width: float = WIDTH_LASER, chunk: int = 1024,
+                    dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
+    """For each percept (T, 20): its largest event membership to any prototype (n, 20), and
+    the index of that prototype (-1 when there are none).
+
+    Membership is PSL's: min over sectors of the triangular membership with cone zero at
+    ``width`` metres, i.e. ``max(0, 1 - max_s |p_s - q_s| / width)`` (Section 4.2). Ties take
+    the first prototype. The classifier computes in float64, the analysis in float32 (less memory).
+    """
+    P = np.asarray(percepts, dtype=dtype)
+    QT = np.ascontiguousarray(np.asarray(prototypes, dtype=dtype).reshape(-1, P.shape[1] if P.ndim == 2 else 20).T)
+    best = np.zeros(len(P))
+    arg = np.full(len(P), -1, dtype=np.int64)
+    if QT.shape[1] == 0 or len(P) == 0:
+        return best, arg
+    for i in range(0, len(P), chunk):
+        p = P[i:i + chunk]
+        d = np.abs(p[:, 0, None] - QT[0][None])  # max over sectors, one sector at a time (no 3-D array)
+        for s in range(1, P.shape[1]):
+            np.maximum(d, np.abs(p[:, s, None] - QT[s][None]), out=d)
+        j = d.argmin(axis=1)
+        arg[i:i + chunk] = j
+        best[i:i + chunk] = np.maximum(0.0, 1.0 - d[np.arange(len(j)), j] / width)
+    return best, arg
+
+
+def first_dwell(mask, dwell: int) -> int | None:
+    """First index at which ``mask`` holds for ``dwell`` consecutive steps, or None."""
+    m = np.asarray(mask, dtype=np.int64)
+    if dwell < 1 or len(m) < dwell:
+        return None
+    run = np.convolve(m, np.ones(dwell, dtype=np.int64), mode="valid")
+    hits = np.flatnonzero(run == dwell)
+    return int(hits[0]) if hits.size else None
 
 
 def goal_prototypes(demo_x, demo_y, demo_laser, goals: Mapping[str, tuple[float, float, float]]) -> dict[str, np.ndarray]:

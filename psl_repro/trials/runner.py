@@ -26,6 +26,7 @@ from psl_repro.psl import ContextConfidence, prediction_error
 from psl_repro.settings import check_fields, setting
 from psl_repro.trials.conditions import TrialSpec, trial_generators
 from psl_repro.trials.fallback import Fallback
+from psl_repro.trials.history import first_event_has_motor, next_event_has_motor
 from psl_repro.trials.goals import GoalWatch, RestWatch, SensoryClassifier, first_goal, outcome
 from psl_repro.trials.places import PlaceTable
 from psl_repro.world.kinematics import DT, Unicycle, clip_command
@@ -178,9 +179,8 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     log = _Log(n_max, contexts)
     hist = np.empty((n_max + 1, E.D))
     hist[0] = E.make_event(0.0, 0.0, y)
-    if covert or s.overt_first_event == "no_command":
+    if not first_event_has_motor(spec.mode, s.overt_first_event):
         hist[0, E.MOTOR] = np.nan  # e_1 = (∅, y_1), Section 4.3: no command before the first event
-    sensors_only = (not covert) and s.overt_history == "sensors"
     widths = np.asarray(psl.params.widths)
     gamma = ContextConfidence(contexts, sigma=s.sigma)
     watch = GoalWatch(ctx.goals)
@@ -238,7 +238,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
             log.collided[t] = res.collided
             collisions += bool(res.collided)
             hist[t + 1] = E.make_event(u_lin, u_ang, res.obs)
-            if sensors_only or log.fallback[t]:  # a fallback command is not PSL's (trials/fallback.py)
+            if not next_event_has_motor(s.overt_history, log.fallback[t]):  # trials/history.py
                 hist[t + 1, E.MOTOR] = np.nan
         if step_times is not None:
             step_times.append(clock() - t_step)
