@@ -116,7 +116,7 @@ def summary_lines(r: Results) -> list[str]:
         c = r.control.set_index("mode") if len(r.control) else pd.DataFrame()
         why = ""
         if not inside and "overt" in c.index:
-            why = (f"; measured: the robot drove on the reactive fallback in {pct(c.loc['overt', 'fallback_share'])} of "
+            why = (f"; measured: the robot drove on the fallback in {pct(c.loc['overt', 'fallback_share'])} of "
                    f"its steps and {int(c.loc['overt', 'runs_with_collisions'])} runs touched an obstacle")
         out.append(f"Overt goal reaching {'reproduced (the paper’s correct rate lies in our 95 % interval)' if inside else 'not reproduced'}: "
                    f"{pct(o['correct'])} correct / {pct(o['wrong_goal'])} other goal / {pct(o['failed'])} failed "

@@ -5,7 +5,7 @@ to the next event, learned under named contexts and driven by a responsibility s
 lambda. Depends on numpy only: use it on your own (T, D) event arrays.
 
     from psl_repro.psl import PSL, PSLParams
-    psl = PSL(PSLParams(widths=[1.6] * 20 + [0.15, 0.2]), contexts=["A", "B"])
+    psl = PSL(PSLParams(widths=[0.15, 0.2] + [1.6] * 20), contexts=["A", "B"])
     psl.fit([("A", events_a), ("B", events_b)], epochs=8, rng=np.random.default_rng(0))
     pred = psl.predict(history, {"A": 1.0, "B": 0.1}, rng)
     pred.source  # (index into the list given to fit, step): where the predicted event came from
