@@ -26,9 +26,11 @@ from psl_repro.trials.runner import TrialSettings
 class PSLOverrides:
     """PSL parameters a run may change from the paper's (None: the paper's; docs/psl.md)."""
 
-    confidence: str | None = setting(None, "confidence form: squared (the reference) or linear (eq. 7)", "eq. 7",
+    confidence: str | None = setting(None, "confidence form: the reference's squared confidence, or the paper's eq. 7 "
+                                     "(linear); default squared", "eq. 7",
                                      kind=str, choices=CONFIDENCE_FORMS, optional=True, grid="list")
-    selection: str | None = setting(None, "which matching hypothesis predicts: roulette (by power) or max",
+    selection: str | None = setting(None, "which matching hypothesis predicts: drawn by power (roulette), or the "
+                                    "max-power one (eq. 9); default roulette (kNN: max)",
                                     "Section 4.1", kind=str, choices=SELECTIONS, optional=True, grid="list")
     laser_width: float | None = setting(None, "membership width ε of the laser dimensions (m; paper: 1.6)",
                                         "Section 5", kind=float, lo=0.0, lo_open=True, optional=True, grid="list")
@@ -45,7 +47,7 @@ class RunConfig:
     profile: str = setting("paper", "paper (8 epochs, 20 repetitions, 360 trials, the check with 10 runs per "
                            "behaviour) or quick (2 epochs, 1 repetition, 18 trials, no check)",
                            "Section 5", cli="--profile", grid="top")
-    seed: int = setting(0, "run seed", lo=0, hi=SEED_MAX, cli="--seed", grid="list")
+    seed: int = setting(0, "run seed (demonstrations, training, trial seeds; psl_repro/seeding.py)", lo=0, hi=SEED_MAX, cli="--seed", grid="list")
     map_path: str | None = setting(None, "a floor-plan TOML file (default: the built-in apartment); compared on "
                                    "--resume by its content (map_id), not its path", kind=os.PathLike, optional=True,
                                    results=False)
@@ -75,7 +77,6 @@ class RunConfig:
             p.name,
             epochs=p.epochs if self.epochs is None else self.epochs,
             repetitions=p.repetitions if self.repetitions is None else self.repetitions,
-            max_steps=self.settings.max_steps,
             verify_runs=p.verify_runs if self.verify_runs is None else self.verify_runs,
         )
 

@@ -1,15 +1,25 @@
-"""Shared fixtures: one quick-profile run through the real CLI, reused by many tests."""
+"""Shared fixtures, made once per session: the default floor plan and its 12 demonstrations,
+pre-trial run folders (demonstrations and model logged, no trial yet) that run-all takes
+over, and one quick-profile run. Tests copy a folder rather than recording or training again.
+
+``cli`` runs the command line in this process (no interpreter start-up); ``run_cli`` in a
+subprocess, for what needs one (signals, exit codes of a killed process).
+"""
 
 from __future__ import annotations
 
+import io
 import os
+import shutil
 import subprocess
 import sys
+from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+os.environ.setdefault("PSL_REPRO_NO_PROGRESS", "1")
 
 
 def run_cli(*args: str, check: bool = True, timeout: float = 900, env: dict | None = None) -> subprocess.CompletedProcess:
@@ -22,11 +32,84 @@ def run_cli(*args: str, check: bool = True, timeout: float = 900, env: dict | No
     return proc
 
 
+def cli(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    """``main(ARGS)`` in this process, with its stdout, stderr and exit status like ``run_cli``'s."""
+    from psl_repro.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:  # --help, --version
+            code = exc.code if isinstance(exc.code, int) else 0
+    proc = subprocess.CompletedProcess(["psl_repro", *args], code, out.getvalue(), err.getvalue())
+    if check and code != 0:
+        raise AssertionError(f"psl_repro {' '.join(map(str, args))} exited {code}\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
 @pytest.fixture(scope="session")
-def quick_run(tmp_path_factory) -> Path:
+def default_plan():
+    from psl_repro.world.floorplan import load_map
+
+    return load_map()
+
+
+@pytest.fixture(scope="session")
+def default_demos(default_plan):
+    """The 12 demonstrations of the default apartment at seed 0 (what run-all records at seed 0)."""
+    from psl_repro.demos.record import record_demonstrations
+
+    return record_demonstrations(default_plan, seed=0)
+
+
+@pytest.fixture(scope="session")
+def prepared(tmp_path_factory, default_plan, default_demos):
+    """``prepared(**RunConfig fields)``: a folder holding what run-all logs before its first trial
+    for that configuration (meta, the seed-0 demonstrations, the check, the model), made once per
+    configuration; copy it (``prepared_copy``) and run-all takes it over and reuses all of it."""
+    from psl_repro import experiment as X
+    from psl_repro import eventlog
+    from psl_repro.demos.record import write_demos
+    from psl_repro.trials.runner import TrialSettings
+
+    made: dict[str, Path] = {}
+
+    def make(settings: dict | None = None, **fields) -> Path:
+        config = X.RunConfig(settings=TrialSettings(**(settings or {})), **fields)
+        assert config.seed == 0 and config.map_path is None, "the prepared demonstrations are seed 0's"
+        config_json = config.to_json(default_plan.map_id)
+        if config_json not in made:
+            out = tmp_path_factory.mktemp("prepared") / "run"
+            out.mkdir()
+            profile = config.resolved_profile()
+            run_id = f"{profile.name}-seed{config.seed}-{default_plan.map_id[:8]}"
+            con = eventlog.open_log(out / "log.duckdb")
+            try:
+                with eventlog.transaction(con):
+                    eventlog.append(con, "meta", {"key": ["run_id", "config_json", "started_at"],
+                                                  "value": [run_id, config_json, "2024-01-01T00:00:00"]})
+                write_demos(con, default_plan, default_demos)
+                X.ensure_verification(con, run_id, default_plan, default_demos, profile, config, lambda line: None)
+                X.ensure_model(con, run_id, default_demos, profile, config.seed, out, lambda line: None, False, config)
+            finally:
+                con.close()
+            made[config_json] = out
+        return made[config_json]
+
+    return make
+
+
+def copy_run(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+@pytest.fixture(scope="session")
+def quick_run(tmp_path_factory, prepared) -> Path:
     """The out directory of ``run-all --profile quick --workers 2`` (log.duckdb, model, figures, report)."""
-    out = tmp_path_factory.mktemp("quick") / "run"
-    run_cli("run-all", "--profile", "quick", "--workers", "2", "--out", str(out))
+    out = copy_run(prepared(profile="quick"), tmp_path_factory.mktemp("quick") / "run")
+    cli("run-all", "--profile", "quick", "--workers", "2", "--out", out)
     return out
 
 

@@ -19,7 +19,7 @@ from psl_repro.eventlog import open_log
 from psl_repro.events import LASER, U_ANG, U_LIN
 from psl_repro.world.kinematics import DT, integrate_commands
 from psl_repro.world.laser import Laser
-from tests.world_helpers import arrays_equal, default_demos, default_plan, room_plan  # noqa: F401 (fixtures)
+from tests.world_helpers import arrays_equal, bad_csv as _bad_csv, room_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -191,14 +191,6 @@ def test_import_without_poses_and_in_any_row_order(default_demos, tmp_path):
     got = import_demos(tmp_path / "robot.csv")
     assert [d.demo_id for d in got] == [1, 2] and got[0].context == "Fetch"
     assert np.isnan(got[0].x).all() and np.array_equal(got[0].u_lin, default_demos[0].u_lin)
-
-
-def _bad_csv(tmp_path, default_demos, edit):
-    df = pd.read_csv(export_demos(default_demos[:1], tmp_path / "ok.csv"))
-    df = edit(df)
-    p = tmp_path / "bad.csv"
-    df.to_csv(p, index=False)
-    return p
 
 
 @pytest.mark.parametrize("edit,message", [

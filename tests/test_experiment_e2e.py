@@ -6,14 +6,14 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import duckdb
 import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, cli, copy_run
+from tests.world_helpers import compare_runs as _compare_runs, connect, same_column, table
 
 SPEC_COLUMNS = {  # the log's required tables and columns
     "runs": "run_id started_at finished_at profile seed config_json code_version",
@@ -28,25 +28,6 @@ SPEC_COLUMNS = {  # the log's required tables and columns
                     "place_x place_y",
     "context_signals": "trial_id step context lambda delta gamma",
 }
-WALL_CLOCK = {"wall_seconds"}
-
-
-def same_column(a, b, name) -> None:
-    """Exact equality of two fetched columns (NaN and NULL equal to themselves)."""
-    if name == "laser":
-        np.testing.assert_array_equal(np.stack(a.to_numpy()), np.stack(b.to_numpy()))
-    else:
-        pd.testing.assert_series_equal(a, b, check_exact=True, check_names=False)
-
-
-def connect(path):
-    return duckdb.connect(str(path), read_only=True)
-
-
-def table(con, sql):
-    return con.execute(sql).df()
-
-
 def test_quick_run_log_has_every_table_and_valid_trials(quick_log):
     con = connect(quick_log)
     for name, cols in SPEC_COLUMNS.items():
@@ -80,26 +61,9 @@ def test_quick_run_log_has_every_table_and_valid_trials(quick_log):
     con.close()
 
 
-def _compare_runs(a, b, tables=("trials", "trial_events", "context_signals")):
-    ca, cb = connect(a), connect(b)
-    try:
-        for name in tables:
-            cols = [c for c in ca.execute(f"SELECT * FROM {name} LIMIT 0").df().columns if c not in WALL_CLOCK]
-            key = "trial_id, step, context" if name == "context_signals" else ("trial_id, step" if name == "trial_events" else "trial_id")
-            sel = ", ".join(f'"{c}"' for c in cols)
-            da = ca.execute(f"SELECT {sel} FROM {name} ORDER BY {key}").df()
-            db = cb.execute(f"SELECT {sel} FROM {name} ORDER BY {key}").df()
-            assert len(da) == len(db) > 0, name
-            for c in cols:
-                same_column(da[c], db[c], c)
-    finally:
-        ca.close()
-        cb.close()
-
-
-def test_workers_one_and_two_give_identical_logs(quick_run, tmp_path):
-    out = tmp_path / "serial"
-    run_cli("run-all", "--profile", "quick", "--workers", "1", "--out", str(out))
+def test_workers_one_and_two_give_identical_logs(quick_run, prepared, tmp_path):
+    out = copy_run(prepared(profile="quick"), tmp_path / "serial")
+    cli("run-all", "--profile", "quick", "--workers", "1", "--out", str(out))
     _compare_runs(quick_run / "log.duckdb", out / "log.duckdb")
 
 
@@ -110,7 +74,7 @@ def test_single_trial_rerun_with_its_seed_is_identical(quick_log, tmp_path, mode
                                   "ORDER BY n_steps DESC LIMIT 1").fetchall()[0]
     con.close()
     out = tmp_path / f"{mode}.duckdb"
-    proc = run_cli("trial", "--db", str(quick_log), "--condition", cond, "--mode", mode, "--seed", str(seed),
+    proc = cli("trial", "--db", str(quick_log), "--condition", cond, "--mode", mode, "--seed", str(seed),
                    "--trial-id", str(tid), "--out", str(out))
     assert cond in proc.stdout and mode in proc.stdout
     ca, cb = connect(quick_log), connect(out)
@@ -127,20 +91,18 @@ def test_single_trial_rerun_with_its_seed_is_identical(quick_log, tmp_path, mode
     cb.close()
 
 
-def test_resume_after_sigkill_completes_without_duplicates(quick_run, tmp_path):
-    out = tmp_path / "killed"
+def test_resume_after_sigkill_completes_without_duplicates(quick_run, prepared, tmp_path):
+    out = copy_run(prepared(profile="quick"), tmp_path / "killed")
     env = {**os.environ, "PSL_REPRO_NO_PROGRESS": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "psl_repro", "run-all", "--profile", "quick", "--workers", "1",
                              "-v", "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env=env)
     seen = []
-    deadline = time.time() + 600
-    for line in proc.stdout:
+    for line in proc.stdout:  # waits on the run's own output, not on a clock
         seen.append(line)
         if line.startswith("trial 6/18"):
             proc.send_signal(signal.SIGKILL)
             break
-        assert time.time() < deadline, "".join(seen)
     proc.wait(timeout=60)
     assert proc.returncode == -signal.SIGKILL, "".join(seen)
     con = connect(out / "log.duckdb")
@@ -149,9 +111,9 @@ def test_resume_after_sigkill_completes_without_duplicates(quick_run, tmp_path):
     assert con.execute("SELECT count(*) FROM runs").fetchall()[0][0] == 0  # not finished
     con.close()
     # without --resume the unfinished run is refused
-    refused = run_cli("run-all", "--profile", "quick", "--out", str(out), check=False)
+    refused = cli("run-all", "--profile", "quick", "--out", str(out), check=False)
     assert refused.returncode == 2 and "--resume" in refused.stderr
-    done = run_cli("run-all", "--profile", "quick", "--workers", "2", "--resume", "--out", str(out))
+    done = cli("run-all", "--profile", "quick", "--workers", "2", "--resume", "--out", str(out))
     assert f"{before} of 18 already in the log" in done.stdout
     con = connect(out / "log.duckdb")
     ids = [r[0] for r in con.execute("SELECT trial_id FROM trials ORDER BY trial_id").fetchall()]
@@ -168,7 +130,7 @@ def test_resume_after_sigkill_completes_without_duplicates(quick_run, tmp_path):
 
 # ---------------------------------------------------------------- bad input (exit 2, one line)
 def _bad(*args, must_not_exist=None):
-    proc = run_cli(*args, check=False, timeout=120)
+    proc = cli(*args, check=False)
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
     lines = [l for l in proc.stderr.splitlines() if l.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
@@ -214,9 +176,9 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, quick_run)
 
 
 def test_query_prints_table_and_csv(quick_log):
-    proc = run_cli("query", "--db", str(quick_log), "SELECT mode, count(*) AS n FROM trials GROUP BY mode ORDER BY mode")
+    proc = cli("query", "--db", str(quick_log), "SELECT mode, count(*) AS n FROM trials GROUP BY mode ORDER BY mode")
     assert "covert" in proc.stdout and "overt" in proc.stdout
-    csv = run_cli("query", "--db", str(quick_log), "--csv", "SELECT mode, count(*) AS n FROM trials GROUP BY mode ORDER BY mode")
+    csv = cli("query", "--db", str(quick_log), "--csv", "SELECT mode, count(*) AS n FROM trials GROUP BY mode ORDER BY mode")
     assert csv.stdout.splitlines() == ["mode,n", "covert,9", "overt,9"]
 
 
@@ -226,7 +188,7 @@ def test_train_command_writes_a_model_and_its_epochs(quick_log, tmp_path):
     db = tmp_path / "log.duckdb"
     shutil.copy(quick_log, db)
     out = tmp_path / "m.npz"
-    proc = run_cli("train", "--db", str(db), "--out", str(out), "--epochs", "1")
+    proc = cli("train", "--db", str(db), "--out", str(out), "--epochs", "1")
     assert out.is_file() and "hypotheses" in proc.stdout
     con = connect(db)
     assert con.execute("SELECT count(*) FROM models").fetchall()[0][0] == 2

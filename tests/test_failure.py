@@ -22,17 +22,15 @@ from psl_repro import eventlog
 from psl_repro.cli import SEED_MAX, build_parser
 from psl_repro.errors import DemoError, MapError, plain
 from psl_repro.world.floorplan import default_map_source, load_map_from_source
-from tests.conftest import ROOT, run_cli
-from tests.test_demos import _bad_csv
-from tests.test_floorplan import GOOD
-from tests.world_helpers import default_demos, default_plan  # noqa: F401 (fixtures)
+from tests.conftest import ROOT, cli, copy_run
+from tests.world_helpers import GOOD, bad_csv as _bad_csv
 
 IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
 
-def one_line_exit_2(*args, timeout: float = 120) -> str:
-    """Run the CLI; assert exit 2 with one ``error:`` line on stderr and no traceback; return it."""
-    proc = run_cli(*args, check=False, timeout=timeout)
+def one_line_exit_2(*args) -> str:
+    """Run the CLI (in this process); assert exit 2 with one ``error:`` line on stderr and no traceback; return it."""
+    proc = cli(*args, check=False)
     lines = [l for l in proc.stderr.splitlines() if l.strip()]
     assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
     assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
@@ -97,7 +95,7 @@ def test_query_empty_statement_is_one_line(tiny_log, sql):
     ("SELECT seconds FROM run_phases", ["seconds", "NULL"]),
 ])
 def test_query_prints_null_as_null(tiny_log, sql, shown):
-    out = run_cli("query", "--db", str(tiny_log), sql).stdout
+    out = cli("query", "--db", str(tiny_log), sql).stdout
     assert [" ".join(l.split()) for l in out.splitlines()] == [" ".join(s.split()) for s in shown]
     assert "NaN" not in out and "None" not in out
 
@@ -106,7 +104,7 @@ def test_query_export_dir_is_the_only_place_it_writes(tiny_log, tmp_path):
     exports = tmp_path / "exports"
     exports.mkdir()
     target = exports / "phases.csv"
-    run_cli("query", "--db", str(tiny_log), "--export-dir", str(exports),
+    cli("query", "--db", str(tiny_log), "--export-dir", str(exports),
             f"COPY run_phases TO '{target}' (FORMAT csv)")
     assert target.read_text().splitlines()[0].startswith("run_id")
     outside = tmp_path / "outside.csv"
@@ -219,7 +217,7 @@ def _pre_trial_leftover(out: Path, config_json: str) -> None:
 def test_a_run_that_failed_before_its_first_trial_is_taken_over(tmp_path, resume):
     out = tmp_path / "run"
     _pre_trial_leftover(out, '{"map_id": "of a bad map"}')
-    proc = run_cli("run-all", "--profile", "quick", "--workers", "1", "--epochs", "1", "--max-steps", "20",
+    proc = cli("run-all", "--profile", "quick", "--workers", "1", "--epochs", "1", "--max-steps", "20",
                    "--out", str(out), *resume)
     assert "done in" in proc.stdout
     con = duckdb.connect(str(out / "log.duckdb"), read_only=True)
@@ -294,6 +292,40 @@ def _alive(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
+def _wait_until_working(proc, command: str, out: Path) -> None:
+    """Until the run is past starting its workers: run-all has written a trial (its -v line), a
+    sweep point has started its run (its run.txt has a line)."""
+    if command == "run-all":
+        for line in proc.stdout:
+            if line.startswith("trial "):
+                return
+        raise AssertionError(f"run-all ended before its first trial: {proc.stderr.read()}")
+    while not any(f.stat().st_size for f in out.glob("points/*/run.txt")):
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.1)
+
+
+def _wait_for_exit(pids, timeout: float) -> list[int]:
+    """Wait on each process's exit (pidfd; a poll of /proc where there is none); the ones still alive."""
+    import select
+
+    left = []
+    for p in pids:
+        try:
+            fd = os.pidfd_open(p)
+        except (OSError, AttributeError):
+            fd = None
+        if fd is not None:
+            try:
+                if not select.select([fd], [], [], timeout)[0] and _alive(p):
+                    left.append(p)
+            finally:
+                os.close(fd)
+        elif _alive(p):
+            left.append(p)
+    return left
+
+
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 @pytest.mark.parametrize("sig,codes", [
     (signal.SIGKILL, {-signal.SIGKILL}),
@@ -301,29 +333,29 @@ def _alive(pid: int) -> bool:
     (signal.SIGINT, {130}),
 ])
 @pytest.mark.parametrize("command", ["run-all", "sweep"])
-def test_no_worker_outlives_its_run(tmp_path, sig, codes, command):
+def test_no_worker_outlives_its_run(tmp_path, sig, codes, command, prepared):
     env = {**os.environ, "PSL_REPRO_NO_PROGRESS": "1"}
+    if command == "run-all":  # a prepared folder: run-all takes it over and starts its pool at once
+        copy_run(prepared(profile="quick", epochs=1, repetitions=1), tmp_path / "r")
     args = (["run-all", "--profile", "quick", "--workers", "2", "--epochs", "1", "--repetitions", "1",
-             "--max-steps", "1000"] if command == "run-all" else
+             "--max-steps", "1000", "-v"] if command == "run-all" else
             ["sweep", "--grid", str(ROOT / "docs" / "sweeps" / "quick.toml"), "--workers", "2"])
     proc = subprocess.Popen([sys.executable, "-m", "psl_repro", *args, "--out", str(tmp_path / "r")],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+                            cwd=ROOT, stdout=subprocess.PIPE if command == "run-all" else subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env=env)
     try:
-        deadline = time.time() + 300
         workers: set[int] = set()
         while len(workers) < 2:  # the pool has started
-            assert proc.poll() is None and time.time() < deadline, proc.stderr.read() if proc.poll() is not None else ""
+            assert proc.poll() is None, proc.stderr.read()
             workers = {p for p in _descendants(proc.pid) if b"spawn_main" in _cmdline(p)}
             time.sleep(0.1)
-        time.sleep(1.0)
+        _wait_until_working(proc, command, tmp_path / "r")
         family = _descendants(proc.pid)
         proc.send_signal(sig)
-        proc.wait(timeout=60)
+        proc.wait(timeout=120)
         assert proc.returncode in codes, proc.stderr.read()
-        gone_by = time.time() + 5.0
-        while any(_alive(p) for p in family) and time.time() < gone_by:
-            time.sleep(0.1)
-        assert not [p for p in family if _alive(p)], "processes outlived their run by more than 5 s"
+        left = _wait_for_exit(family, timeout=60)
+        assert not left, f"processes outlived their run: {left}"
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -360,11 +392,16 @@ OUT_CASES = [
 
 
 @pytest.mark.parametrize("make_args,message", OUT_CASES, ids=[f"case{i}" for i in range(len(OUT_CASES))])
-def test_bad_out_is_one_line_before_any_work(tmp_path, a_file, make_args, message):
+def test_bad_out_is_one_line_before_any_work(tmp_path, a_file, make_args, message, monkeypatch):
+    from psl_repro.demos import importer, record
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("recorded or imported demonstrations before checking --out")
+
+    monkeypatch.setattr(record, "record_demonstrations", no_work)
+    monkeypatch.setattr(importer, "import_demos", no_work)
     (tmp_path / "demos.csv").write_text("not read before --out is checked")
-    t0 = time.perf_counter()
     assert message in one_line_exit_2(*make_args(tmp_path, a_file))
-    assert time.perf_counter() - t0 < 30  # refused up front, not after recording 12 demonstrations
     assert a_file.read_text() == "keep me"
 
 

@@ -9,45 +9,9 @@ import pytest
 from psl_repro.errors import MapError, UsageError
 from psl_repro.world.floorplan import ROUTE_CLEARANCE, load_map, load_map_from_source
 from psl_repro.world.geometry import shared_stretch
-from tests.world_helpers import default_plan  # noqa: F401 (fixture)
+from tests.world_helpers import GOOD
 
 PACKAGED = Path(__file__).resolve().parents[1] / "psl_repro" / "data" / "apartment.toml"
-
-GOOD = """
-name = "flat"
-goal_radius = 0.7
-
-[[walls]]
-points = [[0, 0], [10, 0], [10, 6], [0, 6]]
-closed = true
-
-[[walls]]
-points = [[5, 0], [5, 2.5]]
-
-[[walls]]
-points = [[5, 3.5], [5, 6]]
-
-[[furniture]]
-name = "bed"
-rect = [0.2, 4.0, 2.0, 5.8]
-
-[areas.bed]
-label = 3
-x = 2.5
-y = 3.0
-heading_deg = 0
-
-[areas.tv]
-label = 4
-x = 8.0
-y = 3.0
-
-[behaviors.ToTV]
-start = "bed"
-goal = "tv"
-route = [[4.0, 3.0], [6.0, 3.0]]
-"""
-
 
 def load(text, name="map.toml"):
     return load_map_from_source(text, name)

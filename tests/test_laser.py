@@ -7,7 +7,7 @@ import pytest
 
 from psl_repro.world.laser import (BEAM_ANGLES, BEAM_SECTOR, N_BEAMS, Laser, cast_rays, cast_rays_dense,
                                    sector_means)
-from tests.world_helpers import default_plan, room_plan, wall  # noqa: F401 (fixture)
+from tests.world_helpers import room_plan, wall
 
 CENTRE = 135  # beam index straight ahead
 RIGHT = 45  # the beam at -90°

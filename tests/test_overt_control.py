@@ -12,7 +12,6 @@ from analysis import lost_match as L
 from psl_repro import events as E
 from psl_repro import verification as V
 from psl_repro.demos.record import route_spread
-from tests.world_helpers import default_demos, default_plan  # noqa: F401  (fixtures)
 
 RUNS = 3  # the first 3 of the check's 10 runs (same seeds): enough to tell pass from fail here
 

@@ -5,7 +5,7 @@ import pytest
 from PIL import Image
 
 from analysis import paper
-from tests.conftest import run_cli
+from tests.conftest import cli
 
 
 def test_report_holds_paper_and_our_numbers(quick_run):
@@ -37,18 +37,18 @@ def test_report_holds_paper_and_our_numbers(quick_run):
 
 
 def test_analyze_prints_key_tables(quick_log):
-    out = run_cli("analyze", "--db", str(quick_log)).stdout
+    out = cli("analyze", "--db", str(quick_log)).stdout
     assert "goal-reach rates" in out and "Welch p" in out and "classifier agreement" in out
 
 
 def test_figures_command_and_replay(quick_log, tmp_path):
-    proc = run_cli("figures", "--db", str(quick_log), "--out", str(tmp_path / "f"))
+    proc = cli("figures", "--db", str(quick_log), "--out", str(tmp_path / "f"))
     assert len(list((tmp_path / "f").glob("fig*.png"))) == 8, proc.stdout
     con = duckdb.connect(str(quick_log), read_only=True)
     tid = con.execute("SELECT trial_id FROM trials WHERE mode = 'covert' ORDER BY n_steps DESC, trial_id LIMIT 1").fetchall()[0][0]
     con.close()
     gif = tmp_path / "t.gif"
-    run_cli("replay", "--db", str(quick_log), "--trial", str(tid), "--out", str(gif), "--frames", "12")
+    cli("replay", "--db", str(quick_log), "--trial", str(tid), "--out", str(gif), "--frames", "12")
     im = Image.open(gif)
     assert im.n_frames >= 5
 
@@ -63,11 +63,11 @@ def test_bad_input_exits_2_and_writes_nothing(case, quick_log, tmp_path):
         db = tmp_path / "other.duckdb"
         duckdb.connect(str(db)).close()
     gif = tmp_path / "out.gif"
-    proc = run_cli("replay", "--db", str(db), "--trial", "999999", "--out", str(gif), check=False)
+    proc = cli("replay", "--db", str(db), "--trial", "999999", "--out", str(gif), check=False)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
     assert not gif.exists()
     if case != "unknown_trial":
         for args in (("analyze", "--db", str(db)), ("figures", "--db", str(db), "--out", str(tmp_path / "f"))):
-            proc = run_cli(*args, check=False)
+            proc = cli(*args, check=False)
             assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
         assert not (tmp_path / "f").exists()

@@ -5,7 +5,7 @@ import pytest
 
 from psl_repro.errors import MapError
 from psl_repro.world.floorplan import load_map, load_map_from_source
-from tests.test_floorplan import GOOD
+from tests.world_helpers import GOOD
 
 
 def load(extra: str):

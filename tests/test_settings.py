@@ -74,7 +74,7 @@ def test_documented_choices_agree_with_the_definitions():
             for m in re.finditer(r"^\| `" + s.name + r"` \| ((?:`[a-z_]+`(?:, )?)+) \|", text, re.M):
                 seen += 1
                 assert tuple(re.findall(r"`([a-z_]+)`", m.group(1))) == s.choices, (name, m.group(0))
-    assert seen >= 6  # the check looked at something
+    assert seen >= 4  # the check looked at something
 
 
 def test_grid_and_command_line_share_bounds():

@@ -12,7 +12,7 @@ from psl_repro.errors import UsageError
 from psl_repro.sweep.grid import load_grid, parse_grid, point_config
 from psl_repro.sweep.run import run_sweep
 from tests.conftest import ROOT, run_cli
-from tests.test_experiment_e2e import _compare_runs
+from tests.world_helpers import compare_runs as _compare_runs
 
 SWEEPS = ROOT / "docs" / "sweeps"
 TINY = """profile = "quick"

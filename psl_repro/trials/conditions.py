@@ -30,7 +30,6 @@ class Profile:
     name: str
     epochs: int
     repetitions: int
-    max_steps: int = 1000
     verify_runs: int = 10  # the demonstration check's runs per behaviour (0: skipped)
 
 

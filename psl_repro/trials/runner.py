@@ -43,8 +43,9 @@ class TrialSettings:
 
     max_steps: int = setting(1000, "step limit of a trial (steps of 0.05 s)", lo=1, hi=100_000, cli="--max-steps",
                              grid="top")
-    lam_goal: float = setting(1.0, "responsibility λ of the goal's context", "Section 4.3", lo=0.0)
-    lam_other: float = setting(0.1, "responsibility λ of every other context", "Section 4.3", lo=0.0, grid="list")
+    lam_goal: float = setting(1.0, "responsibility λ of the goal's context", "Section 5", lo=0.0)
+    lam_other: float = setting(0.1, "responsibility λ of the non-goal contexts (the goal's has lam_goal)",
+                              "Section 5", lo=0.0, grid="list")
     overt_history: str = setting("events", "overt history: full events (the paper) or laser only (the original "
                                  "implementation)", "docs/world.md, Overt control", choices=OVERT_HISTORIES,
                                  cli="--overt-history", grid="list")
