@@ -82,17 +82,10 @@ class Setting:
             if value not in self.choices:
                 raise ValueError(f"{label}: unknown value {value!r} (known: {', '.join(map(str, self.choices))})")
             return value
-        if self.kind is bool:
-            if not isinstance(value, bool):
-                raise ValueError(f"{label}: must be true or false, got {value!r}")
-            return value
-        if self.kind is os.PathLike:
-            if not isinstance(value, (str, os.PathLike)):
-                raise ValueError(f"{label}: must be a path, got {value!r}")
-            return value
-        if self.kind is str:
-            if not isinstance(value, str):
-                raise ValueError(f"{label}: must be a string, got {value!r}")
+        if self.kind in _PLAIN:
+            types, what = _PLAIN[self.kind]
+            if not isinstance(value, types):
+                raise ValueError(f"{label}: must be {what}, got {value!r}")
             return value
         if self.kind is int:
             ok = not isinstance(value, bool) and isinstance(value, int)
@@ -105,6 +98,10 @@ class Setting:
             rng = self.bounds_text()
             raise ValueError(f"{label}: must be {what}{' in ' + rng if rng else ''}, got {value!r}")
         return value
+
+
+#: kinds checked by type alone: the types accepted, and how a message names them
+_PLAIN = {bool: ((bool,), "true or false"), str: ((str,), "a string"), os.PathLike: ((str, os.PathLike), "a path")}
 
 
 def _num(x) -> str:
@@ -134,34 +131,27 @@ def check_fields(obj, label: Callable[[Setting], str] | None = None) -> None:
 
 
 # ------------------------------------------------------------------ command line
-def _parse_int(s: Setting, flag: str):
-    """An argparse type: an integer in the setting's bounds, else a one-line UsageError naming the option."""
+def _parse_number(s: Setting, flag: str):
+    """An argparse type: a number (an integer for int settings) in the setting's bounds, else a
+    one-line UsageError naming the option."""
+    integer = s.kind is int
 
-    def parse(text: str) -> int:
+    def parse(text: str):
         try:
-            v = int(text)
+            v = int(text) if integer else float(text)
         except ValueError:
-            raise UsageError(f"{flag}: not an integer: {text!r}") from None
+            raise UsageError(f"{flag}: not {'an integer' if integer else 'a number'}: {text!r}") from None
+        if not integer:
+            try:
+                return s.check(v, flag)
+            except ValueError as exc:
+                raise UsageError(str(exc)) from None
         lo = None if s.lo is None else int(s.lo) + (1 if s.lo_open else 0)
         if lo is not None and v < lo:
             raise UsageError(f"{flag}: must be {'a positive integer' if lo == 1 else f'>= {lo}'}, got {v}")
         if s.hi is not None and v > s.hi:
             raise UsageError(f"{flag}: must be <= {int(s.hi)}, got {v}")
         return v
-
-    return parse
-
-
-def _parse_float(s: Setting, flag: str):
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise UsageError(f"{flag}: not a number: {text!r}") from None
-        try:
-            return s.check(v, flag)
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
 
     return parse
 
@@ -177,13 +167,13 @@ def add_option(p, s: Setting, default=None, help: str | None = None, flag: str |
         return p.add_argument(flag, dest=s.name, action="store_true", help=text, **kw)
     if s.choices:
         return p.add_argument(flag, dest=s.name, choices=s.choices, default=default, help=text, **kw)
-    parse = _parse_int(s, flag) if s.kind is int else _parse_float(s, flag) if s.kind is float else str
+    parse = _parse_number(s, flag) if s.kind in (int, float) else str
     return p.add_argument(flag, dest=s.name, type=parse, default=default, help=text, **kw)
 
 
 def parse_int(s: Setting, flag: str | None = None):
     """The option parser of an integer setting, for options that are not generated (positional use)."""
-    return _parse_int(s, flag or s.cli or s.name)
+    return _parse_number(s, flag or s.cli or s.name)
 
 
 # ------------------------------------------------------------------ --resume and docs
