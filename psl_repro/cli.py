@@ -586,6 +586,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_demonstrate(sub)
     _add_import_demos(sub)
     _add_sweep(sub)
+    from psl_repro.explore.cli import add_parsers  # explore, simulate (issue 22)
+    add_parsers(sub)
     return parser
 
 

@@ -1,0 +1,174 @@
+"""What the explorer serves, read from the DuckDB log only (docs/explore.md).
+
+Every function takes a read-only connection and returns plain JSON-ready values: lists of
+numbers as columns ("compact arrays"), ``None`` for SQL NULL or NaN. Nothing here accepts SQL
+or a path from the browser; trial and demonstration ids are integers checked against the log.
+
+Per-step data the log does not hold is derived from what it does (README, "Outputs"):
+
+- the imagined place of step t is ``place_x/place_y`` of row t-1 (the pose at which the
+  demonstration recorded the percept predicted for step t, docs/psl.md "Imagined place");
+- its heading is the demonstration's ``theta`` at ``(source_demo_id, source_step)`` of row t-1;
+- the imagined scan of a covert step is that step's logged laser (PSL's predicted percept);
+- walls, rooms and goal circles come from the ``maps`` table's TOML source.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from psl_repro.events import LASER_RANGE, N_SECTORS
+
+#: columns of the trial list, in the order the page shows them
+TRIAL_COLUMNS = ("trial_id", "condition", "start_area", "goal_area", "context", "mode", "repetition", "seed",
+                 "outcome", "reached_goal", "goal_time_s", "place_outcome", "place_goal", "place_time_s",
+                 "sensory_outcome", "sensory_goal", "sensory_time_s", "n_steps", "end_reason", "fallback_steps",
+                 "n_collisions")
+DECIMALS = 4  # metres, seconds, rad: 0.1 mm is far below anything the page draws
+
+
+class NotFound(LookupError):
+    """An id the log does not hold (the server answers 404 with this message)."""
+
+
+def _col(table: pa.Table, name: str, decimals: int | None = DECIMALS) -> list:
+    """One Arrow column as a list, floats rounded, NaN and NULL as None (JSON has no NaN)."""
+    c = table.column(name).combine_chunks()
+    if pa.types.is_floating(c.type):
+        if decimals is not None:
+            c = pc.round(c, decimals)
+        out = c.to_pylist()
+        return [None if v is None or math.isnan(v) else v for v in out]
+    if pa.types.is_boolean(c.type):
+        return [None if v is None else int(v) for v in c.to_pylist()]
+    return c.to_pylist()
+
+
+def _columns(table: pa.Table, names=None) -> dict:
+    return {n: _col(table, n) for n in (names or table.column_names)}
+
+
+def _laser(table: pa.Table, name: str = "laser") -> list:
+    """A FLOAT[20] column flattened, row after row (20 numbers per step), rounded to cm."""
+    col = table.column(name).combine_chunks()
+    if len(col) == 0:
+        return []
+    flat = np.asarray(col.flatten(), dtype=float)
+    flat = np.round(np.nan_to_num(flat, nan=LASER_RANGE), 3)
+    return flat.tolist()
+
+
+def plan_json(con) -> dict:
+    """The floor plan of the log's demonstrations, rebuilt from maps.source (and its rooms)."""
+    from analysis import data
+
+    plan, rooms_from = data.rooms_plan(data.plan_from_log(con))
+    r = lambda a: np.round(np.asarray(a, float), 3).tolist()  # noqa: E731
+    goals = {b.goal for b in plan.behaviors}
+    return {
+        "name": plan.name,
+        "bounds": [float(v) for v in plan.bounds],
+        "walls": [r(w) for w in plan.walls],
+        "furniture": [{"name": f.name, "polygon": r(f.polygon)} for f in plan.furniture],
+        "rooms": [{"name": n, "polygon": r(room.polygon)} for n, room in plan.rooms.items()],
+        "rooms_from": rooms_from,
+        "areas": [{"name": a.name, "x": a.x, "y": a.y, "radius": a.radius, "label": a.label, "goal": a.name in goals}
+                  for a in plan.areas.values()],
+        "goal_radius": plan.goal_radius,
+        "behaviors": [{"name": b.name, "context": b.context, "start": b.start, "goal": b.goal} for b in plan.behaviors],
+    }
+
+
+def meta_json(con) -> dict:
+    """Run identity, contexts, the floor plan and the laser's geometry: everything the page needs once."""
+    from psl_repro.world.laser import SECTOR_WIDTH_DEG
+
+    # each sector's centre direction relative to the heading (the 270° scan, Section 5)
+    centres = np.deg2rad(-135.0 + SECTOR_WIDTH_DEG * (np.arange(N_SECTORS) + 0.5))
+    meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    run = con.execute("SELECT run_id, profile, seed FROM runs ORDER BY started_at DESC LIMIT 1").fetchall()
+    contexts = [r[0] for r in con.execute("SELECT DISTINCT context FROM context_signals ORDER BY context").fetchall()]
+    if not contexts:
+        contexts = [r[0] for r in con.execute("SELECT DISTINCT context FROM demos ORDER BY context").fetchall()]
+    dt = con.execute("SELECT t FROM demo_events ORDER BY demo_id, step LIMIT 2").fetchall()
+    return {
+        "run_id": run[0][0] if run else meta.get("run_id"),
+        "profile": run[0][1] if run else None,
+        "seed": run[0][2] if run else None,
+        "schema_version": meta.get("schema_version"),
+        "contexts": contexts,
+        "dt": round(dt[1][0] - dt[0][0], 6) if len(dt) == 2 else 0.05,
+        "sector_centres": np.round(centres, 5).tolist(),
+        "n_sectors": N_SECTORS,
+        "laser_range": LASER_RANGE,
+        "plan": plan_json(con),
+    }
+
+
+def trials_json(con) -> dict:
+    """The trial list as columns, with each trial's λ mode (its goal signal, e.g. ``1/0.1``)."""
+    have = {r[0] for r in con.execute("SELECT column_name FROM information_schema.columns "
+                                      "WHERE table_name = 'trials'").fetchall()}
+    cols = [c for c in TRIAL_COLUMNS if c in have]
+    tb = con.sql(f"SELECT {', '.join(cols)} FROM trials ORDER BY trial_id").to_arrow_table()
+    out = _columns(tb)
+    # λ mode: the distinct responsibilities of a trial's first step, largest first (Section 4.3:
+    # 1.0 for the goal's context, 0.1 for the others); one value for every trial of the paper's design
+    lam = dict(con.execute("""
+        SELECT trial_id, string_agg(DISTINCT CAST(round("lambda", 3) AS VARCHAR), '/' ORDER BY CAST(round("lambda", 3) AS VARCHAR) DESC)
+        FROM context_signals WHERE step = 0 GROUP BY trial_id""").fetchall())
+    out["lambda_mode"] = [lam.get(i) for i in out["trial_id"]]
+    return out
+
+
+def demos_json(con) -> dict:
+    tb = con.sql("SELECT demo_id, behavior, context, seed, n_steps, duration_s, origin FROM demos "
+                     "ORDER BY demo_id").to_arrow_table()
+    return _columns(tb)
+
+
+def _check_id(con, table: str, column: str, value: int, what: str) -> None:
+    if not con.execute(f"SELECT count(*) FROM {table} WHERE {column} = ?", [int(value)]).fetchall()[0][0]:
+        raise NotFound(f"no {what} {value} in this log")
+
+
+def trial_json(con, trial_id: int) -> dict:
+    """One trial: its trials row, per-step columns, flattened scans, and λ, δ, γ per context."""
+    if not -2**31 <= trial_id < 2**31:
+        raise NotFound(f"no trial {trial_id} in this log")
+    _check_id(con, "trials", "trial_id", trial_id, "trial")
+    row_tb = con.sql("SELECT * FROM trials WHERE trial_id = ?", params=[trial_id]).to_arrow_table()
+    row = {k: v[0] for k, v in _columns(row_tb).items()}
+    tb = con.sql("""
+        SELECT e.step, e.t, e.x, e.y, e.theta, e.u_lin, e.u_ang, e.n_matching, e.fallback, e.collided,
+               e.hypothesis_id, e.hypothesis_length, e.source_demo_id, e.source_step, e.place_x, e.place_y,
+               d.theta AS place_theta, e.laser
+        FROM trial_events e
+        LEFT JOIN demo_events d ON d.demo_id = e.source_demo_id AND d.step = e.source_step
+        WHERE e.trial_id = ? ORDER BY e.step""", params=[trial_id]).to_arrow_table()
+    steps = _columns(tb.drop_columns(["laser"]))
+    sig = con.sql("""SELECT context, step, "lambda" AS lam, delta, gamma FROM context_signals
+                         WHERE trial_id = ? ORDER BY context, step""", params=[trial_id]).to_arrow_table()
+    signals = {}
+    ctx = sig.column("context").to_pylist()
+    for c in dict.fromkeys(ctx):
+        part = sig.filter(pc.equal(sig.column("context"), c))
+        signals[c] = _columns(part, ["step", "lam", "delta", "gamma"])
+    return {"kind": "trial", "id": trial_id, "row": row, "steps": steps, "laser": _laser(tb), "signals": signals}
+
+
+def demo_json(con, demo_id: int) -> dict:
+    """One demonstration, in the same shape as a trial (no signals, no provenance)."""
+    if not -2**31 <= demo_id < 2**31:
+        raise NotFound(f"no demonstration {demo_id} in this log")
+    _check_id(con, "demos", "demo_id", demo_id, "demonstration")
+    row_tb = con.sql("SELECT * FROM demos WHERE demo_id = ?", params=[demo_id]).to_arrow_table()
+    row = {k: v[0] for k, v in _columns(row_tb).items()}
+    tb = con.sql("SELECT step, t, x, y, theta, u_lin, u_ang, laser FROM demo_events WHERE demo_id = ? "
+                     "ORDER BY step", params=[demo_id]).to_arrow_table()
+    return {"kind": "demo", "id": demo_id, "row": row, "steps": _columns(tb.drop_columns(["laser"])),
+            "laser": _laser(tb), "signals": {}}

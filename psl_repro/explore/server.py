@@ -1,0 +1,184 @@
+"""The explorer's HTTP server: the standard library's ThreadingHTTPServer over one read-only
+DuckDB connection (docs/explore.md).
+
+It serves the page (package data under ``static/``) and a few JSON routes; nothing else. No SQL
+and no file path comes from the browser: the routes take integer ids only. Any other path,
+method or id is answered with a JSON error (404, 405 or 400), never a traceback.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import re
+import sys
+import threading
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from importlib import resources
+from pathlib import Path
+from urllib.parse import urlsplit
+
+from psl_repro.errors import UsageError
+from psl_repro.explore import data
+
+#: static files by URL path -> (file name under static/, content type)
+STATIC = {
+    "/": ("index.html", "text/html; charset=utf-8"),
+    "/index.html": ("index.html", "text/html; charset=utf-8"),
+    "/static/app.js": ("app.js", "text/javascript; charset=utf-8"),
+    "/static/style.css": ("style.css", "text/css; charset=utf-8"),
+}
+ROUTES = ("/api/meta", "/api/trials", "/api/demos", "/api/trial/<id>", "/api/demo/<id>")
+_ITEM = re.compile(r"^/api/(trial|demo)/(-?\d{1,12})$")
+LOOPBACK = {"127.0.0.1", "localhost", "::1"}
+
+
+def open_log(path: Path):
+    """A read-only connection to a log that ``analyze`` opens too; otherwise one line (UsageError)."""
+    from analysis import data as adata
+    from psl_repro import eventlog
+
+    con = eventlog.open_log(path, read_only=True)
+    try:
+        adata.check_log(con)
+        data.plan_json(con)  # the map must rebuild from maps.source before anything is served
+    except UsageError:
+        con.close()
+        raise
+    except Exception as exc:  # a log that opens but whose contents do not read
+        con.close()
+        raise UsageError(f"{path}: cannot read as a psl_repro log ({type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+    return con
+
+
+class Explorer:
+    """The log and the JSON it answers with; thread-safe (one lock around the connection)."""
+
+    def __init__(self, con):
+        self.con = con
+        self.lock = threading.Lock()
+        self._cache: dict[str, bytes] = {}
+
+    def answer(self, path: str) -> tuple[int, bytes]:
+        """(status, JSON body) for an /api/ path."""
+        try:
+            if path in ("/api/meta", "/api/trials", "/api/demos"):
+                if path not in self._cache:
+                    fn = {"/api/meta": data.meta_json, "/api/trials": data.trials_json,
+                          "/api/demos": data.demos_json}[path]
+                    with self.lock:
+                        self._cache[path] = _dumps(fn(self.con))
+                return 200, self._cache[path]
+            m = _ITEM.match(path)
+            if m:
+                kind, ident = m.group(1), int(m.group(2))
+                with self.lock:
+                    body = (data.trial_json if kind == "trial" else data.demo_json)(self.con, ident)
+                return 200, _dumps(body)
+        except data.NotFound as exc:
+            return 404, _error(404, str(exc))
+        return 404, _error(404, f"no such route: {path} (routes: {', '.join(ROUTES)})")
+
+
+def _dumps(obj) -> bytes:
+    return json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
+
+
+def _error(status: int, message: str) -> bytes:
+    return _dumps({"error": message, "status": status})
+
+
+class Handler(BaseHTTPRequestHandler):
+    server_version = "psl_repro-explore"
+    explorer: Explorer  # set on the subclass made by make_server
+    quiet = True
+
+    def log_message(self, format, *args):  # noqa: A002  (no access log on the terminal)
+        if not self.quiet:
+            super().log_message(format, *args)
+
+    def _send(self, status: int, body: bytes, ctype: str = "application/json") -> None:
+        gz = len(body) > 2048 and "gzip" in self.headers.get("Accept-Encoding", "")
+        if gz:
+            body = gzip.compress(body, compresslevel=1)
+        self.send_response(status)
+        self.send_header("Content-Type", ctype)
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Cache-Control", "no-store")
+        self.send_header("X-Content-Type-Options", "nosniff")
+        if gz:
+            self.send_header("Content-Encoding", "gzip")
+        self.end_headers()
+        if self.command != "HEAD":
+            self.wfile.write(body)
+
+    def do_GET(self):  # noqa: N802
+        try:
+            path = urlsplit(self.path).path
+            if path in STATIC:
+                name, ctype = STATIC[path]
+                body = resources.files("psl_repro.explore").joinpath("static", name).read_bytes()
+                return self._send(200, body, ctype)
+            if path.startswith("/api/"):
+                status, body = self.explorer.answer(path)
+                return self._send(status, body)
+            return self._send(404, _error(404, f"no such page: {path} (the page is /, the data under /api/)"))
+        except (BrokenPipeError, ConnectionResetError):
+            return None
+        except Exception as exc:  # never a traceback to the browser or the terminal
+            print(f"explore: {self.path}: {type(exc).__name__}: {exc}", file=sys.stderr)
+            try:
+                self._send(500, _error(500, f"{type(exc).__name__}: {exc}"))
+            except OSError:
+                pass
+
+    do_HEAD = do_GET
+
+    def _refuse(self):
+        self._send(405, _error(405, f"method {self.command} not allowed: the explorer only reads (GET)"))
+
+    do_POST = do_PUT = do_DELETE = do_PATCH = do_OPTIONS = _refuse
+
+
+def check_host(host: str, allow_remote: bool) -> None:
+    if host not in LOOPBACK and not allow_remote:
+        raise UsageError(f"--host {host}: not a loopback address; the explorer serves the whole log to anyone "
+                         "who can reach it, so pass --allow-remote to serve beyond this machine")
+
+
+def make_server(con, host: str = "127.0.0.1", port: int = 8765, verbose: bool = False) -> ThreadingHTTPServer:
+    """A server bound to (host, port); port 0 picks a free one. UsageError when it cannot bind."""
+    handler = type("BoundHandler", (Handler,), {"explorer": Explorer(con), "quiet": not verbose})
+    try:
+        httpd = ThreadingHTTPServer((host, port), handler)
+    except OSError as exc:
+        reason = "in use" if exc.errno in (98, 48) else (exc.strerror or str(exc))
+        raise UsageError(f"--port {port} on {host}: cannot listen ({reason}); choose another --port "
+                         "(0 picks a free one)") from None
+    httpd.daemon_threads = True
+    return httpd
+
+
+def url_of(httpd: ThreadingHTTPServer) -> str:
+    host, port = httpd.server_address[:2]
+    shown = f"[{host}]" if ":" in host else host
+    return f"http://{shown}:{port}/"
+
+
+def serve(db: Path, host: str = "127.0.0.1", port: int = 8765, allow_remote: bool = False,
+          verbose: bool = False, say=print) -> None:
+    """Serve ``db`` until Ctrl-C (KeyboardInterrupt propagates: the command line exits 130)."""
+    check_host(host, allow_remote)
+    con = open_log(Path(db))
+    try:
+        httpd = make_server(con, host, port, verbose)
+        try:
+            n = con.execute("SELECT count(*) FROM trials").fetchall()[0][0]
+            say(f"explore: {db} ({n} trials) at {url_of(httpd)}  (Ctrl-C stops)", flush=True)
+            httpd.serve_forever(poll_interval=0.2)
+        finally:
+            httpd.server_close()
+    finally:
+        con.close()
