@@ -395,7 +395,7 @@ def _add_replay(sub) -> None:
     p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
     p.add_argument("--trial", type=_int_option("--trial", 0, TRIAL_ID_MAX), required=True, help="trial_id (see: query --db FILE \"SELECT * FROM trials\")")
     p.add_argument("--out", type=Path, required=True, help="the GIF to write, e.g. trial.gif")
-    p.add_argument("--frames", type=_positive_int("--frames"), default=60, help="at most this many frames (default 60)")
+    p.add_argument("--frames", type=_positive_int("--frames"), default=None, help="at most this many frames, spread evenly at real time (default: every step, 20 per second)")
 
     def run(args) -> int:
         from psl_repro.replay import replay

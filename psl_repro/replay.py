@@ -1,5 +1,10 @@
-"""``replay``: an animated GIF of one trial from the log (robot or imagined robot, laser rays,
-matching hypotheses), drawn with matplotlib's PillowWriter."""
+"""``replay``: an animated GIF of one trial from the log, drawn with matplotlib's PillowWriter.
+
+It shows what the explorer shows (docs/explore.md): the true (overt) or dead-reckoned (covert)
+path, the imagined-place track coloured by time, the robot, and the current scan as 20 sector
+rays: the true scan overtly, the imagined scan at the imagined place covertly (Section 7,
+Figures 10 and 11). By default every step at real time (20 frames per second, one per 50 ms
+step); ``max_frames`` thins it evenly and keeps the real-time length."""
 
 from __future__ import annotations
 
@@ -9,19 +14,31 @@ import numpy as np
 
 from psl_repro.errors import UsageError
 
-MAX_FRAMES = 60
-FPS = 8
+DT = 0.05  # s per step (the 20 Hz control loop)
+DPI = 80
 
 
-def replay(con, trial_id: int, out: Path, max_frames: int = MAX_FRAMES) -> tuple[Path, int]:
-    from matplotlib.animation import FuncAnimation, PillowWriter
+def frame_steps(n_steps: int, max_frames: int | None = None) -> tuple[np.ndarray, float]:
+    """The steps drawn and the frame rate that plays them at real time: every step at 20 fps,
+    or ``max_frames`` evenly spread steps at the rate that keeps the trial's duration."""
+    if n_steps <= 0:
+        return np.zeros(0, dtype=int), 1.0 / DT
+    if max_frames is None or max_frames >= n_steps:
+        return np.arange(n_steps), 1.0 / DT
+    idx = np.unique(np.linspace(0, n_steps - 1, max_frames).round().astype(int))
+    return idx, len(idx) / max(DT, n_steps * DT)
+
+
+def replay(con, trial_id: int, out: Path, max_frames: int | None = None) -> tuple[Path, int]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Circle
 
     from analysis import data
     from paper_figures import common, style
     from paper_figures.fig04_environment import draw_plan
+    from psl_repro.explore.data import imagined_poses
 
     data.check_log(con)
     rows = con.execute("SELECT * FROM trials WHERE trial_id = ?", [int(trial_id)]).df()
@@ -32,17 +49,28 @@ def replay(con, trial_id: int, out: Path, max_frames: int = MAX_FRAMES) -> tuple
     plan = data.plan_from_log(con)
     st = data.steps(con, [trial_id])
     las = data.laser(con, trial_id)
-    idx = np.unique(np.linspace(0, len(st) - 1, min(max_frames, len(st))).round().astype(int))
+    # the demonstration's heading at each step's imagined place (the pose the percept was recorded at)
+    heading = con.execute("""SELECT d.theta FROM trial_events e LEFT JOIN demo_events d
+                             ON d.demo_id = e.source_demo_id AND d.step = e.source_step
+                             WHERE e.trial_id = ? ORDER BY e.step""", [int(trial_id)]).fetchnumpy()["theta"]
+    imag = imagined_poses(st["x"], st["y"], st["theta"], st["place_x"], st["place_y"],
+                          np.ma.filled(np.ma.masked_invalid(np.ma.asarray(heading, dtype=float)), np.nan))
+    covert = row["mode"] == "covert"
+    idx, fps = frame_steps(len(st), max_frames)
     c = style.context_color(row["context"], plan.contexts)
     with style.context():
         fig = style.figure(7.0, 6.4)
-        FigureCanvasAgg(fig)
+        canvas = FigureCanvasAgg(fig)
+        fig.set_dpi(DPI)
         ax = fig.add_subplot()
         draw_plan(ax, plan, area_names=False)
         common.map_axes(ax, plan, pad=1.0)
-        what = "robot (true pose, real scans)" if row["mode"] == "overt" else "imagined robot (dead-reckoned pose, generated scans)"
+        what = "true path and scans" if not covert else "dead-reckoned path, imagined scans at the imagined places"
         ax.set_title(f"trial {trial_id}: {row['condition']}, {row['mode']}: {what}", fontsize=style.FONT_SIZE)
-        path, = ax.plot([], [], color=c, lw=1.4, zorder=6)
+        path, = ax.plot([], [], color=c, lw=1.4, zorder=6, ls="--" if covert else "-")
+        n = max(1, len(st) - 1)
+        places = ax.scatter([], [], s=4, c=[], cmap="viridis", vmin=0, vmax=n * DT, zorder=4)
+        pxy = st[["place_x", "place_y"]].to_numpy(dtype=float)
         rays = LineCollection([], colors=common.RAY_COLOR, linewidths=0.6, zorder=5)
         ax.add_collection(rays)
         body = Circle((st["x"][0], st["y"][0]), 0.3, fc=c, ec="black", alpha=0.8, zorder=7)
@@ -55,16 +83,48 @@ def replay(con, trial_id: int, out: Path, max_frames: int = MAX_FRAMES) -> tuple
             i = idx[k]
             x, y, th = st["x"][i], st["y"][i], st["theta"][i]
             path.set_data(st["x"][: i + 1], st["y"][: i + 1])
-            rays.set_segments(common.rays(x, y, th, las[i]))
-            body.center = (x, y)
-            head.set_data([x, x + 0.45 * np.cos(th)], [y, y + 0.45 * np.sin(th)])
+            seen = np.isfinite(pxy[: i + 1, 0])
+            places.set_offsets(pxy[: i + 1][seen])
+            places.set_array(np.flatnonzero(seen) * DT)
+            # the scan: the true one at the robot overtly, the imagined one at the imagined place covertly
+            sx, sy, sth = imag[i] if covert else (x, y, th)
+            rays.set_segments(common.rays(sx, sy, sth, las[i]) if np.isfinite(sx) else [])
+            bx, by, bth = (sx, sy, sth) if covert and np.isfinite(sx) else (x, y, th)
+            body.center = (bx, by)
+            head.set_data([bx, bx + 0.45 * np.cos(bth)], [by, by + 0.45 * np.sin(bth)])
             fb = " (fallback)" if bool(st["fallback"][i]) else ""
-            info.set_text(f"t = {st['t'][i]:5.2f} s   matching hypotheses: {int(st['n_matching'][i])}{fb}\n"
-                          f"outcome: {row['outcome']} ({row['end_reason']})")
-            return path, rays, body, head, info
+            where = "imagined robot at the imagined place" if covert else "robot"
+            info.set_text(f"step {i}  t = {st['t'][i]:5.2f} s   matching hypotheses: {int(st['n_matching'][i])}{fb}\n"
+                          f"{where}; dots: imagined places by time\n"
+                          f"path: {row['outcome']}, place: {row.get('place_outcome')}, "
+                          f"sensory: {row.get('sensory_outcome')} ({row['end_reason']})")
+            return path, places, rays, body, head, info
 
-        anim = FuncAnimation(fig, frame, frames=len(idx), blit=False)
+        # the map is drawn once; each frame redraws only the moving artists over it (blitting),
+        # so every step of a 1000-step trial stays affordable
+        moving = (path, places, rays, body, head, info)
+        for a in moving:
+            a.set_animated(True)
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)
+
+        def render(k):
+            frame(k)
+            canvas.restore_region(background)
+            for a in moving:
+                ax.draw_artist(a)
+            return Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])
+
+        # one palette for the whole GIF, from the last frame (it holds every colour of the track)
+        palette = render(len(idx) - 1).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+
+        def frames():
+            for k in range(len(idx)):
+                yield render(k).quantize(palette=palette, dither=Image.Dither.NONE)
+
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        anim.save(str(out), writer=PillowWriter(fps=FPS), dpi=80)
+        gen = frames()
+        first = next(gen)
+        first.save(out, save_all=True, append_images=gen, duration=max(20, round(1000 / fps)), loop=0)
     return out, len(idx)

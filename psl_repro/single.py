@@ -62,11 +62,18 @@ def context_from_log(db: Path, settings: TrialSettings, model: Path | None = Non
 
 
 def outcome_line(row: dict, seed: int) -> str:
-    """One line on a trial's outcome, e.g. ``bed-kitchen overt seed 3: correct (reached kitchen at 21.35 s; ...)``."""
+    """One line on a trial's outcome under the three judgements (docs/psl.md, "Goals"): by the path first, e.g.
+    ``bed-kitchen overt seed 3: correct (reached kitchen at 21.35 s; imagined place: correct (kitchen at
+    21.10 s); sensory: correct (kitchen at 20.95 s); 441 steps, ended by goal; 2.10 s)``."""
     reached = "reached no goal" if row["reached_goal"] is None else \
         f"reached {row['reached_goal']} at {row['goal_time_s']:.2f} s"
-    return (f"{row['condition']} {row['mode']} seed {seed}: {row['outcome']} ({reached}; {row['n_steps']} steps, "
-            f"ended by {row['end_reason']}; sensory: {row['sensory_goal'] or 'no goal'}; {row['wall_seconds']:.2f} s)")
+    judged = []  # the three judgements (docs/psl.md, "Goals"): path, imagined place, sensory classifier
+    for name, key in (("imagined place", "place"), ("sensory", "sensory")):
+        goal, t = row.get(f"{key}_goal"), row.get(f"{key}_time_s")
+        judged.append(f"{name}: {row.get(f'{key}_outcome') or '?'} ({goal or 'no goal'}"
+                      f"{'' if goal is None or t is None else f' at {t:.2f} s'})")
+    return (f"{row['condition']} {row['mode']} seed {seed}: {row['outcome']} ({reached}; {'; '.join(judged)}; "
+            f"{row['n_steps']} steps, ended by {row['end_reason']}; {row['wall_seconds']:.2f} s)")
 
 
 def run_single(db: Path, condition: str, mode: str, seed: int, settings: TrialSettings, model: Path | None = None,

@@ -136,6 +136,28 @@ def _check_id(con, table: str, column: str, value: int, what: str) -> None:
         raise NotFound(f"no {what} {value} in this log")
 
 
+def imagined_poses(x, y, theta, place_x, place_y, place_theta) -> np.ndarray:
+    """(T, 3) pose of the imagined robot per step, NaN where no hypothesis drove the step before.
+
+    Step 0 is the true start pose (its percept is the real first scan, Section 4.3); step t > 0
+    is where the percept predicted for t was recorded: row t-1's place and the demonstration's
+    heading there (docs/psl.md, "Imagined place"). In a covert run this is where the step's
+    laser (the imagined scan) belongs.
+    """
+    f = lambda a: np.asarray([np.nan if v is None else v for v in a], dtype=float)  # noqa: E731
+    x, y, theta, px, py, pt = map(f, (x, y, theta, place_x, place_y, place_theta))
+    out = np.full((len(x), 3), np.nan)
+    if len(x):
+        out[0] = x[0], y[0], theta[0]
+        out[1:, 0], out[1:, 1], out[1:, 2] = px[:-1], py[:-1], pt[:-1]
+        out[np.isnan(out).any(axis=1)] = np.nan
+    return out
+
+
+def _nan_list(a: np.ndarray) -> list:
+    return [None if math.isnan(v) else round(float(v), DECIMALS) for v in a]
+
+
 def trial_json(con, trial_id: int) -> dict:
     """One trial: its trials row, per-step columns, flattened scans, and λ, δ, γ per context."""
     if not -2**31 <= trial_id < 2**31:
@@ -151,6 +173,9 @@ def trial_json(con, trial_id: int) -> dict:
         LEFT JOIN demo_events d ON d.demo_id = e.source_demo_id AND d.step = e.source_step
         WHERE e.trial_id = ? ORDER BY e.step""", params=[trial_id]).to_arrow_table()
     steps = _columns(tb.drop_columns(["laser"]))
+    imag = imagined_poses(steps["x"], steps["y"], steps["theta"], steps["place_x"], steps["place_y"],
+                          steps["place_theta"])
+    steps["imag_x"], steps["imag_y"], steps["imag_theta"] = (_nan_list(imag[:, i]) for i in range(3))
     sig = con.sql("""SELECT context, step, "lambda" AS lam, delta, gamma FROM context_signals
                          WHERE trial_id = ? ORDER BY context, step""", params=[trial_id]).to_arrow_table()
     signals = {}

@@ -143,15 +143,11 @@ function prepare(v) {
     s.step.forEach((k, i) => { if (k < n) { a.lam[k] = s.lam[i]; a.delta[k] = s.delta[i]; a.gamma[k] = s.gamma[i]; } });
     v.sig[c] = a;
   }
-  // the imagined place of step t is row t-1's place_x/place_y (where the percept predicted for t
-  // was recorded), its heading the demonstration's theta there; step 0 is the true start pose
+  // the imagined pose of each step comes from the server (explore/data.py imagined_poses):
+  // row t-1's place and the demonstration's heading there; step 0 is the true start pose
   v.imag = [];
-  for (let k = 0; k < n; k++) {
-    if (v.kind !== "trial") { v.imag.push(null); continue; }
-    if (k === 0) { v.imag.push([st.x[0], st.y[0], st.theta[0]]); continue; }
-    const px = st.place_x[k - 1];
-    v.imag.push(px === null ? null : [px, st.place_y[k - 1], st.place_theta[k - 1] ?? st.theta[k]]);
-  }
+  for (let k = 0; k < n; k++)
+    v.imag.push(v.kind === "trial" && st.imag_x[k] !== null ? [st.imag_x[k], st.imag_y[k], st.imag_theta[k]] : null);
 }
 
 function showError(msg) {
@@ -208,7 +204,7 @@ function legend(v, i) {
 function maxSteps() { return Math.max(1, ...S.views.filter(Boolean).map((v) => v.n)); }
 
 function sizeCanvas(cv, cssH) {
-  const dpr = window.devicePixelRatio || 1, w = Math.max(200, cv.clientWidth || cv.parentNode.clientWidth || 400);
+  const dpr = window.devicePixelRatio || 1, w = Math.max(200, parseFloat(cv.style.width) || cv.clientWidth || cv.parentNode.clientWidth || 400);
   cv.style.height = cssH + "px"; cv.width = Math.round(w * dpr); cv.height = Math.round(cssH * dpr);
   const ctx = cv.getContext("2d"); ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   return { ctx, w, h: cssH };
@@ -229,7 +225,11 @@ function drawStatic() {
   for (const v of S.views) {
     if (!v) continue;
     // map background: rooms, furniture, walls, goal circles, the path and the imagined-place track
-    const w = v.mapCanvas.parentNode.clientWidth || 500, tr = mapTransform(w);
+    // as wide as the column, but no taller than about half the window, so the time panels stay in view
+    const [bx0, by0, bx1, by1] = S.meta.plan.bounds, aspect = (bx1 - bx0 + 0.8) / (by1 - by0 + 0.8);
+    const w = Math.min(v.mapCanvas.parentNode.clientWidth || 500, Math.max(260, window.innerHeight * 0.5) * aspect);
+    const tr = mapTransform(w);
+    v.mapCanvas.style.width = Math.round(w) + "px";
     const { ctx } = sizeCanvas(v.mapCanvas, Math.round(tr.h));
     v.tr = tr;
     drawPlan(ctx, tr);
@@ -262,8 +262,9 @@ function drawPlan(ctx, tr) {
   ctx.font = "11px system-ui"; ctx.textAlign = "center";
   for (const r of P.rooms) {
     poly(r.polygon); ctx.fillStyle = "#f3f6f9"; ctx.fill(); ctx.strokeStyle = "#dfe6ec"; ctx.lineWidth = 1; ctx.stroke();
-    const cx = r.polygon.reduce((a, p) => a + p[0], 0) / r.polygon.length, cy = r.polygon.reduce((a, p) => a + p[1], 0) / r.polygon.length;
-    ctx.fillStyle = "#9aa7b1"; ctx.fillText(r.name, tr.X(cx), tr.Y(cy));
+    const xs = r.polygon.map((p) => p[0]), ys = r.polygon.map((p) => p[1]);
+    ctx.fillStyle = "#9aa7b1"; ctx.textAlign = "left"; ctx.fillText(r.name.replace("_", " "), tr.X(Math.min(...xs)) + 3, tr.Y(Math.max(...ys)) + 11);
+    ctx.textAlign = "center";
   }
   for (const f of P.furniture) { poly(f.polygon); ctx.fillStyle = "#d9d9d9"; ctx.fill(); }
   ctx.strokeStyle = "#111"; ctx.lineWidth = 2.2;
@@ -306,7 +307,6 @@ function drawPanel(ctx, v, key, w, h, T) {
   }
   ctx.fillStyle = "#777"; ctx.font = "10px system-ui"; ctx.textAlign = "right";
   ctx.fillText(fmt(hi, key === "matching" ? 0 : 2), w - R - 2, top + 9); ctx.fillText(fmt(lo, key === "matching" ? 0 : 2), w - R - 2, h - bot - 1);
-  ctx.textAlign = "left"; ctx.fillText(`${fmt((T - 1) * dt, 1)} s`, L + 2, h - bot - 1);
 }
 
 function drawRobot(ctx, tr, pose, color, fill) {
@@ -332,7 +332,7 @@ function setStep(k) {
   const T = maxSteps();
   S.k = Math.max(0, Math.min(T - 1, Math.round(k)));
   $("slider").value = S.k;
-  $("time-label").textContent = `t = ${(S.k * S.meta.dt).toFixed(2)} s`;
+  $("time-label").textContent = `t = ${(S.k * S.meta.dt).toFixed(2)} s of ${((T - 1) * S.meta.dt).toFixed(2)} s`;
   S.views.forEach((v, i) => { if (v) drawStep(v, i); });
   writeHash();
 }
