@@ -390,7 +390,8 @@ function hover(v, cv, e, click) {
         (click ? "" : " (click to pin)");
   }
   box.innerHTML = html; box.style.display = "block";
-  box.style.left = Math.min(window.innerWidth - 320, e.clientX + 12) + "px"; box.style.top = (e.clientY + 12) + "px";
+  box.style.left = Math.max(0, Math.min(window.innerWidth - box.offsetWidth - 4, e.clientX + 12)) + "px";
+  box.style.top = Math.max(0, Math.min(window.innerHeight - box.offsetHeight - 4, e.clientY + 12)) + "px";
   const a = $("prov-link");
   if (a) a.addEventListener("click", () => { S.pinned = false; box.style.display = "none"; S.compare = false; $("compare-toggle").checked = false; openView(0, "demo", +a.dataset.demo, +a.dataset.step); });
 }
@@ -482,7 +483,7 @@ async function main() {
   });
   let resizeTimer = null;
   window.addEventListener("resize", () => { clearTimeout(resizeTimer); resizeTimer = setTimeout(() => { if (S.views[0]) { drawStatic(); setStep(S.k); } }, 150); });
-  window.addEventListener("hashchange", () => { if (!location.hash.startsWith("#a=")) return; });
+  window.addEventListener("hashchange", () => readHash());  // a pasted or edited URL (writeHash replaces silently)
   await readHash();
   document.body.dataset.state = "ready";
 }

@@ -1,0 +1,44 @@
+"""Shared by the explorer's tests: the log they browse and ``explore`` in a subprocess."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import ROOT
+
+
+@pytest.fixture(scope="session")
+def explore_log(request) -> Path:
+    given = os.environ.get("PSL_REPRO_EXPLORE_LOG")
+    return Path(given) if given else request.getfixturevalue("quick_log")
+
+
+def start_explore(db: Path, *extra: str, timeout: float = 120.0):
+    """``explore --db DB --port 0`` in a subprocess; returns (process, base URL) once it listens."""
+    proc = subprocess.Popen([sys.executable, "-m", "psl_repro", "explore", "--db", str(db), "--port", "0", *extra],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PSL_REPRO_NO_PROGRESS": "1"})
+    deadline = time.monotonic() + timeout
+    line = proc.stdout.readline()  # "explore: LOG (N trials) at http://127.0.0.1:PORT/  (Ctrl-C stops)"
+    if " at http://" not in line:
+        proc.kill()
+        raise AssertionError(f"explore did not start: {line!r} {proc.stderr.read()!r}")
+    assert time.monotonic() < deadline
+    return proc, line.split(" at ", 1)[1].split()[0].rstrip("/")
+
+
+def stop(proc) -> tuple[int, str]:
+    proc.send_signal(signal.SIGINT)  # Ctrl-C
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    return proc.returncode, err
