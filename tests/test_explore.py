@@ -77,35 +77,47 @@ def _covert_trial(server) -> int:
 def test_trial_arrays_and_the_derived_imagined_pose(server, explore_log):
     import duckdb
 
+    from psl_repro.explore.data import unpack
+
     tid = _covert_trial(server)
     status, d = get_json(server + f"/api/trial/{tid}")
     assert status == 200 and d["row"]["mode"] == "covert"
-    st, n = d["steps"], d["row"]["n_steps"]
-    assert len(st["step"]) == n and st["step"] == list(range(n))
-    assert len(d["laser"]) == 20 * n
+    n = d["row"]["n_steps"]
+    st = {k: unpack(v) for k, v in d["steps"].items()}
+    laser = unpack(d["laser"])
+    assert d["n"] == n and list(st["step"]) == list(range(n))
+    assert len(laser) == 20 * n
     assert set(d["signals"]) == {"GoOut", "ToKitchen", "ToTV"}
-    assert all(len(s["delta"]) == n for s in d["signals"].values())
+    assert all(len(unpack(s["delta"])) == n for s in d["signals"].values())
     # step 0: the true start pose; step t: row t-1's imagined place and the demonstration's heading there
     assert st["imag_x"][0] == pytest.approx(d["row"]["start_x"], abs=1e-3)
     con = duckdb.connect(str(explore_log), read_only=True)
     try:
-        for t in (1, n // 2, n - 1):
+        want_gamma = con.execute("SELECT gamma FROM context_signals WHERE trial_id = ? AND context = 'ToTV' "
+                                 "ORDER BY step", [tid]).fetchnumpy()["gamma"]
+        assert unpack(d["signals"]["ToTV"]["gamma"]) == pytest.approx(want_gamma, abs=1e-6)
+        checked = 0
+        for t in (1, n // 3, n // 2, n - 1):
             demo, dstep = st["source_demo_id"][t - 1], st["source_step"][t - 1]
-            if demo is None:
-                assert st["imag_x"][t] is None
+            if np.isnan(demo):
+                assert np.isnan(st["imag_x"][t])
                 continue
             x, y, th, las = con.execute("SELECT x, y, theta, laser FROM demo_events WHERE demo_id = ? AND step = ?",
-                                        [demo, dstep]).fetchall()[0]
+                                        [int(demo), int(dstep)]).fetchall()[0]
             assert (st["imag_x"][t], st["imag_y"][t], st["imag_theta"][t]) == pytest.approx((x, y, th), abs=1e-3)
             # covert: the step's logged laser is the percept recorded there (docs/psl.md), drawn at that pose
-            assert d["laser"][20 * t: 20 * t + 20] == pytest.approx(np.minimum(las, 16.0), abs=2e-3)
+            assert laser[20 * t: 20 * t + 20] == pytest.approx(np.minimum(las, 16.0), abs=1e-4)
+            checked += 1
+        assert checked >= 2
     finally:
         con.close()
 
 
 def test_demo_route(server):
+    from psl_repro.explore.data import unpack
+
     status, d = get_json(server + "/api/demo/1")
-    assert status == 200 and d["kind"] == "demo" and len(d["laser"]) == 20 * len(d["steps"]["t"])
+    assert status == 200 and d["kind"] == "demo" and len(unpack(d["laser"])) == 20 * d["n"] == 20 * d["row"]["n_steps"]
 
 
 @pytest.mark.parametrize("path,status", [

@@ -24,6 +24,7 @@ BENCHMARKS: dict[str, str] = {
     "laser": "psl_repro.benches.laser",
     "knn": "psl_repro.benches.knn",
     "sweep": "psl_repro.benches.sweep",
+    "explore": "psl_repro.benches.explore",
 }
 
 

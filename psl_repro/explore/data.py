@@ -15,6 +15,7 @@ Per-step data the log does not hold is derived from what it does (README, "Outpu
 
 from __future__ import annotations
 
+import base64
 import math
 
 import numpy as np
@@ -50,16 +51,6 @@ def _col(table: pa.Table, name: str, decimals: int | None = DECIMALS) -> list:
 
 def _columns(table: pa.Table, names=None) -> dict:
     return {n: _col(table, n) for n in (names or table.column_names)}
-
-
-def _laser(table: pa.Table, name: str = "laser") -> list:
-    """A FLOAT[20] column flattened, row after row (20 numbers per step), rounded to cm."""
-    col = table.column(name).combine_chunks()
-    if len(col) == 0:
-        return []
-    flat = np.asarray(col.flatten(), dtype=float)
-    flat = np.round(np.nan_to_num(flat, nan=LASER_RANGE), 3)
-    return flat.tolist()
 
 
 def plan_json(con) -> dict:
@@ -131,11 +122,6 @@ def demos_json(con) -> dict:
     return _columns(tb)
 
 
-def _check_id(con, table: str, column: str, value: int, what: str) -> None:
-    if not con.execute(f"SELECT count(*) FROM {table} WHERE {column} = ?", [int(value)]).fetchall()[0][0]:
-        raise NotFound(f"no {what} {value} in this log")
-
-
 def imagined_poses(x, y, theta, place_x, place_y, place_theta) -> np.ndarray:
     """(T, 3) pose of the imagined robot per step, NaN where no hypothesis drove the step before.
 
@@ -154,46 +140,80 @@ def imagined_poses(x, y, theta, place_x, place_y, place_theta) -> np.ndarray:
     return out
 
 
-def _nan_list(a: np.ndarray) -> list:
-    return [None if math.isnan(v) else round(float(v), DECIMALS) for v in a]
+def _numeric(table: pa.Table, name: str) -> np.ndarray:
+    """A numeric or boolean Arrow column as float64, NULL as NaN."""
+    c = pc.cast(table.column(name), pa.float64())
+    return pc.fill_null(c, float("nan")).to_numpy()
+
+
+def packed(a: np.ndarray, dtype: str = "<f4") -> str:
+    """An array as base64 of its little-endian float32 bytes, NaN for NULL: a 1000-step trial is
+    ~210 kB and costs no float formatting; integers (steps, ids) are exact below 2**24
+    (docs/explore.md, "Wire format")."""
+    return base64.b64encode(np.ascontiguousarray(a, dtype=dtype).tobytes()).decode("ascii")
+
+
+def _packed_laser(table: pa.Table, name: str = "laser") -> str:
+    col = table.column(name).combine_chunks()
+    flat = np.asarray(col.flatten(), dtype=np.float32) if len(col) else np.zeros(0, np.float32)
+    return packed(np.nan_to_num(flat, nan=LASER_RANGE), "<f4")
+
+
+STEP_SQL = """
+    SELECT e.step, e.t, e.x, e.y, e.theta, e.u_lin, e.u_ang, e.n_matching, e.fallback, e.collided,
+           e.hypothesis_id, e.hypothesis_length, e.source_demo_id, e.source_step, e.place_x, e.place_y,
+           d.theta AS place_theta, e.laser
+    FROM trial_events e
+    LEFT JOIN demo_events d ON d.demo_id = e.source_demo_id AND d.step = e.source_step
+    WHERE e.trial_id = ? ORDER BY e.step"""
 
 
 def trial_json(con, trial_id: int) -> dict:
-    """One trial: its trials row, per-step columns, flattened scans, and λ, δ, γ per context."""
+    """One trial: its trials row, packed per-step columns and scans, and λ, δ, γ per context."""
     if not -2**31 <= trial_id < 2**31:
         raise NotFound(f"no trial {trial_id} in this log")
-    _check_id(con, "trials", "trial_id", trial_id, "trial")
     row_tb = con.sql("SELECT * FROM trials WHERE trial_id = ?", params=[trial_id]).to_arrow_table()
+    if not row_tb.num_rows:
+        raise NotFound(f"no trial {trial_id} in this log")
     row = {k: v[0] for k, v in _columns(row_tb).items()}
-    tb = con.sql("""
-        SELECT e.step, e.t, e.x, e.y, e.theta, e.u_lin, e.u_ang, e.n_matching, e.fallback, e.collided,
-               e.hypothesis_id, e.hypothesis_length, e.source_demo_id, e.source_step, e.place_x, e.place_y,
-               d.theta AS place_theta, e.laser
-        FROM trial_events e
-        LEFT JOIN demo_events d ON d.demo_id = e.source_demo_id AND d.step = e.source_step
-        WHERE e.trial_id = ? ORDER BY e.step""", params=[trial_id]).to_arrow_table()
-    steps = _columns(tb.drop_columns(["laser"]))
-    imag = imagined_poses(steps["x"], steps["y"], steps["theta"], steps["place_x"], steps["place_y"],
-                          steps["place_theta"])
-    steps["imag_x"], steps["imag_y"], steps["imag_theta"] = (_nan_list(imag[:, i]) for i in range(3))
+    tb = con.sql(STEP_SQL, params=[trial_id]).to_arrow_table()
+    cols = {n: _numeric(tb, n) for n in tb.column_names if n != "laser"}
+    imag = imagined_poses(cols["x"], cols["y"], cols["theta"], cols["place_x"], cols["place_y"], cols["place_theta"])
+    cols["imag_x"], cols["imag_y"], cols["imag_theta"] = imag[:, 0], imag[:, 1], imag[:, 2]
     sig = con.sql("""SELECT context, step, "lambda" AS lam, delta, gamma FROM context_signals
-                         WHERE trial_id = ? ORDER BY context, step""", params=[trial_id]).to_arrow_table()
+                     WHERE trial_id = ? ORDER BY context, step""", params=[trial_id]).to_arrow_table()
+    n = len(cols["step"])
     signals = {}
-    ctx = sig.column("context").to_pylist()
-    for c in dict.fromkeys(ctx):
-        part = sig.filter(pc.equal(sig.column("context"), c))
-        signals[c] = _columns(part, ["step", "lam", "delta", "gamma"])
-    return {"kind": "trial", "id": trial_id, "row": row, "steps": steps, "laser": _laser(tb), "signals": signals}
+    ctx = np.asarray(sig.column("context").to_pylist(), dtype=object)
+    steps = _numeric(sig, "step").astype(int)
+    for c in dict.fromkeys(ctx.tolist()):
+        m = ctx == c
+        out = {}
+        for k in ("lam", "delta", "gamma"):
+            a = np.full(n, np.nan)  # aligned to the trial's steps
+            ok = m & (steps < n)
+            a[steps[ok]] = _numeric(sig, k)[ok]
+            out[k] = packed(a)
+        signals[c] = out
+    return {"kind": "trial", "id": trial_id, "n": n, "row": row, "steps": {k: packed(v) for k, v in cols.items()},
+            "laser": _packed_laser(tb), "signals": signals}
 
 
 def demo_json(con, demo_id: int) -> dict:
     """One demonstration, in the same shape as a trial (no signals, no provenance)."""
     if not -2**31 <= demo_id < 2**31:
         raise NotFound(f"no demonstration {demo_id} in this log")
-    _check_id(con, "demos", "demo_id", demo_id, "demonstration")
     row_tb = con.sql("SELECT * FROM demos WHERE demo_id = ?", params=[demo_id]).to_arrow_table()
+    if not row_tb.num_rows:
+        raise NotFound(f"no demonstration {demo_id} in this log")
     row = {k: v[0] for k, v in _columns(row_tb).items()}
     tb = con.sql("SELECT step, t, x, y, theta, u_lin, u_ang, laser FROM demo_events WHERE demo_id = ? "
-                     "ORDER BY step", params=[demo_id]).to_arrow_table()
-    return {"kind": "demo", "id": demo_id, "row": row, "steps": _columns(tb.drop_columns(["laser"])),
-            "laser": _laser(tb), "signals": {}}
+                 "ORDER BY step", params=[demo_id]).to_arrow_table()
+    cols = {n: _numeric(tb, n) for n in tb.column_names if n != "laser"}
+    return {"kind": "demo", "id": demo_id, "n": len(cols["step"]), "row": row,
+            "steps": {k: packed(v) for k, v in cols.items()}, "laser": _packed_laser(tb), "signals": {}}
+
+
+def unpack(text: str, dtype: str = "<f4") -> np.ndarray:
+    """The inverse of :func:`packed` (for tests and scripts reading the API)."""
+    return np.frombuffer(base64.b64decode(text), dtype=dtype)

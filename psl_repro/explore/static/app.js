@@ -116,9 +116,10 @@ async function openView(slot, kind, id, step) {
   let d;
   try { d = await getJSON(`/api/${kind}/${id}`); }
   catch (e) { showError(e.message); return; }
-  const n = d.steps.step.length;
-  const v = { kind, id, d, n, slot };
+  const t1 = performance.now();
+  const v = { kind, id, d, n: d.n, slot };
   prepare(v);
+  const t2 = performance.now();
   S.views[slot] = v;
   if (slot === 0 && !S.compare) S.views[1] = null;
   layout();
@@ -126,23 +127,34 @@ async function openView(slot, kind, id, step) {
   else if (slot === 0) S.k = 0;
   setStep(S.k);
   markSelected();
+  const t3 = performance.now();
   await new Promise((r) => requestAnimationFrame(() => r()));
   S.lastOpenMs = performance.now() - t0;
+  // where the time went (read by bench explore): fetch and parse, unpack, draw, until the next frame
+  document.body.dataset.openParts = [t1 - t0, t2 - t1, t3 - t2, performance.now() - t3].map((x) => x.toFixed(1)).join(",");
   document.body.dataset.opened = `${kind}:${id}`;
   document.body.dataset.openMs = S.lastOpenMs.toFixed(1);
 }
 
+function unpack(b64) {
+  // base64 little-endian float32 (explore/data.py packed); NaN stands for NULL
+  const bin = atob(b64), u8 = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) u8[i] = bin.charCodeAt(i);
+  return new Float32Array(u8.buffer);
+}
+const nullable = (a) => Array.from(a, (x) => (Number.isNaN(x) ? null : x));
+
 function prepare(v) {
-  // per-step arrays: signals by context aligned to steps; the imagined pose of step t (docs/explore.md)
-  const st = v.d.steps, n = v.n;
+  // per-step columns and signals arrive packed (docs/explore.md, "Wire format")
+  const raw = v.d.steps, st = {};
+  for (const [k, b64] of Object.entries(raw)) st[k] = nullable(unpack(b64));
+  v.d.steps = st; v.d.laser = unpack(v.d.laser);
+  const n = v.n;
   v.t = st.t; v.covert = v.kind === "trial" && v.d.row.mode === "covert";
   v.mode = v.kind === "demo" ? "demo" : v.d.row.mode;
   v.sig = {};
-  for (const [c, s] of Object.entries(v.d.signals)) {
-    const a = { lam: new Array(n).fill(null), delta: new Array(n).fill(null), gamma: new Array(n).fill(null) };
-    s.step.forEach((k, i) => { if (k < n) { a.lam[k] = s.lam[i]; a.delta[k] = s.delta[i]; a.gamma[k] = s.gamma[i]; } });
-    v.sig[c] = a;
-  }
+  for (const [c, s] of Object.entries(v.d.signals))
+    v.sig[c] = { lam: nullable(unpack(s.lam)), delta: nullable(unpack(s.delta)), gamma: nullable(unpack(s.gamma)) };
   // the imagined pose of each step comes from the server (explore/data.py imagined_poses):
   // row t-1's place and the demonstration's heading there; step 0 is the true start pose
   v.imag = [];
