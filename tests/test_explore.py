@@ -238,3 +238,13 @@ def test_simulate_bad_input(explore_log, tmp_path):
                      "not a context or behaviour")
     _one_line_exit_2(run_cli("simulate", "--db", str(explore_log), "--goal", "ToTV", "--start-demo", "999",
                              check=False), "no such demonstration")
+
+
+def test_view_urls_are_what_the_page_reads():
+    from psl_repro.explore.links import view_url
+
+    assert view_url(248) == "http://127.0.0.1:8765/#a=trial:248&step=0"
+    assert view_url(12, 40, compare=3, base="http://localhost:9000") == "http://localhost:9000/#a=trial:12&step=40&b=trial:3"
+    assert view_url(5, 7, kind="demo").endswith("#a=demo:5&step=7")
+    with pytest.raises(ValueError):
+        view_url(1, kind="sql")

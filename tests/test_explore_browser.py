@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from psl_repro.explore import browser
+from psl_repro.explore.links import view_url
 from tests.explore_helpers import explore_log, start_explore, stop  # noqa: F401  (explore_log: a fixture)
 
 MISSING = browser.missing()
@@ -86,7 +87,7 @@ def test_shared_url_opens_the_view_and_provenance_opens_the_demo(page):
     _load(driver, url + "/")
     trials = driver.execute_script("return window.__explore.trials")
     covert = next(t for t in trials if t["mode"] == "covert")
-    _load(driver, url + f"/#a=trial:{covert['trial_id']}&step=25")
+    _load(driver, view_url(covert["trial_id"], 25, base=url))
     browser.wait_for(driver, f"document.body.dataset.opened === 'trial:{covert['trial_id']}'")
     label, _, _ = _state(driver)
     assert label.startswith("step 25 / ")
