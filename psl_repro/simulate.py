@@ -21,6 +21,25 @@ from psl_repro import events as E
 from psl_repro.errors import UsageError
 
 
+SEED_MAX = 2**63 - 1  # seeds are DuckDB BIGINT elsewhere in the log; the same range here
+MAX_STEPS = 100_000
+
+
+def _int_type(name: str, lo: int, hi: int):
+    """An argparse type refusing at parse time with one line naming the option and the value."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise UsageError(f"{name}: not an integer: {text!r}") from None
+        if not lo <= v <= hi:
+            raise UsageError(f"{name}: must be {lo}..{hi}, got {v}")
+        return v
+
+    return parse
+
+
 def read_scan(path: Path) -> np.ndarray:
     """20 sector ranges (metres) from a text file: numbers separated by commas, spaces or newlines."""
     try:
@@ -155,19 +174,15 @@ def add_parser(sub) -> None:
     p.add_argument("--model", type=Path, default=None, help="a PSL model file (default: the log's newest model)")
     p.add_argument("--goal", required=True, help="the goal: a context or behaviour name, e.g. ToKitchen")
     start = p.add_mutually_exclusive_group()
-    start.add_argument("--start-demo", type=int, default=None, metavar="ID",
+    start.add_argument("--start-demo", type=_int_type("--start-demo", 0, 2**31 - 1), default=None, metavar="ID",
                        help="start from this demonstration's first scan (default: the first demonstration)")
     start.add_argument("--start-scan", type=Path, default=None, metavar="FILE",
                        help=f"start from {E.N_SECTORS} sector ranges in metres in a text file")
-    p.add_argument("--steps", type=int, default=1000, help="at most this many predicted events (default 1000 = 50 s)")
-    p.add_argument("--seed", type=int, default=0, help="seed of PSL's draws (default 0)")
+    p.add_argument("--steps", type=_int_type("--steps", 1, MAX_STEPS), default=1000, help="at most this many predicted events (default 1000 = 50 s)")
+    p.add_argument("--seed", type=_int_type("--seed", 0, SEED_MAX), default=0, help="seed of PSL's draws (default 0)")
     p.add_argument("--out", type=Path, default=None, help="write every step to this CSV file")
 
     def run(args) -> int:
-        if not 1 <= args.steps <= 100_000:
-            raise UsageError(f"--steps: must be 1..100000, got {args.steps}")
-        if args.seed < 0:
-            raise UsageError(f"--seed: must be >= 0, got {args.seed}")
         if args.out is not None:
             from psl_repro import paths
 
