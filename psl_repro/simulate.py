@@ -25,21 +25,6 @@ SEED_MAX = 2**63 - 1  # seeds are DuckDB BIGINT elsewhere in the log; the same r
 MAX_STEPS = 100_000
 
 
-def _int_type(name: str, lo: int, hi: int):
-    """An argparse type refusing at parse time with one line naming the option and the value."""
-
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise UsageError(f"{name}: not an integer: {text!r}") from None
-        if not lo <= v <= hi:
-            raise UsageError(f"{name}: must be {lo}..{hi}, got {v}")
-        return v
-
-    return parse
-
-
 def read_scan(path: Path) -> np.ndarray:
     """20 sector ranges (metres) from a text file: numbers separated by commas, spaces or newlines."""
     try:
@@ -165,6 +150,8 @@ def simulate(db: Path, goal: str, model: Path | None = None, start_demo: int | N
 
 
 def add_parser(sub) -> None:
+    from psl_repro.explore.cli import int_option
+
     p = sub.add_parser(
         "simulate", help="run a covert simulation (imagined trip) from one percept, e.g. on imported demonstrations",
         description="Covert mode (Section 4.3): PSL imagines a trip towards --goal from one start percept, feeding "
@@ -174,12 +161,12 @@ def add_parser(sub) -> None:
     p.add_argument("--model", type=Path, default=None, help="a PSL model file (default: the log's newest model)")
     p.add_argument("--goal", required=True, help="the goal: a context or behaviour name, e.g. ToKitchen")
     start = p.add_mutually_exclusive_group()
-    start.add_argument("--start-demo", type=_int_type("--start-demo", 0, 2**31 - 1), default=None, metavar="ID",
+    start.add_argument("--start-demo", type=int_option("--start-demo", 0, 2**31 - 1), default=None, metavar="ID",
                        help="start from this demonstration's first scan (default: the first demonstration)")
     start.add_argument("--start-scan", type=Path, default=None, metavar="FILE",
                        help=f"start from {E.N_SECTORS} sector ranges in metres in a text file")
-    p.add_argument("--steps", type=_int_type("--steps", 1, MAX_STEPS), default=1000, help="at most this many predicted events (default 1000 = 50 s)")
-    p.add_argument("--seed", type=_int_type("--seed", 0, SEED_MAX), default=0, help="seed of PSL's draws (default 0)")
+    p.add_argument("--steps", type=int_option("--steps", 1, MAX_STEPS), default=1000, help="at most this many predicted events (default 1000 = 50 s)")
+    p.add_argument("--seed", type=int_option("--seed", 0, SEED_MAX), default=0, help="seed of PSL's draws (default 0)")
     p.add_argument("--out", type=Path, default=None, help="write every step to this CSV file")
 
     def run(args) -> int:

@@ -12,14 +12,20 @@ from pathlib import Path
 from psl_repro.errors import UsageError
 
 
-def _port(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise UsageError(f"--port: not an integer: {text!r}") from None
-    if not 0 <= v <= 65535:
-        raise UsageError(f"--port: must be 0..65535 (0 picks a free port), got {v}")
-    return v
+def int_option(name: str, lo: int, hi: int):
+    """An argparse type refusing at parse time with one line naming the option and the value
+    (the same contract as psl_repro/cli.py's options; kept here so the hook there stays small)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise UsageError(f"{name}: not an integer: {text!r}") from None
+        if not lo <= v <= hi:
+            raise UsageError(f"{name}: must be {lo}..{hi}, got {v}")
+        return v
+
+    return parse
 
 
 def add_explore(sub) -> None:
@@ -30,7 +36,7 @@ def add_explore(sub) -> None:
                     "matching hypotheses, and two trials side by side. Reads the log read-only; Ctrl-C stops. "
                     "docs/explore.md.")
     p.add_argument("--db", type=Path, required=True, help="a run's log.duckdb (opened read-only)")
-    p.add_argument("--port", type=_port, default=8765, help="TCP port (default 8765; 0 picks a free one)")
+    p.add_argument("--port", type=int_option("--port", 0, 65535), default=8765, help="TCP port (default 8765; 0 picks a free one)")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine only)")
     p.add_argument("--allow-remote", action="store_true",
                    help="allow a --host other than loopback (anyone who reaches it can read the whole log)")

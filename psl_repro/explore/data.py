@@ -168,14 +168,19 @@ STEP_SQL = """
     WHERE e.trial_id = ? ORDER BY e.step"""
 
 
+def _row(con, table: str, key: str, ident: int, what: str) -> dict:
+    """The one row of ``table`` whose INTEGER ``key`` is ``ident``, else NotFound."""
+    if not -2**31 <= ident < 2**31:
+        raise NotFound(f"no {what} {ident} in this log")
+    tb = con.sql(f"SELECT * FROM {table} WHERE {key} = ?", params=[ident]).to_arrow_table()
+    if not tb.num_rows:
+        raise NotFound(f"no {what} {ident} in this log")
+    return {k: v[0] for k, v in _columns(tb).items()}
+
+
 def trial_json(con, trial_id: int) -> dict:
     """One trial: its trials row, packed per-step columns and scans, and λ, δ, γ per context."""
-    if not -2**31 <= trial_id < 2**31:
-        raise NotFound(f"no trial {trial_id} in this log")
-    row_tb = con.sql("SELECT * FROM trials WHERE trial_id = ?", params=[trial_id]).to_arrow_table()
-    if not row_tb.num_rows:
-        raise NotFound(f"no trial {trial_id} in this log")
-    row = {k: v[0] for k, v in _columns(row_tb).items()}
+    row = _row(con, "trials", "trial_id", trial_id, "trial")
     tb = con.sql(STEP_SQL, params=[trial_id]).to_arrow_table()
     cols = {n: _numeric(tb, n) for n in tb.column_names if n != "laser"}
     imag = imagined_poses(cols["x"], cols["y"], cols["theta"], cols["place_x"], cols["place_y"], cols["place_theta"])
@@ -201,12 +206,7 @@ def trial_json(con, trial_id: int) -> dict:
 
 def demo_json(con, demo_id: int) -> dict:
     """One demonstration, in the same shape as a trial (no signals, no provenance)."""
-    if not -2**31 <= demo_id < 2**31:
-        raise NotFound(f"no demonstration {demo_id} in this log")
-    row_tb = con.sql("SELECT * FROM demos WHERE demo_id = ?", params=[demo_id]).to_arrow_table()
-    if not row_tb.num_rows:
-        raise NotFound(f"no demonstration {demo_id} in this log")
-    row = {k: v[0] for k, v in _columns(row_tb).items()}
+    row = _row(con, "demos", "demo_id", demo_id, "demonstration")
     tb = con.sql("SELECT step, t, x, y, theta, u_lin, u_ang, laser FROM demo_events WHERE demo_id = ? "
                  "ORDER BY step", params=[demo_id]).to_arrow_table()
     cols = {n: _numeric(tb, n) for n in tb.column_names if n != "laser"}
