@@ -53,6 +53,30 @@ def goal_context(goal: str, psl, demos) -> str:
     raise UsageError(f"--goal {goal}: not a context or behaviour of the model (known: {', '.join(known)})")
 
 
+MIN_STRETCH = 10  # steps: shorter stretches from one demonstration are counted, not listed
+
+
+def _place_goal(db: Path, px: np.ndarray, py: np.ndarray) -> str | None:
+    """Which goal circle the imagined places enter first (the place judgement, docs/psl.md
+    "Goals"), when the log has a floor plan; None when it has none."""
+    from analysis import data
+    from psl_repro import eventlog
+    from psl_repro.trials.runner import place_reach
+
+    con = eventlog.open_log(Path(db), read_only=True)
+    try:
+        plan = data.plan_from_log(con)
+    except UsageError:
+        return None
+    finally:
+        con.close()
+    if not np.isfinite(px).any():
+        return None
+    goal, step = place_reach(px, py, {g: plan.goal_circle(g) for g in plan.goal_areas})
+    return "enters no goal circle" if goal is None else f"first enters the {goal} goal circle at step {step} " \
+                                                        f"({step * 0.05:.2f} s)"
+
+
 def segments(demo_ids: np.ndarray, steps: np.ndarray) -> list[tuple[int, int, int, int, int]]:
     """Runs of consecutive simulated steps drawn from one demonstration:
     (first sim step, last sim step, demo id, its first step, its last step); -1 where none drove."""
@@ -125,14 +149,23 @@ def simulate(db: Path, goal: str, model: Path | None = None, start_demo: int | N
     say(f"covert simulation towards {ctx} (λ = {ts.lam_goal:g}, others {ts.lam_other:g}) from {where}, seed {seed}: "
         f"{n} predicted events, ended: {end}")
     behavior = {d.demo_id: d.behavior for d in demos}
+    used, counts = np.unique(ids[ids >= 0], return_counts=True)
+    say("  steps per demonstration: " + ", ".join(f"demo {d} ({behavior.get(int(d), '?')}) {c}"
+                                                 for d, c in sorted(zip(used, counts), key=lambda dc: -dc[1])))
+    short = []
     for a, b, d, s0, s1 in segments(ids, src[:, 1]):
-        if d < 0:
-            say(f"  steps {a + 1}-{b + 1}: no source")
+        if d < 0 or b - a + 1 < MIN_STRETCH:
+            short.append(b - a + 1)
             continue
         place = ""
         if np.isfinite(px[a]) and np.isfinite(px[b]):
             place = f", imagined place ({px[a]:.2f}, {py[a]:.2f}) -> ({px[b]:.2f}, {py[b]:.2f})"
         say(f"  steps {a + 1}-{b + 1}: demo {d} ({behavior.get(d, '?')}) steps {s0}-{s1}{place}")
+    if short:
+        say(f"  and {len(short)} stretches under {MIN_STRETCH} steps ({sum(short)} steps)")
+    goal = _place_goal(db, px, py)
+    if goal is not None:
+        say(f"  imagined place: {goal}")
     if out is not None:
         import pandas as pd
 

@@ -214,7 +214,8 @@ def test_simulate_from_a_demo_and_from_a_scan_file(explore_log, tmp_path):
     out = tmp_path / "sim.csv"
     proc = run_cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-demo", "5",
                    "--steps", "60", "--seed", "1", "--out", str(out))
-    assert "covert simulation towards ToKitchen" in proc.stdout and "demo " in proc.stdout
+    assert "covert simulation towards ToKitchen" in proc.stdout and "steps per demonstration: demo " in proc.stdout
+    assert "  imagined place: " in proc.stdout  # the place judgement, from the log's floor plan
     import pandas as pd
 
     df = pd.read_csv(out)
