@@ -6,7 +6,7 @@ import os
 import signal
 import subprocess
 import sys
-import time
+import threading
 from pathlib import Path
 
 import pytest
@@ -25,12 +25,14 @@ def start_explore(db: Path, *extra: str, timeout: float = 120.0):
     proc = subprocess.Popen([sys.executable, "-m", "psl_repro", "explore", "--db", str(db), "--port", "0", *extra],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PSL_REPRO_NO_PROGRESS": "1"})
-    deadline = time.monotonic() + timeout
-    line = proc.stdout.readline()  # "explore: LOG (N trials) at http://127.0.0.1:PORT/  (Ctrl-C stops)"
+    got: list[str] = []
+    reader = threading.Thread(target=lambda: got.append(proc.stdout.readline()), daemon=True)
+    reader.start()
+    reader.join(timeout)  # the first line: "explore: LOG (N trials) at http://127.0.0.1:PORT/  (Ctrl-C stops)"
+    line = got[0] if got else ""
     if " at http://" not in line:
         proc.kill()
-        raise AssertionError(f"explore did not start: {line!r} {proc.stderr.read()!r}")
-    assert time.monotonic() < deadline
+        raise AssertionError(f"explore did not start within {timeout:g} s: {line!r} {proc.communicate()[1]!r}")
     return proc, line.split(" at ", 1)[1].split()[0].rstrip("/")
 
 
