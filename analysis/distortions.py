@@ -76,10 +76,16 @@ def storage_room(con, start: str = STORAGE[0], goal: str = STORAGE[1], room: str
     matching = pd.DataFrame({"mean": q.mean(), "q25": q.quantile(0.25), "q75": q.quantile(0.75),
                              "runs": sel.assign(bin=bins).groupby(["mode", "bin"])["trial_id"].nunique()}).reset_index()
     goal_delta = sel.drop(columns="delta").rename(columns={"goal_delta": "delta"})
+    place_xy = sel[["place_x", "place_y"]].to_numpy(dtype=float)
+    place_in = np.zeros(len(sel), dtype=bool)
+    ok = np.isfinite(place_xy).all(axis=1)
+    if ok.any():
+        place_in[ok] = plan.in_room(room, place_xy[ok])
     out.update(available=len(sel) > 0, note="" if len(sel) else f"the log holds no {cond} runs", exits=exits,
                tests=metrics.room_error_tests(sel), tests_all_starts=metrics.room_error_tests(st),
                tests_goal_context=metrics.room_error_tests(goal_delta),
-               matching=matching, steps=sel.reset_index(drop=True), n_runs=sel.groupby("mode")["trial_id"].nunique().to_dict())
+               matching=matching, steps=sel.reset_index(drop=True),
+               percepts=start_percepts(sel.reset_index(drop=True), place_in), n_runs=sel.groupby("mode")["trial_id"].nunique().to_dict())
     return out
 
 
@@ -313,3 +319,62 @@ def place_diagnostics(con) -> dict:
                        "part_ways_s_median": float(r["part_ways_s"].median()) if r["part_ways_s"].notna().any() else np.nan})
     out.update(available=True, note="", runs=runs, steps=steps, pooled=pd.DataFrame(pooled))
     return out
+
+
+# ------------------------------------------------------------------ storage room: the paper's windows
+def window_means(steps: pd.DataFrame, windows: dict[str, float], column: str = "delta") -> pd.DataFrame:
+    """Per run: the mean of ``column`` over its steps with 0 < t < windows[mode] (Section 7.1:
+    δ over 0 < t < 4 s overt and 0 < t < 7.5 s covert). Columns trial_id, mode, mean, steps."""
+    rows = []
+    for (tid, mode), g in steps.groupby(["trial_id", "mode"], sort=True):
+        w = windows.get(mode)
+        if w is None:
+            continue
+        v = g.loc[(g["t"] > 0) & (g["t"] < w), column].dropna()
+        rows.append({"trial_id": tid, "mode": mode, "mean": float(v.mean()) if len(v) else np.nan, "steps": len(v)})
+    return pd.DataFrame(rows, columns=["trial_id", "mode", "mean", "steps"])
+
+
+def room_means(steps: pd.DataFrame, column: str) -> pd.DataFrame:
+    """Per run: the mean of ``column`` over its steps in the room and elsewhere (``in_room``).
+    Columns trial_id, mode, in_room, elsewhere (NaN when a run has no steps on a side)."""
+    rows = []
+    for (tid, mode), g in steps.groupby(["trial_id", "mode"], sort=True):
+        v = g.dropna(subset=[column])
+        ins, outs = v.loc[v["in_room"], column], v.loc[~v["in_room"], column]
+        rows.append({"trial_id": tid, "mode": mode, "in_room": float(ins.mean()) if len(ins) else np.nan,
+                     "elsewhere": float(outs.mean()) if len(outs) else np.nan})
+    return pd.DataFrame(rows, columns=["trial_id", "mode", "in_room", "elsewhere"])
+
+
+FIRST_STEPS = 10  # the imagined place over a run's first steps (issue 16: does it start where it is?)
+START_S = 2.0  # the start phase over which matching hypotheses are counted (issue 16, the harness table)
+
+
+def start_percepts(steps: pd.DataFrame, place_in_room, pose_in_room=None) -> pd.DataFrame:
+    """Per run, what its percepts did at the start (issue 16, item 4: what differs from the
+    paper's storage room, Section 7.1): the share of its first FIRST_STEPS steps whose imagined
+    place lies in the room, the last time the imagined place is in the room (0 when never), the
+    mean number of matching hypotheses over its first START_S seconds and while its pose is in
+    the room, and the imagined place's jumps per second over the first START_S seconds.
+
+    ``place_in_room`` holds, per row of ``steps``, whether the imagined place is in the room
+    (False where there is none); ``pose_in_room`` defaults to ``steps['in_room']``."""
+    s = steps.assign(_place_in=np.asarray(place_in_room, dtype=bool),
+                     _pose_in=np.asarray(steps["in_room"] if pose_in_room is None else pose_in_room, dtype=bool))
+    rows = []
+    for (tid, mode), g in s.groupby(["trial_id", "mode"], sort=True):
+        g = g.sort_values("step")
+        first = g.head(FIRST_STEPS)
+        t = g["t"].to_numpy()
+        inside = g["_place_in"].to_numpy()
+        start = g[g["t"] < START_S]
+        jumps = place_jumps(start["place_x"], start["place_y"], np.full(len(start), np.nan))
+        rows.append({"trial_id": tid, "mode": mode,
+                     "place_in_room_first": float(first["_place_in"].mean()) if len(first) else np.nan,
+                     "place_last_in_room_s": float(t[inside][-1]) if inside.any() else 0.0,
+                     "matching_start": float(start["n_matching"].mean()) if len(start) else np.nan,
+                     "matching_in_room": float(g.loc[g["_pose_in"], "n_matching"].mean()) if g["_pose_in"].any() else np.nan,
+                     "jumps_per_s_start": float(np.isfinite(jumps).sum() / max(len(start) * 0.05, 0.05))})
+    return pd.DataFrame(rows, columns=["trial_id", "mode", "place_in_room_first", "place_last_in_room_s",
+                                       "matching_start", "matching_in_room", "jumps_per_s_start"])

@@ -246,3 +246,48 @@ def path_length_to_end(x, y) -> np.ndarray:
     """Remaining path length from each point of a path to its last point."""
     seg = np.hypot(np.diff(x), np.diff(y))
     return np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+
+
+def difference_ci(a, b=None, statistic: str = "median", seed: int = DEFAULT_SEED, level: float = LEVEL,
+                  n_resamples: int = N_RESAMPLES) -> tuple[float, float, float]:
+    """``statistic`` (median or mean) of a minus that of b, with a percentile bootstrap interval
+    (the samples resampled independently); with b None, the statistic of a alone.
+
+    NaNs are dropped; fewer than two values on a side give (estimate or nan, nan, nan)."""
+    f = np.median if statistic == "median" else np.mean
+    a = np.asarray(a, dtype=float)
+    a = a[np.isfinite(a)]
+    if b is None:
+        est = float(f(a)) if len(a) else np.nan
+        if len(a) < 2 or np.all(a == a[0]):
+            return est, (est if len(a) >= 2 else np.nan), (est if len(a) >= 2 else np.nan)
+        res = stats.bootstrap((a,), lambda x, axis=-1: f(x, axis=axis), n_resamples=n_resamples,
+                              confidence_level=level, method="percentile", vectorized=True,
+                              rng=np.random.default_rng(seed))
+        return est, float(res.confidence_interval.low), float(res.confidence_interval.high)
+    b = np.asarray(b, dtype=float)
+    b = b[np.isfinite(b)]
+    est = float(f(a) - f(b)) if len(a) and len(b) else np.nan
+    if len(a) < 2 or len(b) < 2:
+        return est, np.nan, np.nan
+    if np.all(a == a[0]) and np.all(b == b[0]):
+        return est, est, est
+    res = stats.bootstrap((a, b), lambda x, y, axis=-1: f(x, axis=axis) - f(y, axis=axis), n_resamples=n_resamples,
+                          confidence_level=level, method="percentile", vectorized=True, paired=False,
+                          rng=np.random.default_rng(seed))
+    return est, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def paired_test(a, b) -> dict:
+    """Two-tailed paired t-test of a against b (pairs with a NaN dropped): mean difference a - b,
+    n, t, p (nan with fewer than two pairs)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    a, b = a[ok], b[ok]
+    out = {"n": int(len(a)), "diff": float((a - b).mean()) if len(a) else np.nan, "t": np.nan, "p": np.nan}
+    if len(a) >= 2:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            r = stats.ttest_rel(a, b)
+        out.update(t=float(r.statistic), p=float(r.pvalue))
+    return out

@@ -22,6 +22,32 @@ TIME_TEST_P_BELOW = 0.005
 #: Storage-room prediction errors against the rest of the path (Section 7.1, Figure 10).
 STORAGE_DELTA_P = {"covert": ("<", 0.005), "overt": ("=", 0.14)}
 
+#: Section 7.1: the δ of overt against covert runs over their storage-room periods
+#: (0 < t < 4 s overt, 0 < t < 7.5 s covert), two-tailed t-test: no significant difference.
+DELTA_WINDOWS_S = {"overt": 4.0, "covert": 7.5}
+DELTA_WINDOWS_P = 0.24
+
+#: Section 7.1, Figure 10 (storage → TV, a typical run of each mode): time of exit from the
+#: storage room and total execution time, seconds.
+STORAGE_EXIT_S = {"overt": 4.0, "covert": 17.5}
+STORAGE_TOTAL_S = {"overt": 18.0, "covert": 30.0}
+
+#: Section 7.1, Figure 11 (bed → elevator): total time of a typical run of each mode, seconds;
+#: the covert run loses a segment after its first 15 s, which resemble the overt run's.
+ELEVATOR_TOTAL_S = {"overt": 29.0, "covert": 18.0}
+ELEVATOR_SIMILAR_FIRST_S = 15.0
+
+#: Section 7.1: the conditions with the strongest overt/covert time difference, and the sign
+#: of covert minus overt there (+1 covert longer, -1 covert shorter).
+STRONGEST_TIME_DIFFERENCES = {"storage-tv": +1, "bed-elevator": -1}
+
+#: Section 8: runs reaching any goal (correct or another), fractions of all runs of a mode.
+ANY_GOAL = {"overt": 0.94, "covert": 0.82}
+
+#: Section 8: "the robot's ability to pursue the correct goal is significantly better during
+#: covert action" (75 % against 65 %, Section 7); the paper names no test.
+COVERT_BETTER_CORRECT = True
+
 #: Runs per condition and mode, conditions, and training epochs of the paper's experiment.
 REPETITIONS = 20
 N_CONDITIONS = 9

@@ -30,6 +30,195 @@ CLOSEST_METHOD_WHY = (
 
 
 # ------------------------------------------------------------------ pure verdicts
+REPRODUCES, PARTLY, DOES_NOT, NOT_MEASURABLE = "reproduces", "partly", "does not", "not measurable"
+VERDICTS = (REPRODUCES, PARTLY, DOES_NOT, NOT_MEASURABLE)
+
+#: Our threshold for H1 (the paper states none): a condition counts as reenacted when at least
+#: this share of its covert runs reaches the correct goal.
+H1_THRESHOLD = 0.5
+#: The level below which a difference counts as significant when the paper gives no level.
+ALPHA = 0.05
+#: Issue 16's target for the storage prolongation: the covert exit at least this many times
+#: the overt one (the paper: 17.5 s against 4.0 s, Section 7.1).
+PROLONGATION_RATIO = 2.0
+
+
+def _sign(x) -> int:
+    return 0 if pd.isna(x) or x == 0 else (1 if x > 0 else -1)
+
+
+def split_rule(ours: dict[str, tuple[float, float, float]], reference: dict[str, float]) -> tuple[str, str]:
+    """A split of runs into outcomes (correct / other goal / failed, Section 7).
+
+    ``ours`` maps each outcome to (share, low, high) of its 95 % interval. Reproduces when
+    every share's interval covers the paper's; partly when some do (the others are named);
+    does not when none does; not measurable without intervals.
+    """
+    inside, outside = [], []
+    for o, ref in reference.items():
+        v, lo, hi = ours.get(o, (np.nan, np.nan, np.nan))
+        if pd.isna(lo) or pd.isna(hi):
+            return NOT_MEASURABLE, f"no interval for {o.replace('_', ' ')}"
+        (inside if lo <= ref <= hi else outside).append(o.replace("_", " "))
+    if not outside:
+        return REPRODUCES, "every share's 95 % interval covers the paper's"
+    if inside:
+        return PARTLY, f"the interval of {', '.join(outside)} misses the paper's; {', '.join(inside)} covers it"
+    return DOES_NOT, "no share's 95 % interval covers the paper's"
+
+
+def threshold_rule(rates: dict[str, float], threshold: float = H1_THRESHOLD) -> tuple[str, str]:
+    """Every group's rate at or above ``threshold`` (H1 per condition; the threshold is ours).
+
+    Reproduces when all groups reach it, partly when some do, does not when none does."""
+    r = {k: v for k, v in rates.items() if pd.notna(v)}
+    if not r:
+        return NOT_MEASURABLE, "no groups"
+    low = sorted(k for k, v in r.items() if v < threshold)
+    if not low:
+        return REPRODUCES, f"all {len(r)} at or above {threshold:.0%} (our threshold)"
+    if len(low) < len(r):
+        return PARTLY, f"{len(r) - len(low)} of {len(r)} at or above {threshold:.0%} (our threshold); below: {', '.join(low)}"
+    return DOES_NOT, f"none of {len(r)} reaches {threshold:.0%} (our threshold)"
+
+
+def difference_rule(effect: float, p: float, paper_sign: int, paper_p_below: float | None,
+                    alpha: float = ALPHA) -> tuple[str, str]:
+    """A test the paper reports as a significant difference (two-tailed).
+
+    ``effect`` is ours (its sign is the direction, e.g. covert minus overt, or in room minus
+    elsewhere), ``p`` our two-tailed p. ``paper_sign`` is the paper's direction (0: the paper
+    states none). A test agrees only when its sign agrees. Reproduces: the sign agrees and p
+    is below the paper's bound (``paper_p_below``, else ``alpha``); partly: the sign agrees
+    and p < ``alpha`` but not below the paper's bound; does not: otherwise.
+    """
+    if pd.isna(effect) or pd.isna(p):
+        return NOT_MEASURABLE, "too few runs for the test"
+    bound = paper_p_below if paper_p_below is not None else alpha
+    s = _sign(effect)
+    if paper_sign and s != paper_sign:
+        return DOES_NOT, f"the effect runs the other way (p = {p:.2g})"
+    if p < bound:
+        return REPRODUCES, f"p = {p:.2g} < {bound:g}" + (", same direction" if paper_sign else "")
+    if p < alpha:
+        return PARTLY, f"p = {p:.2g}: below {alpha:g} but not below the paper's {bound:g}"
+    return DOES_NOT, f"p = {p:.2g} ≥ {alpha:g}: no significant difference"
+
+
+def no_difference_rule(effect: float, p: float, alpha: float = ALPHA) -> tuple[str, str]:
+    """A test the paper reports as not significant (p = 0.24, p = 0.14, Section 7.1): reproduces
+    when ours is not significant at ``alpha`` either, does not when it is (its direction named)."""
+    if pd.isna(effect) or pd.isna(p):
+        return NOT_MEASURABLE, "too few runs for the test"
+    if p >= alpha:
+        return REPRODUCES, f"p = {p:.2g} ≥ {alpha:g}: no significant difference, as in the paper"
+    return DOES_NOT, f"p = {p:.2g} < {alpha:g}: a significant difference ({'positive' if effect > 0 else 'negative'})"
+
+
+def ordering_rule(diff: float, lo: float, hi: float, paper_sign: int, ratio: float | None = None,
+                  min_ratio: float | None = None) -> tuple[str, str]:
+    """One mode's times longer (``paper_sign`` +1) or shorter (-1) than the other's.
+
+    ``diff`` is ours (e.g. the covert median minus the overt median) with its 95 % interval
+    (lo, hi); ``ratio`` covert over overt, checked against ``min_ratio`` when given.
+    Reproduces: the interval lies wholly on the paper's side of 0 (and the ratio reaches
+    ``min_ratio``); partly: the estimate is on the paper's side but the interval reaches 0 or
+    the ratio falls short; does not: the estimate is 0 or on the other side.
+    """
+    if pd.isna(diff):
+        return NOT_MEASURABLE, "no runs on one side"
+    if _sign(diff) != paper_sign:
+        return DOES_NOT, "the difference is zero or runs the other way"
+    clear = pd.notna(lo) and pd.notna(hi) and (lo > 0 if paper_sign > 0 else hi < 0)
+    big = min_ratio is None or (pd.notna(ratio) and (ratio >= min_ratio if paper_sign > 0 else ratio <= min_ratio))
+    if clear and big:
+        return REPRODUCES, "the interval excludes 0 on the paper's side" + (
+            f" and the ratio {ratio:.2f} reaches {min_ratio:g}" if min_ratio is not None else "")
+    why = [] if clear else ["the interval reaches 0"]
+    if not big:
+        why.append(f"the ratio {ratio:.2f} falls short of {min_ratio:g}")
+    return PARTLY, "the paper's direction, but " + " and ".join(why)
+
+
+def paired_shares_rule(ours: dict[str, tuple[float, float, float]], reference: dict[str, float],
+                       lower: str) -> tuple[str, str]:
+    """Two shares and their order (Section 8: any goal, covert 82 % below overt 94 %).
+
+    Reproduces: both 95 % intervals cover the paper's values and ``lower`` is the lower of our
+    two; partly: one of the two holds; does not: neither."""
+    vals = {k: ours.get(k, (np.nan,) * 3) for k in reference}
+    if any(pd.isna(v[1]) for v in vals.values()):
+        return NOT_MEASURABLE, "no interval"
+    cover = all(lo <= reference[k] <= hi for k, (_, lo, hi) in vals.items())
+    other = next(k for k in reference if k != lower)
+    order = vals[lower][0] < vals[other][0]
+    if cover and order:
+        return REPRODUCES, f"both intervals cover the paper's, and {lower} is lower"
+    if cover or order:
+        return PARTLY, (f"{lower} is lower, but an interval misses the paper's" if order else
+                        f"both intervals cover the paper's, but {lower} is not lower")
+    return DOES_NOT, f"an interval misses the paper's and {lower} is not lower"
+
+
+def better_rule(a: tuple[int, int], b: tuple[int, int], alpha: float = ALPHA) -> tuple[str, str, float]:
+    """Share a = k/n significantly larger than share b (Section 8: covert better at the correct
+    goal). Fisher's exact test, two-sided (ours: the paper names no test). Reproduces: a is
+    larger and p < ``alpha``; partly: larger, not significant; does not: not larger."""
+    from scipy import stats
+
+    (ka, na), (kb, nb) = a, b
+    if na == 0 or nb == 0:
+        return NOT_MEASURABLE, "no runs on one side", np.nan
+    p = float(stats.fisher_exact([[ka, na - ka], [kb, nb - kb]]).pvalue)
+    if ka / na <= kb / nb:
+        return DOES_NOT, f"not larger (Fisher p = {p:.2g})", p
+    if p < alpha:
+        return REPRODUCES, f"larger, Fisher p = {p:.2g} < {alpha:g}", p
+    return PARTLY, f"larger, but Fisher p = {p:.2g} ≥ {alpha:g}", p
+
+
+def top_differences_rule(diffs: dict[str, float], expected: dict[str, int]) -> tuple[str, str]:
+    """The conditions with the largest |covert - overt| time difference (Section 7.1: storage → TV
+    covert longer, bed → elevator covert shorter). Reproduces: the top len(expected) conditions
+    are the expected ones, each with its sign; partly: some are; does not: none."""
+    d = {k: v for k, v in diffs.items() if pd.notna(v)}
+    if len(d) < len(expected):
+        return NOT_MEASURABLE, "too few conditions with times in both modes"
+    top = sorted(d, key=lambda k: (-abs(d[k]), k))[:len(expected)]
+    hit = [k for k in expected if k in top and _sign(d[k]) == expected[k]]
+    desc = ", ".join(f"{k} {d[k]:+.1f} s" for k in top)
+    if len(hit) == len(expected):
+        return REPRODUCES, f"largest: {desc}"
+    if hit:
+        return PARTLY, f"largest: {desc}; as the paper: {', '.join(hit)}"
+    return DOES_NOT, f"largest: {desc}"
+
+
+def specific_rule(a: tuple[int, int], b: tuple[int, int], alpha: float = ALPHA) -> tuple[str, str, float]:
+    """An effect seen in mode a only, not in mode b (Section 7.1: a lost segment in covert runs).
+    Reproduces: a's share is larger, Fisher p < ``alpha``, and b's share is at most half of a's;
+    partly: a's share is larger but not by both; does not: a's share is not larger."""
+    verdict, why, p = better_rule(a, b, alpha)
+    if verdict == NOT_MEASURABLE or verdict == DOES_NOT:
+        return verdict, why, p
+    (ka, na), (kb, nb) = a, b
+    if verdict == REPRODUCES and kb / nb <= 0.5 * ka / na:
+        return REPRODUCES, f"{ka}/{na} against {kb}/{nb}, Fisher p = {p:.2g}", p
+    return PARTLY, f"{ka}/{na} against {kb}/{nb}, Fisher p = {p:.2g}: not specific", p
+
+
+def all_of(*verdicts: str) -> str:
+    """A claim made of parts: reproduces when every part does, does not when none does even partly."""
+    v = [x for x in verdicts if x != NOT_MEASURABLE]
+    if not v:
+        return NOT_MEASURABLE
+    if all(x == REPRODUCES for x in v) and len(v) == len(verdicts):
+        return REPRODUCES
+    if all(x == DOES_NOT for x in v):
+        return DOES_NOT
+    return PARTLY
+
+
 def h1_verdict(covert_by_condition: pd.DataFrame, n_conditions: int = paper.N_CONDITIONS) -> tuple[str, str]:
     """H1 from covert goal rates per condition (columns condition, n, correct as a fraction).
 

@@ -4,6 +4,7 @@ formatting, on hand-made tables."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import pandas as pd
 
 from analysis import distortions, metrics, paper
@@ -96,3 +97,111 @@ def test_run_time_line_names_each_part_once():
     assert parts == ["whole run: 100.0 s", "trials (wall clock): 80.0 s", "4 trials, 9 steps, 150.0 s of worker time",
                      "analysis: 2.0 s", "figures: 3.0 s"]
     assert run_time_parts(run, {"analysis": None})[-1].startswith("4 trials")
+
+
+# ------------------------------------------------------------------ the claims table's rules (issue 17)
+from analysis import verdicts as V  # noqa: E402
+
+REF = {"correct": 0.65, "wrong_goal": 0.29, "failed": 0.06}
+
+
+def test_split_reproduces_only_when_every_share_covers_the_paper():
+    ok = {"correct": (0.6, 0.55, 0.7), "wrong_goal": (0.3, 0.2, 0.35), "failed": (0.08, 0.04, 0.12)}
+    assert V.split_rule(ok, REF)[0] == V.REPRODUCES
+    # seed 1 of issue 17: the correct share covers the paper's, failed (15 %) does not
+    bad_failed = {**ok, "failed": (0.15, 0.11, 0.2)}
+    v, why = V.split_rule(bad_failed, REF)
+    assert v == V.PARTLY and "failed misses" in why
+    none = {"correct": (0.1, 0.05, 0.15), "wrong_goal": (0.8, 0.75, 0.85), "failed": (0.1, 0.07, 0.14)}
+    assert V.split_rule(none, REF)[0] == V.DOES_NOT
+    assert V.split_rule({**ok, "failed": (0.1, np.nan, np.nan)}, REF)[0] == V.NOT_MEASURABLE
+
+
+def test_threshold_rule_needs_every_condition():
+    assert V.threshold_rule({"a": 0.9, "b": 0.5}, 0.5)[0] == V.REPRODUCES
+    v, why = V.threshold_rule({"a": 0.9, "b": 0.05}, 0.5)  # one run of 20 is not enough
+    assert v == V.PARTLY and "below: b" in why and "our threshold" in why
+    assert V.threshold_rule({"a": 0.1, "b": 0.05}, 0.5)[0] == V.DOES_NOT
+    assert V.threshold_rule({}, 0.5)[0] == V.NOT_MEASURABLE
+
+
+def test_difference_counts_only_with_the_papers_sign():
+    assert V.difference_rule(0.2, 1e-4, +1, 0.005)[0] == V.REPRODUCES
+    # issue 17, item 4: p = 1.5e-5 with δ lower in the room does not agree with "larger in the room"
+    v, why = V.difference_rule(-0.02, 1.5e-5, +1, 0.005)
+    assert v == V.DOES_NOT and "other way" in why
+    assert V.difference_rule(0.2, 0.01, +1, 0.005)[0] == V.PARTLY
+    assert V.difference_rule(0.2, 0.3, +1, 0.005)[0] == V.DOES_NOT
+    assert V.difference_rule(-3.0, 1e-3, 0, 0.005)[0] == V.REPRODUCES  # two-tailed, no direction claimed
+    assert V.difference_rule(np.nan, np.nan, 0, 0.005)[0] == V.NOT_MEASURABLE
+
+
+def test_no_difference_rule():
+    assert V.no_difference_rule(0.01, 0.24)[0] == V.REPRODUCES
+    v, why = V.no_difference_rule(0.22, 5.5e-8)
+    assert v == V.DOES_NOT and "positive" in why
+    assert V.no_difference_rule(np.nan, np.nan)[0] == V.NOT_MEASURABLE
+
+
+def test_ordering_rule_needs_a_clear_interval_and_the_ratio():
+    assert V.ordering_rule(13.5, 10.0, 16.0, +1, ratio=4.4, min_ratio=2.0)[0] == V.REPRODUCES
+    v, why = V.ordering_rule(0.1, -0.3, 0.5, +1, ratio=1.03, min_ratio=2.0)  # seed 0: 3.0 s against 2.9 s
+    assert v == V.PARTLY and "reaches 0" in why and "falls short" in why
+    assert V.ordering_rule(-1.8, -4.0, 0.5, -1)[0] == V.PARTLY  # shorter, interval reaches 0
+    assert V.ordering_rule(-11.0, -14.0, -8.0, -1)[0] == V.REPRODUCES
+    assert V.ordering_rule(7.1, 3.0, 10.0, -1)[0] == V.DOES_NOT  # covert longer where the paper has shorter
+    assert V.ordering_rule(np.nan, np.nan, np.nan, -1)[0] == V.NOT_MEASURABLE
+
+
+def test_paired_shares_need_the_values_and_the_order():
+    ref = {"overt": 0.94, "covert": 0.82}
+    good = {"overt": (0.93, 0.9, 0.96), "covert": (0.84, 0.78, 0.89)}
+    assert V.paired_shares_rule(good, ref, "covert")[0] == V.REPRODUCES
+    same = {"overt": (0.89, 0.85, 0.93), "covert": (0.89, 0.84, 0.93)}  # issue 17 item 12, seed 0
+    assert V.paired_shares_rule(same, ref, "covert")[0] == V.DOES_NOT
+    lowish = {"overt": (0.89, 0.85, 0.93), "covert": (0.84, 0.79, 0.89)}
+    assert V.paired_shares_rule(lowish, ref, "covert")[0] == V.PARTLY
+
+
+def test_better_and_specific_rules():
+    assert V.better_rule((150, 180), (110, 180))[0] == V.REPRODUCES
+    assert V.better_rule((120, 180), (117, 180))[0] == V.PARTLY
+    assert V.better_rule((100, 180), (117, 180))[0] == V.DOES_NOT
+    assert V.better_rule((1, 0), (1, 1))[0] == V.NOT_MEASURABLE
+    assert V.specific_rule((20, 20), (1, 20))[0] == V.REPRODUCES
+    v, why, _ = V.specific_rule((20, 20), (11, 20))  # issue 17 item 6: the detector fires on overt runs too
+    assert v == V.PARTLY and "not specific" in why
+    assert V.specific_rule((10, 20), (16, 20))[0] == V.DOES_NOT
+
+
+def test_top_differences_and_all_of():
+    exp = {"storage-tv": +1, "bed-elevator": -1}
+    assert V.top_differences_rule({"storage-tv": 12.0, "bed-elevator": -11.0, "x": 2.0}, exp)[0] == V.REPRODUCES
+    assert V.top_differences_rule({"storage-tv": 12.0, "bed-elevator": 1.0, "x": 5.0}, exp)[0] == V.PARTLY
+    assert V.top_differences_rule({"storage-tv": -12.0, "bed-elevator": 1.0, "x": 5.0}, exp)[0] == V.DOES_NOT
+    assert V.top_differences_rule({"x": 1.0}, exp)[0] == V.NOT_MEASURABLE
+    assert V.all_of(V.REPRODUCES, V.REPRODUCES) == V.REPRODUCES
+    assert V.all_of(V.REPRODUCES, V.DOES_NOT) == V.PARTLY
+    assert V.all_of(V.DOES_NOT, V.DOES_NOT) == V.DOES_NOT
+    assert V.all_of(V.REPRODUCES, V.NOT_MEASURABLE) == V.PARTLY
+
+
+def test_window_and_room_means_by_hand():
+    st = pd.DataFrame({"trial_id": [1] * 4 + [2] * 4, "mode": ["overt"] * 4 + ["covert"] * 4,
+                       "t": [0.0, 1.0, 3.9, 5.0] * 2, "delta": [9.0, 0.2, 0.4, 9.0, 9.0, 0.1, 0.3, 0.5],
+                       "in_room": [True, True, False, False] * 2})
+    w = distortions.window_means(st, {"overt": 4.0, "covert": 7.5}).set_index("trial_id")
+    assert w.loc[1, "mean"] == pytest.approx(0.3) and w.loc[2, "mean"] == pytest.approx(0.3)  # t = 0 excluded
+    m = distortions.room_means(st, "delta").set_index("trial_id")
+    assert m.loc[1, "in_room"] == pytest.approx(4.6) and m.loc[1, "elsewhere"] == pytest.approx(4.7)
+
+
+def test_difference_ci_and_paired_test():
+    d, lo, hi = metrics.difference_ci([10, 11, 12, 13], [1, 2, 3, 4], "median")
+    assert d == pytest.approx(9.0) and lo > 0
+    d, lo, hi = metrics.difference_ci([1, 5, 2, 6], [2, 4, 3, 5], "median")
+    assert lo < 0 < hi
+    assert np.isnan(metrics.difference_ci([1.0], [2.0, 3.0])[1])
+    pt = metrics.paired_test([1, 2, 3], [0, 0, 1])
+    assert pt["diff"] == pytest.approx(5 / 3) and pt["p"] < 0.05
+    assert np.isnan(metrics.paired_test([1.0], [0.0])["p"])
