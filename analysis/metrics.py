@@ -291,3 +291,10 @@ def paired_test(a, b) -> dict:
             r = stats.ttest_rel(a, b)
         out.update(t=float(r.statistic), p=float(r.pvalue))
     return out
+
+
+def duration_tests(trials: pd.DataFrame) -> dict:
+    """Overt (a) against covert (b) durations of every run (n_steps · 0.05 s): the paper's
+    "two-tailed t-test over all runs" (Section 7.1), which needs no judgement of the goal."""
+    d = trials["n_steps"].astype(float) * 0.05
+    return ttests(d[trials["mode"] == "overt"], d[trials["mode"] == "covert"])

@@ -37,6 +37,8 @@ class Results:
     losses: pd.DataFrame = field(default_factory=pd.DataFrame)  # lost_match.from_log: first loss per overt run
     control_conditions: pd.DataFrame = field(default_factory=pd.DataFrame)  # lost_match.control_by_condition
     verifications: pd.DataFrame = field(default_factory=pd.DataFrame)  # the demonstration check's rows
+    time_test_all: dict = field(default_factory=dict)  # metrics.duration_tests: the paper's sample (Section 7.1)
+    claims: list = field(default_factory=list)  # analysis.claims.compute: one row per claim of Sections 7, 7.1, 8
 
     @property
     def has_trials(self) -> bool:
@@ -44,7 +46,7 @@ class Results:
 
 
 def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
-    from analysis import install_views
+    from analysis import claims, install_views  # claims needs verdicts, which needs this module
 
     data.check_log(con)
     install_views(con)
@@ -61,6 +63,8 @@ def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
         "no_prediction_at_start": int(((g["end_reason"] == "no_prediction") & (g["n_steps"] <= 1)).sum()),
         "no_prediction_first_two": int(((g["end_reason"] == "no_prediction") & (g["n_steps"] <= 2)).sum()),
     } for (m,), g in metrics._ordered_groups(tr, ("mode",))])
+    storage = distortions.storage_room(con)
+    abbreviation = distortions.abbreviation(con)
     return Results(
         trials=tr,
         rates_mode=metrics.goal_rates(tr, ("mode",), seed=seed),
@@ -75,8 +79,10 @@ def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
         crosstabs={m: metrics.outcome_crosstab(tr, m) for m in metrics.MODES},
         end_reasons=end,
         control=control,
-        storage=distortions.storage_room(con),
-        abbreviation=distortions.abbreviation(con),
+        storage=storage,
+        abbreviation=abbreviation,
+        time_test_all=metrics.duration_tests(tr) if len(tr) else {},
+        claims=claims.compute(tr, storage, abbreviation, seed),
         model=data.model_facts(con),
         run=data.run_facts(con),
         seed=seed,
@@ -198,18 +204,26 @@ def places_table(r: Results) -> pd.DataFrame:
 
 
 def time_table(r: Results) -> pd.DataFrame:
-    """The overt-against-covert t-tests of times, per covert judgement; the paper's p stands
-    beside the test over every run that reached a goal (its subset: all runs), not beside the
-    correct-goal-only test."""
+    """The overt-against-covert t-tests of times. First the paper's sample (Section 7.1: the
+    durations of all runs, no judgement needed), with the paper's p beside it; then ours, per
+    covert judgement, over the runs that reached a goal and the correct-goal runs only."""
+    def row(judged, label, t, ref):
+        way = "–" if pd.isna(t["mean_a"]) or pd.isna(t["mean_b"]) else (
+            "covert longer" if t["mean_b"] > t["mean_a"] else "covert shorter")
+        return {"covert judged by": judged, "runs": label, "overt n": t["n_a"],
+                "overt mean ± sd (s)": f"{t['mean_a']:.1f} ± {t['sd_a']:.1f}", "covert n": t["n_b"],
+                "covert mean ± sd (s)": f"{t['mean_b']:.1f} ± {t['sd_b']:.1f}", "direction": way,
+                "Student t (df)": f"{t['student_t']:.2f} ({t['student_df']:.0f})", "Student p": p_text(t["student_p"]),
+                "Welch t (df)": f"{t['welch_t']:.2f} ({t['welch_df']:.1f})", "Welch p": p_text(t["welch_p"]),
+                "paper": ref}
     rows = []
+    if r.time_test_all:
+        rows.append(row("– (durations)", "all runs (the paper's sample)", r.time_test_all,
+                        f"p < {paper.TIME_TEST_P_BELOW}"))
     tests = r.time_tests_judged or {"path": {"reached": r.time_test, "correct": r.time_test_correct}}
     for j, tt in tests.items():
-        for label, t in (("reached any goal", tt["reached"]), ("correct goal only", tt["correct"])):
-            rows.append({"covert judged by": JUDGEMENT_LABELS[j], "runs": label, "overt n": t["n_a"], "overt mean ± sd (s)": f"{t['mean_a']:.1f} ± {t['sd_a']:.1f}",
-                     "covert n": t["n_b"], "covert mean ± sd (s)": f"{t['mean_b']:.1f} ± {t['sd_b']:.1f}",
-                     "Student t (df)": f"{t['student_t']:.2f} ({t['student_df']:.0f})", "Student p": p_text(t["student_p"]),
-                     "Welch t (df)": f"{t['welch_t']:.2f} ({t['welch_df']:.1f})", "Welch p": p_text(t["welch_p"]),
-                     "paper": f"p < {paper.TIME_TEST_P_BELOW}" if label == "reached any goal" else "–"})
+        for label, t in (("reached any goal (ours)", tt["reached"]), ("correct goal only (ours)", tt["correct"])):
+            rows.append(row(JUDGEMENT_LABELS[j], label, t, "–"))
     return pd.DataFrame(rows)
 
 
@@ -229,14 +243,67 @@ def storage_table(r: Results, key: str = "tests") -> pd.DataFrame:
         ex = s["exits"][s["exits"]["mode"] == t["mode"]]["exit_s"] if key != "tests_all_starts" else pd.Series(dtype=float)
         ref = paper.STORAGE_DELTA_P.get(t["mode"])
         rows.append({"mode": t["mode"], "runs": int(t["runs_paired"]),
-                     "exit from room (s)": f"{ex.mean():.1f} ± {ex.std():.1f} (n={ex.notna().sum()})" if ex.notna().any() else "–",
+                     "exit from room, median [95 %] (s)": _median_ci_text(ex, r.seed),
                      "δ in room": f"{t['delta_in']:.3f}", "δ elsewhere": f"{t['delta_out']:.3f}",
                      "paired t p (runs)": p_text(t["paired_p"]), "Welch p (steps)": p_text(t["welch_p"]),
                      "paper p": f"{ref[0]} {ref[1]}" if ref and key != "tests_all_starts" else "–"})
     return pd.DataFrame(rows)
 
 
+def _median_ci_text(x, seed) -> str:
+    """One robust statistic for times throughout (issue 17, item 9): the median with its bootstrap interval."""
+    x = pd.Series(x, dtype=float).dropna()
+    if not len(x):
+        return "–"
+    m, lo, hi = metrics.difference_ci(x, None, "median", seed=seed)
+    return (f"{m:.1f} [{lo:.1f}, {hi:.1f}]" if pd.notna(lo) else f"{m:.1f}") + f" (n={len(x)})"
+
+
+def claims_table(r: Results) -> pd.DataFrame:
+    from analysis import claims
+
+    return claims.table(r.claims)
+
+
+def window_table(r: Results) -> pd.DataFrame:
+    """δ over the paper's windows (Section 7.1: 0 < t < 4 s overt, 0 < t < 7.5 s covert), per mode."""
+    s = r.storage
+    if not s.get("available"):
+        return pd.DataFrame()
+    w = distortions.window_means(s["steps"], paper.DELTA_WINDOWS_S)
+    rows = []
+    for mode in metrics.MODES:
+        x = w.loc[w["mode"] == mode, "mean"].dropna()
+        m, lo, hi = metrics.difference_ci(x, None, "mean", seed=r.seed)
+        rows.append({"mode": mode, "window": f"0 < t < {paper.DELTA_WINDOWS_S[mode]:g} s", "runs": len(x),
+                     "mean δ [95 %]": "–" if pd.isna(m) else f"{m:.3f} [{lo:.3f}, {hi:.3f}]"})
+    return pd.DataFrame(rows)
+
+
+def percepts_table(r: Results) -> pd.DataFrame:
+    """What the storage-room runs' percepts did at the start, per mode (medians over runs)."""
+    s = r.storage
+    if not s.get("available") or "percepts" not in s:
+        return pd.DataFrame()
+    rows = []
+    for mode in metrics.MODES:
+        g = s["percepts"][s["percepts"]["mode"] == mode]
+        if not len(g):
+            continue
+        rows.append({"mode": mode, "runs": len(g),
+                     f"matching, first {distortions.START_S:g} s": f"{g['matching_start'].median():.0f}",
+                     "matching, pose in room": f"{g['matching_in_room'].median():.0f}",
+                     f"place in room, first {distortions.FIRST_STEPS} steps": pct(g["place_in_room_first"].median()),
+                     "place last in room (s)": f"{g['place_last_in_room_s'].median():.1f}",
+                     f"place jumps per s, first {distortions.START_S:g} s": f"{g['jumps_per_s_start'].median():.1f}"})
+    return pd.DataFrame(rows)
+
+
 def print_tables(r: Results, say=print) -> None:
+    if r.claims:
+        say("claims of Sections 7, 7.1 and 8:")
+        say(claims_table(r)[["claim", "§", "paper", "ours (95 % interval)", "verdict"]].to_string(index=False))
+        say("")
     say(f"goal-reach rates (95 % bootstrap intervals, seed {r.seed}); paper: overt {paper.rate_text('overt')}, "
         f"covert {paper.rate_text('covert')}")
     say(rates_table(r).to_string(index=False))
@@ -304,4 +371,13 @@ def abbreviation_lines(r: Results) -> list[str]:
                           "places of the route, which the next real scans correct." if mode == "overt" else ""))
         else:
             out.append(f"{mode}: no run skips ahead along the route by more than {distortions.SKIP_M} m.")
+    tr = r.trials[r.trials["condition"] == a["condition"]]
+    dur = {m: tr.loc[tr["mode"] == m, "n_steps"].astype(float) * 0.05 for m in metrics.MODES}
+    if all(len(v) for v in dur.values()):
+        out.append(f"Durations of all {a['condition']} runs, median [95 %]: overt {_median_ci_text(dur['overt'], r.seed)} s, "
+                   f"covert {_median_ci_text(dur['covert'], r.seed)} s (the paper: overt {paper.ELEVATOR_TOTAL_S['overt']:g} s, "
+                   f"covert {paper.ELEVATOR_TOTAL_S['covert']:g} s).")
+    out.append("A jump ahead counts as the paper's lost segment only when it is covert-specific and the covert runs are "
+               "shorter (claims table): a detector that also fires on overt runs finds percepts that look alike, not "
+               "a segment the simulation lost.")
     return out

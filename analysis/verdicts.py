@@ -63,7 +63,7 @@ def split_rule(ours: dict[str, tuple[float, float, float]], reference: dict[str,
     if not outside:
         return REPRODUCES, "every share's 95 % interval covers the paper's"
     if inside:
-        return PARTLY, f"the interval of {', '.join(outside)} misses the paper's; {', '.join(inside)} covers it"
+        return PARTLY, f"the interval of {', '.join(outside)} misses the paper's; that of {', '.join(inside)} covers it"
     return DOES_NOT, "no share's 95 % interval covers the paper's"
 
 
@@ -219,36 +219,39 @@ def all_of(*verdicts: str) -> str:
     return PARTLY
 
 
-def h1_verdict(covert_by_condition: pd.DataFrame, n_conditions: int = paper.N_CONDITIONS) -> tuple[str, str]:
+# ------------------------------------------------------------------ hypotheses
+def h1_verdict(covert_by_condition: pd.DataFrame, n_conditions: int = paper.N_CONDITIONS,
+               threshold: float = H1_THRESHOLD) -> tuple[str, str]:
     """H1 from covert goal rates per condition (columns condition, n, correct as a fraction).
 
-    Our criterion (the paper states none): a condition is reenacted when at least one of its
-    covert runs reaches the goal, i.e. its simulation connects the start with the goal.
+    Our criterion (the paper states none, Section 6): a condition is reenacted when at least
+    ``threshold`` of its covert runs reach the correct goal; H1 holds when every condition is.
     """
     g = covert_by_condition[covert_by_condition["n"] > 0]
     if not len(g):
         return "not testable", "the log holds no covert runs"
-    done = g[g["correct"] > 0]
+    done = g[g["correct"] >= threshold]
     k, n = len(done), len(g)
     weakest = g.sort_values(["correct", "condition"]).iloc[0]
-    detail = (f"{k} of {n} conditions have covert runs that reach their goal; the weakest is "
-              f"{weakest['condition']} with {pct(weakest['correct'])} of {int(weakest['n'])} runs")
+    detail = (f"{k} of {n} conditions reach the correct goal in at least {threshold:.0%} of their covert runs (our "
+              f"threshold); the weakest is {weakest['condition']} with {pct(weakest['correct'])} of {int(weakest['n'])} runs")
     if k < n:
         missing = ", ".join(sorted(set(g["condition"]) - set(done["condition"])))
-        return f"does not hold in {n - k} of {n} conditions", f"{detail}; never reenacted: {missing}"
+        return f"does not hold in {n - k} of {n} conditions", f"{detail}; below the threshold: {missing}"
     if n < n_conditions:
         return f"holds in the {n} conditions run (the paper has {n_conditions})", detail
     return f"holds: all {n} conditions reenacted", detail
 
 
 def h2_verdict(test: dict, level: float = paper.TIME_TEST_P_BELOW) -> tuple[str, str]:
-    """H2 from the two-tailed t-tests of overt against covert times (metrics.ttests output),
-    by the paper's test: H2 is rejected when the times differ at the paper's level."""
+    """H2 from the two-tailed t-tests of overt (a) against covert (b) times (metrics.ttests
+    output), by the paper's test: H2 is rejected when the times differ at the paper's level."""
     ps, pw = test.get("student_p", np.nan), test.get("welch_p", np.nan)
     if pd.isna(ps) or pd.isna(pw):
         return "not testable", "fewer than two runs on a side"
+    way = "covert longer" if test["mean_b"] > test["mean_a"] else "covert shorter"
     means = (f"overt {test['mean_a']:.1f} s (n = {test['n_a']}), covert {test['mean_b']:.1f} s "
-             f"(n = {test['n_b']}); Student p = {p_text(ps)}, Welch p = {p_text(pw)}")
+             f"(n = {test['n_b']}), {way}; Student p = {p_text(ps)}, Welch p = {p_text(pw)}")
     if ps < level and pw < level:
         return f"rejected, as in the paper (p < {level} by both tests)", means
     if ps >= 0.05 and pw >= 0.05:
@@ -284,49 +287,76 @@ def _headline(name: str, per_judgement: dict[str, tuple[str, str]], method: str)
 
 
 def hypotheses(r: Results) -> list[tuple[str, str, str]]:
-    """(name, verdict, reasoning) for H1 and H2: the headline from the judgement closest to
-    the paper's method, the other judgements beside it."""
+    """(name, verdict, reasoning) for H1 and H2. H1: the judgement closest to the paper's method,
+    the others beside it. H2: the paper's sample (the durations of all runs, Section 7.1), the
+    tests over the runs that reached a goal beside it, labelled as ours."""
     label = JUDGEMENT_LABELS[CLOSEST_METHOD]
     h1 = {j: h1_verdict(df[df["mode"] == "covert"]) for j, df in r.judged_condition.items()}
-    h2 = {j: h2_verdict(t["reached"]) for j, t in r.time_tests_judged.items()}
-    return [_headline("H1", h1, f"judged by the {label} with our criterion (a condition counts as reenacted when at "
-                                "least one covert run reaches its goal)"),
-            _headline("H2", h2, f"the paper's test (two-tailed, over every run that reached a goal), covert times when "
-                                f"the {label} first enters a goal circle")]
+    out = [_headline("H1", h1, f"judged by the {label} with our criterion (a condition counts as reenacted when at "
+                               f"least {H1_THRESHOLD:.0%} of its covert runs reach its goal; the paper states no number)")]
+    if not r.has_trials:
+        return out + [("H2", "not testable", "the log holds no trials")]
+    v, why = h2_verdict(r.time_test_all)
+    ours = "; ".join(f"covert by the {JUDGEMENT_LABELS[j]}: {h2_verdict(t['reached'])[1]}"
+                     for j, t in r.time_tests_judged.items())
+    out.append(("H2", v, f"the paper's test (two-tailed, over the durations of all runs): {why}. Ours, over the runs "
+                         f"that reached a goal only: {ours}"))
+    return out
+
+
+def _fallback_name(r: Results) -> str:
+    st = (r.run or {}).get("settings") or {}
+    return st.get("fallback") or "the logged"
+
+
+def _storage_differs(r: Results) -> str:
+    """What differs from the paper's storage room (issue 16 item 4), from the log."""
+    s = r.storage
+    if not s.get("available") or "percepts" not in s:
+        return ""
+    pc = s["percepts"].groupby("mode")
+    if not {"overt", "covert"} <= set(pc.groups):
+        return ""
+    m = pc[["matching_start", "matching_in_room", "place_in_room_first", "place_last_in_room_s",
+            "jumps_per_s_start"]].median()
+    from analysis import distortions
+
+    return (f"What differs: over the first {distortions.START_S:g} s a median {m.loc['covert', 'matching_start']:.0f} "
+            f"hypotheses match covertly against {m.loc['overt', 'matching_start']:.0f} overtly (in the room: "
+            f"{m.loc['covert', 'matching_in_room']:.0f} against {m.loc['overt', 'matching_in_room']:.0f}); the covert "
+            f"imagined place lies in the room in a median {pct(m.loc['covert', 'place_in_room_first'])} of the first "
+            f"{distortions.FIRST_STEPS} steps and is last there at {m.loc['covert', 'place_last_in_room_s']:.1f} s "
+            f"(median), so the simulated percepts leave the storage room at once instead of oscillating in it as the "
+            f"paper describes (Section 7.1)")
 
 
 def summary_lines(r: Results) -> list[str]:
-    """Five lines: what reproduced, what did not, and one measured reason for each gap."""
+    """What reproduced and what did not, by the claims table's rules, with a measured reason for each gap."""
+    from analysis import claims as C
+
     out = []
-    o = _mode_row(r.rates_mode, "overt")
-    if o is not None:
-        ref = paper.GOAL_RATES["overt"]
-        inside = o["correct_lo"] <= ref["correct"] <= o["correct_hi"]
-        c = r.control.set_index("mode") if len(r.control) else pd.DataFrame()
+    cl = {c.key: c for c in r.claims}
+    if r.claims:
+        n = C.tally(r.claims)
+        out.append(f"Claims of Sections 7, 7.1 and 8 (table below): {n[REPRODUCES]} reproduce, {n[PARTLY]} partly, "
+                   f"{n[DOES_NOT]} do not, {n[NOT_MEASURABLE]} not measurable, of {len(r.claims)}.")
+    if "overt_split" in cl:
+        c = cl["overt_split"]
         why = ""
-        if not inside and "overt" in c.index:
-            why = (f"; measured: the robot drove on the reactive fallback in {pct(c.loc['overt', 'fallback_share'])} of "
-                   f"its steps and {int(c.loc['overt', 'runs_with_collisions'])} runs touched an obstacle")
-        out.append(f"Overt goal reaching {'reproduced (the paper’s correct rate lies in our 95 % interval)' if inside else 'not reproduced'}: "
-                   f"{pct(o['correct'])} correct / {pct(o['wrong_goal'])} other goal / {pct(o['failed'])} failed "
-                   f"against the paper's {paper.rate_text('overt')}{why}.")
+        ctl = r.control.set_index("mode") if len(r.control) else pd.DataFrame()
+        if c.verdict != REPRODUCES and "overt" in ctl.index:
+            why = (f"; measured: the {_fallback_name(r)} fallback drove {pct(ctl.loc['overt', 'fallback_share'])} of the "
+                   f"steps and {int(ctl.loc['overt', 'runs_with_collisions'])} runs touched an obstacle")
+        out.append(f"Overt goal reaching {c.verdict} ({c.rule}): {c.ours} against the paper's {c.paper}{why}.")
+    if "covert_split" in cl:
+        c = cl["covert_split"]
+        cov = r.trials[r.trials["mode"] == "covert"]
+        same = int((cov["place_goal"].fillna("") == cov["sensory_goal"].fillna("")).sum())
+        out.append(f"Covert goal reaching by the imagined place (closest to the paper's by-eye method) {c.verdict} "
+                   f"({c.rule}): {c.ours} against the paper's {c.paper}. The sensory classifier names the same goal "
+                   f"in {same} of {len(cov)} covert runs, by construction (a place in a goal circle is a percept "
+                   "recorded there), so it is no independent check.")
     splits = covert_splits(r)
-    if CLOSEST_METHOD in splits:
-        s = splits[CLOSEST_METHOD]
-        ref = paper.GOAL_RATES["covert"]
-        inside = s["correct_lo"] <= ref["correct"] <= s["correct_hi"]
-        why = ""
-        if not inside:
-            cov = r.trials[r.trials["mode"] == "covert"]
-            failed = cov[cov["place_outcome"] == "failed"]
-            ends = failed["end_reason"].value_counts()
-            why = (f"; measured: the {len(failed)} runs whose imagined place never enters a goal circle ended by "
-                   f"{', '.join(f'{k} ({v})' for k, v in ends.items()) or '–'}, and "
-                   f"{int((cov['place_outcome'] == 'wrong_goal').sum())} runs reached another goal")
-        out.append(f"Covert goal reaching judged by the imagined place (closest to the paper's by-eye method) "
-                   f"{'reproduced (the paper’s correct rate lies in our 95 % interval)' if inside else 'not reproduced'}: "
-                   f"{pct(s['correct'])} / {pct(s['wrong_goal'])} / "
-                   f"{pct(s['failed'])} against the paper's {paper.rate_text('covert')}{why}.")
     if "path" in splits:
         s = splits["path"]
         pl = r.places.get("pooled") if r.places.get("available") else None
@@ -337,9 +367,24 @@ def summary_lines(r: Results) -> list[str]:
                    f"apart, and part ways (> {1.0:g} m for 1 s) after a median {q['part_ways_s_median']:.1f} s, so the "
                    "imagined commands do not carry the simulation where its percepts go")
         out.append(f"Covert judged by the dead-reckoned path alone: {pct(s['correct'])} correct{why}.")
+    if "storage_exit" in cl:
+        c = cl["storage_exit"]
+        shown = c.verdict == REPRODUCES
+        line = (f"Storage-room prolongation (Section 7.1, Figure 10) {'shows' if shown else 'does not show'}: "
+                f"exit {c.ours}, against the paper's {c.paper}")
+        if not shown:
+            differs = _storage_differs(r)
+            line += f". {differs}" if differs else ""
+        out.append(line + ".")
+    if "lost_segment" in cl and "elevator_total" in cl:
+        a, b = cl["lost_segment"], cl["elevator_total"]
+        shown = a.verdict == REPRODUCES and b.verdict == REPRODUCES
+        out.append(f"Bed → elevator abbreviation (Figure 11) {'shows' if shown else 'does not show'} as the paper's "
+                   f"(a covert-specific lost segment and shorter covert runs): {a.ours} ({a.verdict}); durations "
+                   f"{b.ours} ({b.verdict}), against the paper's {b.paper}.")
     for name, v, why in hypotheses(r):
         out.append(f"{name} (Section 6): {v}; the paper's own conclusion (Section 8): {paper.CONCLUSIONS[name]}.")
-    return out[:5]
+    return out
 
 
 def differences(r: Results) -> list[str]:
@@ -367,18 +412,23 @@ def differences(r: Results) -> list[str]:
         out.append(f"Closest to the paper's covert split in numbers: the {JUDGEMENT_LABELS[best]} "
                    f"({', '.join(f'{JUDGEMENT_LABELS[j]} {100 * d:.0f}' for j, d in dist.items())} percentage points "
                    f"off in total); closest in method: the {JUDGEMENT_LABELS[CLOSEST_METHOD]} (see Goal-reach rates).")
+    ta = r.time_test_all
+    if len(r.trials) and pd.notna(ta.get("student_p")):
+        sig = ta["student_p"] < paper.TIME_TEST_P_BELOW and ta["welch_p"] < paper.TIME_TEST_P_BELOW
+        out.append(f"Execution times, the paper's sample (durations of all runs): "
+                   f"{'covert longer' if ta['mean_b'] > ta['mean_a'] else 'covert shorter'} ({ta['mean_a']:.1f} s overt, "
+                   f"{ta['mean_b']:.1f} s covert); Student p = {p_text(ta['student_p'])}, Welch p = "
+                   f"{p_text(ta['welch_p'])}: {'like' if sig else 'unlike'} the paper's p < {paper.TIME_TEST_P_BELOW}.")
     for j, tt in r.time_tests_judged.items():
         t, tc = tt["reached"], tt["correct"]
         if pd.isna(t["student_p"]):
-            out.append(f"Execution times (covert by the {JUDGEMENT_LABELS[j]}): too few runs reached a goal for the t-test.")
+            out.append(f"Execution times (ours; covert by the {JUDGEMENT_LABELS[j]}): too few runs reached a goal for the t-test.")
             continue
         faster = "covert faster" if t["mean_b"] < t["mean_a"] else "overt faster"
-        sig = t["student_p"] < paper.TIME_TEST_P_BELOW and t["welch_p"] < paper.TIME_TEST_P_BELOW
-        s = (f"Execution times, covert by the {JUDGEMENT_LABELS[j]}: {faster} ({t['mean_a']:.1f} s overt, "
-             f"{t['mean_b']:.1f} s covert, every run that reached a goal); Student p = {p_text(t['student_p'])}, "
-             f"Welch p = {p_text(t['welch_p'])}: {'like' if sig else 'unlike'} the paper's p < {paper.TIME_TEST_P_BELOW}. "
-             f"Over the correct-goal runs only (our test; the paper tested all runs): Student p = {p_text(tc['student_p'])}, "
-             f"Welch p = {p_text(tc['welch_p'])}.")
+        s = (f"Execution times (ours, not the paper's sample), covert by the {JUDGEMENT_LABELS[j]}: {faster} "
+             f"({t['mean_a']:.1f} s overt, {t['mean_b']:.1f} s covert, the runs that reached a goal); Student p = "
+             f"{p_text(t['student_p'])}, Welch p = {p_text(t['welch_p'])}. Over the correct-goal runs only: Student p = "
+             f"{p_text(tc['student_p'])}, Welch p = {p_text(tc['welch_p'])}.")
         n_cov = int((r.trials["mode"] == "covert").sum())
         if t["n_b"] < 0.5 * n_cov:
             s += (f" Only {t['n_b']} of {n_cov} covert runs reached a goal by this judgement, so its covert sample is "
@@ -391,9 +441,12 @@ def differences(r: Results) -> list[str]:
             if mode in tt.index:
                 ref = paper.STORAGE_DELTA_P[mode]
                 x = tt.loc[mode]
+                way = "larger" if x["delta_in"] > x["delta_out"] else "smaller"
+                claim = "larger in the room" if ref[0] == "<" else "no difference"
                 out.append(f"Storage-room δ, {mode} ({st['condition']} runs, the paper's subset): {x['delta_in']:.3f} in the "
-                           f"room against {x['delta_out']:.3f} elsewhere; paired p = {p_text(x['paired_p'])} over runs, "
-                           f"Welch p = {p_text(x['welch_p'])} over steps (paper: p {ref[0]} {ref[1]}).")
+                           f"room against {x['delta_out']:.3f} elsewhere, {way} in the room; paired p = "
+                           f"{p_text(x['paired_p'])} over runs, Welch p = {p_text(x['welch_p'])} over steps (paper: "
+                           f"p {ref[0]} {ref[1]}, {claim}; a p counts as agreeing only with the paper's direction).")
     else:
         out.append(f"Storage-room test not available: {st.get('note')}.")
     c = r.control.set_index("mode") if len(r.control) else pd.DataFrame()

@@ -187,6 +187,23 @@ def section_title(d: Doc, r, plan, figures, timing) -> None:
     d.ul(facts)
 
 
+def section_claims(d: Doc, r, plan, figures, timing) -> None:
+    from analysis import results as R, verdicts as V
+
+    d.h(2, "Claims of Sections 7, 7.1 and 8")
+    if not r.claims:
+        d.p("**Not available:** the log holds no trials.")
+        return
+    d.p("One row per quantitative claim of the paper's results and discussion; the paper's values come from "
+        "`analysis/paper.py`, ours from this log. Each verdict follows one rule of `analysis/verdicts.py`, named in "
+        f"the last column: **{V.REPRODUCES}**, **{V.PARTLY}**, **{V.DOES_NOT}** or **{V.NOT_MEASURABLE}**. A share "
+        "reproduces when its 95 % interval covers the paper's value; a test only when its effect has the paper's "
+        f"direction and its p meets the paper's bound (else {V.ALPHA:g}); an ordering of times only when the "
+        "bootstrap interval of the difference of medians lies on the paper's side of zero. Times are durations of "
+        "runs (the paper's covert times are whole simulations); intervals are 95 % bootstrap intervals.")
+    d.table(R.claims_table(r))
+
+
 def section_hypotheses(d: Doc, r, plan, figures, timing) -> None:
     from analysis import paper, verdicts
 
@@ -230,10 +247,11 @@ def section_times(d: Doc, r, plan, figures, timing) -> None:
     from analysis import paper, results as R
 
     d.h(2, "Execution times: overt against covert")
-    d.p(f"Two-tailed two-sample t-tests of the time at which the goal was first reached, overt (true path) "
-        f"against covert (per judgement), over every run that reached a goal; this is the paper's test over all "
-        f"runs (p < {paper.TIME_TEST_P_BELOW}). The correct-goal-only rows are our addition. **Student's** test "
-        "assumes equal variances (pooled); **Welch's** does not. Per condition: Figure 9.")
+    d.p(f"Two-tailed two-sample t-tests, overt against covert. The first row is the paper's sample (Section 7.1: "
+        f"\"over all runs\", p < {paper.TIME_TEST_P_BELOW}): the duration of every run, which needs no judgement of "
+        "the goal. The other rows are ours: the time at which a goal was first reached, covert by each judgement, over "
+        "the runs that reached a goal and over the correct-goal runs only. **Student's** test assumes equal variances "
+        "(pooled); **Welch's** does not. The direction column gives the sign of each effect. Per condition: Figure 9.")
     d.table(R.time_table(r))
 
 
@@ -278,8 +296,18 @@ def section_storage(d: Doc, r, plan, figures, timing) -> None:
             "of the most confident context (largest γ) at each step, in the room against the rest of the path. Two "
             "two-tailed tests: paired t-test over runs of each run's mean δ (runs with steps on both sides), and "
             "Welch's t-test over all steps (steps are autocorrelated, so its p is optimistic). Exit: first step "
-            "outside the room.")
+            "outside the room (overt by the true pose, covert by the dead-reckoned one, as the paper's Figure 5B); "
+            "exit times are summarised by their median with a bootstrap interval, here and in Figure 10.")
         d.table(R.storage_table(r))
+        d.p("The paper's own δ comparison (Section 7.1): δ of overt against covert runs over their room periods, "
+            "each run's mean over the paper's window (p = 0.24 in the paper, no difference); the test is in the claims "
+            "table.")
+        d.table(R.window_table(r))
+        d.p("What the percepts do at the start (medians over runs): the number of matching hypotheses over the first "
+            "seconds and while the pose is in the room (the paper: \"a relatively large number\" until the exit, "
+            "Figure 10C, D), how much of the first steps the imagined place spends in the room, when it is last there, "
+            "and how often it jumps (the paper's \"oscillating perceptions\", Section 7.1).")
+        d.table(R.percepts_table(r))
         d.p("With δ of the goal context instead (it never saw the storage room, so its δ there is near 1):")
         d.table(R.storage_table(r, "tests_goal_context"))
         d.p("Our addition, over every run starting in the storage room (all three goals; not the paper's subset, so "
@@ -404,7 +432,7 @@ def section_figures(d: Doc, r, plan, figures, timing) -> None:
         d.img(path, CAPTIONS[name], err)
 
 
-SECTIONS = [section_title, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
+SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
             section_storage, section_abbreviation, section_control, section_differences, section_model_and_run,
             section_figures]
 
