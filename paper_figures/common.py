@@ -92,3 +92,29 @@ def pick(trials, condition: str, mode: str, prefer=("correct",), by="outcome"):
         long = g.sort_values(["n_steps", "trial_id"], ascending=[False, True])
         return long.iloc[0], "none " + "/".join(prefer)
     return None, "no run"
+
+
+#: The headline judgement of each mode (outcome, time): overt by the true path, covert by the
+#: imagined place (the report's judgement closest to the paper's by-eye method, Section 7).
+HEADLINE = {"overt": ("outcome", "goal_time_s"), "covert": ("place_outcome", "place_time_s")}
+
+
+def typical(trials, condition: str, mode: str):
+    """The example run of a condition and mode, by a stated rule: among the runs the headline
+    judgement calls correct, the one whose goal time is nearest their median (ties: lowest
+    trial_id); with none correct, the run of median duration. Returns (row or None, rule text,
+    correct runs, runs)."""
+    oc, tc = HEADLINE[mode]
+    g = trials[(trials["condition"] == condition) & (trials["mode"] == mode)].sort_values("trial_id")
+    if not len(g):
+        return None, "no run", 0, 0
+    if oc not in g:
+        oc, tc = "outcome", "goal_time_s"
+    ok = g[(g[oc] == "correct") & g[tc].notna()]
+    if len(ok):
+        d = (ok[tc] - ok[tc].median()).abs()
+        row = ok.assign(_d=d).sort_values(["_d", "trial_id"]).iloc[0]
+        return row, f"median-time correct run ({len(ok)} of {len(g)} correct)", len(ok), len(g)
+    d = (g["n_steps"] - g["n_steps"].median()).abs()
+    row = g.assign(_d=d).sort_values(["_d", "trial_id"]).iloc[0]
+    return row, f"median-duration run (none of {len(g)} correct)", 0, len(g)

@@ -26,13 +26,14 @@ EVERY_S = 1.0  # one scan drawn per second of the run
 
 
 def choose(trials, mode: str):
-    """A correct run if there is one, else (covert) one the imagined place judged correct."""
-    prefer = ("correct",)
-    row, how = common.pick(trials, CONDITION, mode, prefer)
-    if row is not None and how.startswith("none") and mode == "covert":
-        r2, how2 = common.pick(trials, CONDITION, mode, ("correct",), by="place_outcome")
-        if r2 is not None and not how2.startswith("none"):
-            return r2, "no path-correct run; imagined place: correct"
+    """The typical run by the rule of common.typical (median-time correct run by the headline
+    judgement), and a line saying how typical it is; for covert runs, how many of the runs' dead-
+    reckoned paths reach the goal as well."""
+    row, how, k, n = common.typical(trials, CONDITION, mode)
+    if row is not None and mode == "covert":
+        g = trials[(trials["condition"] == CONDITION) & (trials["mode"] == mode)]
+        how += (f"; its dead-reckoned path {'reaches' if row['outcome'] == 'correct' else 'does not reach'} the goal, "
+                f"as in {int((g['outcome'] == 'correct').sum())} of {len(g)} runs")
     return row, how
 
 
@@ -55,14 +56,12 @@ def panel(ax, con, plan, row, how: str, mode: str) -> None:
     common.place_track(ax, st, "#000000", zorder=8, label="imagined place (each step)")
     ax.plot([], [], color=c, lw=1.6, label="true path" if mode == "overt" else "dead-reckoned path")
     ax.legend(loc="upper right", fontsize=style.SMALL_SIZE, framealpha=0.9)
-    outcome = row["outcome"] if row["outcome"] != "wrong_goal" else f"reached {row['reached_goal']}"
-    pose = "true poses, real scans" if mode == "overt" else "reconstructed poses, generated scans"
-    ax.set_title(f"{mode}, trial {row['trial_id']}: {outcome} ({pose})")
-    if how.startswith("none") or how.startswith("no path"):
-        ax.text(0.02, 0.02, f"note: {how.replace('none ', 'no ')} run of {CONDITION} in {mode} mode; shown: the longest run"
-                if how.startswith("none") else f"note: {how}",
-                transform=ax.transAxes, fontsize=style.SMALL_SIZE, color="#9b1c1c", va="bottom",
-                bbox=dict(fc="white", ec="none", alpha=0.8))
+    oc = common.HEADLINE[mode][0] if common.HEADLINE[mode][0] in row else "outcome"
+    outcome = row[oc] if row[oc] != "wrong_goal" else "another goal"
+    judged = "true path" if mode == "overt" else "imagined place"
+    ax.set_title(f"{mode} trial {row['trial_id']}: {outcome} by the {judged}", fontsize=style.FONT_SIZE)
+    ax.text(0.02, 0.02, f"example: {how}", transform=ax.transAxes, fontsize=style.SMALL_SIZE, color="#333333",
+            va="bottom", wrap=True, bbox=dict(fc="white", ec="none", alpha=0.8))
 
 
 def draw(con_or_db_path, out_dir) -> Path:
@@ -76,7 +75,7 @@ def draw(con_or_db_path, out_dir) -> Path:
                 row, how = choose(tr, mode)
                 panel(ax, con, plan, row, how, mode)
             fig.suptitle(f"Figure 5: {CONDITION.replace('-', ' → ')}, one scan (20 sectors) per {EVERY_S:g} s "
-                         "drawn from the pose")
+                         "drawn from the pose (overt: true poses, real scans; covert: reconstructed poses, generated scans)")
             return style.save(fig, Path(out_dir) / FILENAME)
 
 

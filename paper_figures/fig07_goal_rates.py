@@ -1,4 +1,4 @@
-"""Figure 7: goal-reach frequencies per condition, overt and covert (path-based outcome),
+"""Figure 7: goal-reach frequencies per condition, overt (true path) and covert (imagined place),
 with 95 % bootstrap intervals on "correct", and the overall rates beside the paper's.
 
     python paper_figures/fig07_goal_rates.py --db DIR/log.duckdb --out DIR/figures
@@ -37,14 +37,24 @@ def stacked(ax, x, fractions, width):
         bottom += v
 
 
+def headline_outcomes(trials):
+    """The trials with a ``headline`` outcome column: overt the path's, covert the imagined place's."""
+    cov = trials["mode"] == "covert"
+    col = trials["place_outcome"] if "place_outcome" in trials else trials["outcome"]
+    return trials.assign(headline=trials["outcome"].where(~cov, col))
+
+
 def draw(con_or_db_path, out_dir) -> Path:
     with common.connection(con_or_db_path) as con:
         tr = data.trials(con)
         plan = data.plan_from_log(con)
-        rates = metrics.goal_rates(tr, ("mode", "condition"))
-        overall = metrics.goal_rates(tr, ("mode",))
-        sensory = metrics.goal_rates(tr, ("mode", "condition"), outcome="sensory_outcome")
-        sensory_all = metrics.goal_rates(tr, ("mode",), outcome="sensory_outcome")
+        # the headline judgement: overt by the true path, covert by the imagined place (Section 7's
+        # by-eye judgement); the diamonds give the covert dead-reckoned path beside it
+        headline = headline_outcomes(tr)
+        rates = metrics.goal_rates(headline, ("mode", "condition"), outcome="headline")
+        overall = metrics.goal_rates(headline, ("mode",), outcome="headline")
+        path_rates = metrics.goal_rates(tr, ("mode", "condition"), outcome="outcome")
+        path_all = metrics.goal_rates(tr, ("mode",), outcome="outcome")
         with style.context():
             fig = style.figure(11.0, 4.6)
             gs = fig.add_gridspec(1, 2, width_ratios=[4.2, 1.3])
@@ -60,8 +70,9 @@ def draw(con_or_db_path, out_dir) -> Path:
                 ok = np.isfinite(lo)
                 ax.errorbar(x[ok], c[ok], yerr=[c[ok] - lo[ok], hi[ok] - c[ok]], fmt="none", ecolor="#d4a017",
                             elinewidth=1.2, capsize=2)
-                sc = sensory[sensory["mode"] == mode].set_index("condition").reindex(conds)["correct"]
-                ax.plot(x, 100 * sc.to_numpy(), "D", ms=4.5, mfc="#d4a017", mec="black", mew=0.6, zorder=5)
+                if mode == "covert":
+                    sc = path_rates[path_rates["mode"] == mode].set_index("condition").reindex(conds)["correct"]
+                    ax.plot(x, 100 * sc.to_numpy(), "D", ms=4.5, mfc="#d4a017", mec="black", mew=0.6, zorder=5)
                 for xi, n in zip(x, r["n"].fillna(0).astype(int)):
                     ax.text(xi, 101.5, f"{mode[0].upper()}", ha="center", va="bottom", fontsize=style.SMALL_SIZE)
                     if n == 0:
@@ -93,8 +104,8 @@ def draw(con_or_db_path, out_dir) -> Path:
             for xi, f in zip(x, fr):
                 ax2.text(xi, 100 * np.nan_to_num(f["correct"]) / 2, f"{100 * np.nan_to_num(f['correct']):.0f}",
                          ha="center", va="center", color="white", fontsize=style.SMALL_SIZE + 1, fontweight="bold")
-            for xi, mode in ((0, "overt"), (2.2, "covert")):
-                r = sensory_all[sensory_all["mode"] == mode]
+            for xi, mode in ((2.2, "covert"),):
+                r = path_all[path_all["mode"] == mode]
                 if len(r):
                     ax2.plot([xi], [100 * r["correct"].iloc[0]], "D", ms=5, mfc="#d4a017", mec="black", mew=0.6, zorder=5)
             ax2.set_xticks(x, names)
@@ -104,10 +115,10 @@ def draw(con_or_db_path, out_dir) -> Path:
             handles = [Patch(fc=OUTCOME_STYLE[o][0], hatch=OUTCOME_STYLE[o][1], ec="#333333", label=OUTCOME_LABEL[o])
                        for o in metrics.OUTCOMES]
             handles.append(Line2D([], [], ls="none", marker="D", ms=5, mfc="#d4a017", mec="black",
-                                  label="correct by the sensory classifier (percepts)"))
+                                  label="covert: correct by the dead-reckoned path"))
             fig.legend(handles=handles, loc="outside lower center", ncol=4, frameon=False)
-            fig.suptitle("Figure 7: goal-reach frequencies (outcome from the path: true path overt, "
-                         "dead-reckoned path covert)")
+            fig.suptitle("Figure 7: goal-reach frequencies (overt by the true path, covert by the imagined place: "
+                         "the report's headline judgement)")
             return style.save(fig, Path(out_dir) / FILENAME)
 
 

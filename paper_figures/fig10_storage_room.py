@@ -96,8 +96,10 @@ def draw(con_or_db_path, out_dir, result: dict | None = None) -> Path:
                 if mode in tests.index:
                     t = tests.loc[mode]
                     ref = paper.STORAGE_DELTA_P.get(mode, ("", np.nan))
-                    ad.text(k * 2.6 + 0.5, 0.97, f"paired p = {p_text(t['paired_p'])} ({int(t['runs_paired'])} runs)\n"
-                            f"Welch p = {p_text(t['welch_p'])} (steps)\npaper: p {ref[0]} {ref[1]}",
+                    way = "larger" if t["delta_in"] > t["delta_out"] else "smaller"
+                    ad.text(k * 2.6 + 0.5, 0.97, f"{way} in the room\npaired p = {p_text(t['paired_p'])} ({int(t['runs_paired'])} runs)\n"
+                            f"Welch p = {p_text(t['welch_p'])} (steps)\npaper: p {ref[0]} {ref[1]}"
+                            f"{', larger in the room' if ref[0] == '<' else ''}",
                             ha="center", va="top", fontsize=style.SMALL_SIZE, transform=ad.get_xaxis_transform())
             if vals:
                 bp = ad.boxplot(vals, positions=pos, widths=0.7, patch_artist=True, showfliers=False,

@@ -26,9 +26,19 @@ SRC_COLOR = "#E69F00"
 
 
 def example(runs):
-    """The covert run whose skip comes first (ties: lowest trial_id), else the first covert run."""
-    cov = runs[runs["mode"] == "covert"].sort_values(["skip_s", "trial_id"], na_position="last")
+    """A typical covert run by a stated rule: among the covert runs with a skip, the one whose skip
+    time is nearest their median (ties: lowest trial_id); else the first covert run."""
+    cov = runs[runs["mode"] == "covert"].sort_values("trial_id")
+    sk = cov.dropna(subset=["skip_s"])
+    if len(sk):
+        return sk.assign(_d=(sk["skip_s"] - sk["skip_s"].median()).abs()).sort_values(["_d", "trial_id"]).iloc[0]
     return cov.iloc[0] if len(cov) else None
+
+
+def skip_counts(runs) -> str:
+    """How often the detector fires, in both modes: a jump found in overt runs too is no lost segment."""
+    return ", ".join(f"{m} {int(runs.loc[runs['mode'] == m, 'skip_s'].notna().sum())} of {int((runs['mode'] == m).sum())}"
+                     for m in ("covert", "overt"))
 
 
 def draw(con_or_db_path, out_dir, result: dict | None = None) -> Path:
@@ -45,7 +55,8 @@ def draw(con_or_db_path, out_dir, result: dict | None = None) -> Path:
             xmin, ymin, xmax, ymax = plan.bounds
             am.set_ylim(ymin - 5.0, ymax + 0.5)  # room for the legend below the plan
             fig.suptitle(f"Figure 11: {res.get('condition', '').replace('-', ' → ')}: the dead-reckoned path, the "
-                         "imagined places (where the simulated percepts were recorded) and the skipped segment")
+                         "imagined places (where the simulated percepts were recorded) and a jump ahead"
+                         + (f" (runs with a jump: {skip_counts(res['runs'])})" if res.get("available") else ""))
             if not res.get("available"):
                 for ax in (am, az, ar):
                     common.note(ax, f"not available: {res.get('note')}")
@@ -82,7 +93,8 @@ def draw(con_or_db_path, out_dir, result: dict | None = None) -> Path:
                     pad = 1.5
                     az.set_xlim(min(fx, tx) - pad, max(fx, tx) + pad)
                     az.set_ylim(min(fy, ty) - pad, max(fy, ty) + pad)
-                    az.set_title(f"magnified: imagined places, skip (arrow) at {ex['skip_s']:.1f} s\n"
+                    az.set_title(f"magnified: imagined places, jump ahead (arrow) at {ex['skip_s']:.1f} s "
+                                 f"(median-time run)\n"
                                  f"from ({fx:.1f}, {fy:.1f}) ({ex['skip_from_room'] or 'no room'}), "
                                  f"{ex['skip_m']:.1f} m along the route")
                     x0, x1 = az.get_xlim()

@@ -20,17 +20,20 @@ CAPTIONS = {
     "fig04_environment": "Figure 4: the floor plan, its numbered areas and the demonstrated paths.",
     "fig05_laser_scans": "Figure 5: bed → kitchen, laser scans along the path; overt real scans at the true poses, "
                          "covert generated scans at the reconstructed (dead-reckoned) poses; dotted: the imagined-place "
-                         "track (where the demonstrations recorded each predicted percept).",
+                         "track (where the demonstrations recorded each predicted percept). Each example is the "
+                         "median-time correct run by the headline judgement (overt: true path, covert: imagined place).",
     "fig06_context_signals": "Figure 6: per-context prediction error δ and confidence γ over time in the runs of Figure 5.",
-    "fig07_goal_rates": "Figure 7: goal-reach frequencies per condition and mode; diamonds: the sensory classifier's correct rate.",
+    "fig07_goal_rates": "Figure 7: goal-reach frequencies per condition and mode, overt by the true path, covert by the "
+                        "imagined place (the headline judgement); diamonds: the covert dead-reckoned path's correct rate.",
     "fig08_covert_failures": "Figure 8: examples of covert runs that failed or reached another goal by the imagined "
                              "place; solid: the dead-reckoned path, dotted: the imagined-place track.",
-    "fig09_execution_times": "Figure 9: overt against covert execution times per condition.",
+    "fig09_execution_times": "Figure 9: overt against covert execution times per condition: the durations of all "
+                             "runs, the paper's sample (Section 7.1); markers by the headline judgement.",
     "fig10_storage_room": "Figure 10: storage → TV: paths (dotted: imagined places), matching hypotheses over time "
                           "and δ in the storage room.",
-    "fig11_bed_elevator": "Figure 11: bed → elevator: the dead-reckoned path and the imagined-place track, the "
-                          "skipped segment (magnified: places as points coloured by time), and the resemblance to the "
-                          "elevator-approach percepts.",
+    "fig11_bed_elevator": "Figure 11: bed → elevator: the dead-reckoned path and the imagined-place track, a jump "
+                          "ahead of the imagined places in the covert run of median jump time (magnified: places as "
+                          "points coloured by time), and the resemblance to the elevator-approach percepts.",
     "diag_lost_matches": "Diagnostic (not in the paper): where overt runs first lose their match, joined to the "
                          "nearest demonstrated event, and which dimensions that event missed (docs/world.md).",
 }
@@ -425,11 +428,40 @@ def section_control(d: Doc, r, plan, figures, timing) -> None:
     d.img(path, CAPTIONS["diag_lost_matches"], err)
 
 
+def captions(r) -> dict[str, str]:
+    """The captions, with how typical each example is, computed from the log (issue 17, items 6 and 8)."""
+    from paper_figures import common
+    from paper_figures.fig05_laser_scans import CONDITION
+
+    out = dict(CAPTIONS)
+    if r.has_trials:
+        parts = []
+        for mode in ("overt", "covert"):
+            row, how, k, n = common.typical(r.trials, CONDITION, mode)
+            if row is not None:
+                parts.append(f"{mode} trial {row['trial_id']}: {how}")
+        g = r.trials[(r.trials["condition"] == CONDITION) & (r.trials["mode"] == "covert")]
+        if len(g):
+            parts.append(f"the dead-reckoned path reaches the kitchen in {int((g['outcome'] == 'correct').sum())} of "
+                         f"{len(g)} covert runs")
+        out["fig05_laser_scans"] += " Here: " + "; ".join(parts) + "."
+    a = r.abbreviation
+    if a.get("available"):
+        runs = a["runs"]
+        k = {m: (int(runs.loc[runs["mode"] == m, "skip_s"].notna().sum()), int((runs["mode"] == m).sum()))
+             for m in ("overt", "covert")}
+        out["fig11_bed_elevator"] += (f" The same detector finds a jump in {k['covert'][0]} of {k['covert'][1]} covert "
+                                      f"and {k['overt'][0]} of {k['overt'][1]} overt runs, so a jump alone is not the "
+                                      "paper's lost segment (claims table).")
+    return out
+
+
 def section_figures(d: Doc, r, plan, figures, timing) -> None:
     d.h(2, "Figures")
+    caps = captions(r)
     for name in FIGURES:
         path, err = figures.get(name, (None, "not drawn"))
-        d.img(path, CAPTIONS[name], err)
+        d.img(path, caps[name], err)
 
 
 SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
