@@ -37,6 +37,10 @@ class Claim:
         return asdict(self)
 
 
+def _cond(c: str) -> str:
+    return c.replace("-", " → ").replace("tv", "TV")
+
+
 def _pct3(x, lo, hi) -> str:
     return "–" if pd.isna(x) else f"{100 * x:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]" if pd.notna(lo) else f"{100 * x:.0f} %"
 
@@ -146,11 +150,11 @@ def strongest_differences(trials, seed) -> Claim:
         a, b = _durations(trials, "overt", c), _durations(trials, "covert", c)
         diffs[c] = float(np.median(b) - np.median(a)) if len(a) and len(b) else np.nan
     v, why = V.top_differences_rule(diffs, paper.STRONGEST_TIME_DIFFERENCES)
-    exp = ", ".join(f"{c.replace('-', ' → ')} covert {'longer' if s > 0 else 'shorter'}"
+    exp = ", ".join(f"{_cond(c)} covert {'longer' if s > 0 else 'shorter'}"
                     for c, s in paper.STRONGEST_TIME_DIFFERENCES.items())
     top = sorted((c for c in diffs if pd.notna(diffs[c])), key=lambda c: (-abs(diffs[c]), c))[:2]
     return Claim("strongest", "strongest time differences between the modes", "7.1", exp,
-                 ", ".join(f"{c} {diffs[c]:+.1f} s" for c in top) or "–",
+                 ", ".join(f"{_cond(c)} {diffs[c]:+.1f} s" for c in top) or "–",
                  "median duration per condition, covert − overt, all runs", v, why)
 
 

@@ -212,6 +212,48 @@ def fig_parameter(h: pd.DataFrame, key: str, path: Path) -> Path:
     return path
 
 
+# ------------------------------------------------------------------ claims over seeds
+def point_claims(out: Path, points: pd.DataFrame) -> pd.DataFrame:
+    """The claims table's verdicts (analysis.claims) of every finished point, from its own log.
+    Columns point_id, key, claim, section, verdict."""
+    from analysis import claims
+    from psl_repro.eventlog import open_log
+
+    rows = []
+    for pid, rel in points.loc[points["status"] == "finished", ["point_id", "log_path"]].itertuples(index=False):
+        con = open_log(Path(out) / rel, read_only=True)
+        try:
+            for c in claims.from_log(con):
+                rows.append({"point_id": pid, "key": c.key, "claim": c.claim, "section": c.section, "paper": c.paper,
+                             "verdict": c.verdict})
+        finally:
+            con.close()
+    return pd.DataFrame(rows, columns=["point_id", "key", "claim", "section", "paper", "verdict"])
+
+
+def claims_over_seeds(pc: pd.DataFrame, points: pd.DataFrame, var: list[str]) -> pd.DataFrame:
+    """Per variant and claim: at how many seeds each verdict was reached."""
+    from analysis import verdicts as V
+
+    if not len(pc):
+        return pd.DataFrame()
+    df = pc.merge(points[["point_id"] + var], on="point_id", how="left")
+    order = list(dict.fromkeys(pc["key"]))
+    rows = []
+    groups = df.groupby(var, sort=False, dropna=False) if var else [((), df)]
+    for key, g in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        for k in order:
+            h = g[g["key"] == k]
+            if not len(h):
+                continue
+            n = h["point_id"].nunique()
+            rows.append({**{v: format_value(x) for v, x in zip(var, key)}, "claim": h["claim"].iloc[0],
+                         "§": h["section"].iloc[0], "paper": h["paper"].iloc[0],
+                         **{v: f"{int((h['verdict'] == v).sum())} of {n}" for v in V.VERDICTS}})
+    return pd.DataFrame(rows)
+
+
 # ------------------------------------------------------------------ the document
 def build(out: Path):
     from psl_repro.report import Doc
@@ -248,6 +290,13 @@ def build(out: Path):
     if len(bad):
         d.p(f"**{len(bad)} point(s) did not finish:**")
         d.ul(f"`{r.point_id}`: {r.status}{' — ' + r.error if isinstance(r.error, str) else ''}" for r in bad.itertuples())
+
+    pc = point_claims(out, points)
+    if len(pc):
+        d.h(2, "Claims of Sections 7, 7.1 and 8 over seeds")
+        d.p("Each point's claims table (the run report's, computed from the point's own `log.duckdb` by the rules of "
+            "`analysis/verdicts.py`); per claim, at how many points (seeds) each verdict was reached.")
+        d.table(claims_over_seeds(pc, points, [k for k in keys if k != "seed"]))
 
     d.h(2, "Goal-reach rates per point")
     tab = pd.DataFrame({"point": h["point_id"], "status": h["status"], "trials": h["n"],
