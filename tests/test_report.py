@@ -26,7 +26,16 @@ def test_report_holds_paper_and_our_numbers(quick_run):
     assert "**H1**" in md and "**H2**" in md and "This run:" in md
     lines = md.splitlines()
     k = lines.index("**Summary.**")
-    assert k <= 3 and [x.startswith("- ") for x in lines[k + 2:k + 8]] == [True] * 5 + [False]
+    bullets = []
+    for x in lines[k + 2:]:
+        if not x.startswith("- "):
+            break
+        bullets.append(x)
+    assert k <= 3 and bullets[0].startswith("- Claims of Sections 7, 7.1 and 8")
+    assert any("no independent check" in b for b in bullets)  # issue 17, item 10
+    assert any(b.startswith("- Storage-room prolongation") for b in bullets)
+    assert any(b.startswith("- Bed → elevator abbreviation") for b in bullets)
+    assert "reactive fallback" not in md  # the logged fallback is named instead (item 11)
     assert "imagined place" in md and "sensory classifier" in md and "dead-reckoned path" in md
     assert "trial_wall" not in md and "0.0e+00" not in md and "analysis: 0.0 s" not in md
     run_time = next(x for x in lines if x.startswith("Run time:"))
@@ -71,3 +80,37 @@ def test_bad_input_exits_2_and_writes_nothing(case, quick_log, tmp_path):
             proc = run_cli(*args, check=False)
             assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
         assert not (tmp_path / "f").exists()
+
+
+def test_claims_table_near_the_top_computed_from_the_log(quick_run):
+    from scipy import stats
+
+    from analysis import verdicts as V
+
+    md = (quick_run / "report.md").read_text(encoding="utf-8")
+    lines = md.splitlines()
+    k = lines.index("## Claims of Sections 7, 7.1 and 8")
+    assert k < lines.index("## The paper's hypotheses (Section 6)")
+    head = next(i for i in range(k, len(lines)) if lines[i].startswith("| claim |"))
+    assert lines[head].split(" | ")[1:6] == ["§", "paper", "ours (95 % interval)", "judgement and sample", "verdict"]
+    rows = []
+    for x in lines[head + 2:]:
+        if not x.startswith("|"):
+            break
+        rows.append([c.strip() for c in x.strip("|").split("|")])
+    assert len(rows) == 15 and all(r[5] in V.VERDICTS for r in rows)
+    text = "\n".join(" ".join(r) for r in rows)
+    for v in (paper.STORAGE_EXIT_S["covert"], paper.DELTA_WINDOWS_P, paper.ELEVATOR_TOTAL_S["overt"]):
+        assert f"{v:g}" in text
+    assert f"covert {paper.ANY_GOAL['covert']:.0%}, overt {paper.ANY_GOAL['overt']:.0%}" in text
+    # H2 on the paper's sample: the durations of all runs, recomputed here by SQL and scipy
+    con = duckdb.connect(str(quick_run / "log.duckdb"), read_only=True)
+    d = con.execute("SELECT mode, CAST(n_steps AS DOUBLE) * 0.05 FROM trials").fetchall()
+    con.close()
+    a = [x for m, x in d if m == "overt"]
+    b = [x for m, x in d if m == "covert"]
+    from analysis.results import p_text
+
+    h2 = next(r for r in rows if r[0].startswith("H2"))
+    assert f"Student p = {p_text(stats.ttest_ind(b, a).pvalue)}" in h2[3]
+    assert ("covert longer" in h2[3]) == (sum(b) / len(b) > sum(a) / len(a))

@@ -18,11 +18,14 @@ def conds(correct, n=20, names=NINE):
     return pd.DataFrame({"condition": names, "n": n, "correct": correct})
 
 
-def test_h1_holds_only_when_every_condition_has_a_run_reaching_its_goal():
+def test_h1_needs_every_condition_at_our_threshold():
+    # one run of 20 reaching the goal is not a reenacted condition (issue 17, item 2)
     v, why = h1_verdict(conds([0.05] + [0.8] * 8))
-    assert v == "holds: all 9 conditions reenacted" and "weakest is c0 with 5 % of 20 runs" in why
+    assert v == "does not hold in 1 of 9 conditions" and "below the threshold: c0" in why and "our threshold" in why
+    v, why = h1_verdict(conds([0.5] + [0.8] * 8))
+    assert v == "holds: all 9 conditions reenacted" and "weakest is c0 with 50 % of 20 runs" in why
     v, why = h1_verdict(conds([0.0, 0.0] + [1.0] * 7))
-    assert v == "does not hold in 2 of 9 conditions" and why.endswith("never reenacted: c0, c1")
+    assert v == "does not hold in 2 of 9 conditions" and why.endswith("below the threshold: c0, c1")
     v, _ = h1_verdict(conds([0.5] * 3, names=NINE[:3]))
     assert v == "holds in the 3 conditions run (the paper has 9)"
     assert h1_verdict(conds([0.5] * 9, n=0))[0] == "not testable"
@@ -38,7 +41,7 @@ def test_h2_by_the_papers_test_and_level():
     assert h2_verdict(t(0.3, 0.06))[0] == "not rejected (unlike the paper): no difference at the 5 % level"
     v, why = h2_verdict(t(np.nan, np.nan))
     assert v == "not testable"
-    assert "overt 20.0 s (n = 50), covert 15.0 s (n = 50)" in h2_verdict(t(0.3, 0.3))[1]
+    assert "overt 20.0 s (n = 50), covert 15.0 s (n = 50), covert shorter" in h2_verdict(t(0.3, 0.3))[1]
 
 
 def test_closest_split_is_the_smallest_total_difference():
@@ -205,3 +208,36 @@ def test_difference_ci_and_paired_test():
     pt = metrics.paired_test([1, 2, 3], [0, 0, 1])
     assert pt["diff"] == pytest.approx(5 / 3) and pt["p"] < 0.05
     assert np.isnan(metrics.paired_test([1.0], [0.0])["p"])
+
+
+def hand_trials(overt, covert, n_steps=(400, 400)):
+    """Trials of one condition: ``overt``/``covert`` map outcome -> runs (covert judged by the place)."""
+    rows, tid = [], 0
+    for mode, split, steps in (("overt", overt, n_steps[0]), ("covert", covert, n_steps[1])):
+        for o, k in split.items():
+            for _ in range(k):
+                tid += 1
+                rows.append({"trial_id": tid, "mode": mode, "condition": "bed-tv", "outcome": o if mode == "overt" else "failed",
+                             "place_outcome": o, "n_steps": steps + tid % 7})
+    return pd.DataFrame(rows)
+
+
+def test_claims_follow_the_log_not_todays_numbers():
+    from analysis import claims
+
+    none = {"available": False, "note": "not in this log"}
+    tr = hand_trials({"correct": 65, "wrong_goal": 29, "failed": 6}, {"correct": 75, "wrong_goal": 7, "failed": 18},
+                     n_steps=(400, 600))
+    c = {x.key: x for x in claims.compute(tr, none, none)}
+    assert c["overt_split"].verdict == V.REPRODUCES and c["covert_split"].verdict == V.REPRODUCES
+    assert c["h2_times"].verdict == V.REPRODUCES and "covert longer" in c["h2_times"].ours
+    assert c["storage_exit"].verdict == V.NOT_MEASURABLE and "not in this log" in c["storage_exit"].rule
+    assert c["covert_better"].verdict == V.PARTLY  # 75 against 65 of 100: higher, Fisher p > 0.05
+    # the same claims fail on another log: failed 15 % overt, equal durations, covert worse
+    tr = hand_trials({"correct": 61, "wrong_goal": 24, "failed": 15}, {"correct": 50, "wrong_goal": 30, "failed": 20})
+    c = {x.key: x for x in claims.compute(tr, none, none)}
+    assert c["overt_split"].verdict == V.PARTLY and "failed" in c["overt_split"].rule
+    assert c["h2_times"].verdict == V.DOES_NOT
+    assert c["covert_better"].verdict == V.DOES_NOT
+    assert c["h1"].verdict == V.REPRODUCES  # 50 % correct meets our threshold
+    assert claims.compute(tr.iloc[0:0], none, none) == []
