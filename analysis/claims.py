@@ -86,7 +86,8 @@ def goal_split(trials, seed) -> list[Claim]:
         g, oc = _judged(trials, mode)
         sh = _shares(g, oc, seed) if len(g) else {}
         v, why = V.split_rule(sh, paper.GOAL_RATES[mode]) if sh else (V.NOT_MEASURABLE, f"no {mode} runs")
-        label = "true path" if mode == "overt" else f"{metrics.JUDGEMENTS[HEADLINE][0]} (imagined place; closest to the paper's by-eye judgement)"
+        label = ("true path" if mode == "overt" else
+                 f"imagined place (`{metrics.JUDGEMENTS[HEADLINE][0]}`; closest to the paper's by-eye judgement)")
         out.append(Claim(f"{mode}_split", f"{mode} runs: correct / other goal / failed", "7", paper.rate_text(mode),
                          " / ".join(_pct3(*sh[o]) for o in metrics.OUTCOMES) if sh else "–",
                          f"all {len(g)} {mode} runs; {label}", v, why))
@@ -218,13 +219,18 @@ def storage_claims(trials, storage, seed) -> list[Claim]:
         parts.append(pv)
         texts.append(f"{mode} {m['in_room'].mean():.0f} in room against {m['elsewhere'].mean():.0f} elsewhere "
                      f"(paired p = {_p(pt['p'])}, {pt['n']} runs)")
+    v = V.all_of(*parts)
+    if v == V.NOT_MEASURABLE:
+        why = "too few runs for the test"
+    elif V.REPRODUCES in parts:
+        why = "larger in the room (paired p < 0.05, the paper's direction) in " + " and ".join(
+            m for m, x in zip(metrics.MODES, parts) if x == V.REPRODUCES)
+    else:
+        why = "significantly larger in the room in neither mode"
     out.append(Claim("matching_room", "more matching hypotheses while in the storage room, both modes (Figure 10C, D)",
                      "7.1", "a relatively large number at the start, lasting until the room exit, overt and covert",
                      "; ".join(texts), f"{STORAGE_COND}: per-run mean number of matching hypotheses in the room and "
-                     "elsewhere; paired t-test per mode", V.all_of(*parts),
-                     "larger in the room (paired p < 0.05) in " + " and ".join(
-                         m for m, x in zip(metrics.MODES, parts) if x == V.REPRODUCES) if V.REPRODUCES in parts
-                     else "larger in the room in neither mode"))
+                     "elsewhere; paired t-test per mode", v, why))
     for mode in ("covert", "overt"):
         m = distortions.room_means(st[st["mode"] == mode], "delta")
         pt = metrics.paired_test(m["in_room"], m["elsewhere"])

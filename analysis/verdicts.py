@@ -63,7 +63,9 @@ def split_rule(ours: dict[str, tuple[float, float, float]], reference: dict[str,
     if not outside:
         return REPRODUCES, "every share's 95 % interval covers the paper's"
     if inside:
-        return PARTLY, f"the interval of {', '.join(outside)} misses the paper's; that of {', '.join(inside)} covers it"
+        return PARTLY, (f"the interval of {', '.join(outside)} misses the paper's; "
+                        + (f"that of {inside[0]} covers it" if len(inside) == 1 else
+                           f"those of {', '.join(inside)} cover it"))
     return DOES_NOT, "no share's 95 % interval covers the paper's"
 
 

@@ -80,8 +80,9 @@ class SensoryClassifier:
 
     The classifier also runs on overt trials, where the true path is known, which validates
     it: on the default apartment (seed 0, 180 overt runs) false alarms, a goal named that
-    the robot never reached, first appear at a threshold of 0.4; 0.6 keeps a margin and
-    agreed with the path in 95 % of the runs. Every run's report shows this agreement.
+    the robot never reached, first appear at a threshold of 0.4; 0.6 keeps a margin. How
+    often it agrees with the path is computed from each run's log by its report (section
+    "Classifier agreement"), not written here.
     """
 
     prototypes: Mapping[str, np.ndarray]  # goal -> (n, 20) sectors
