@@ -276,8 +276,22 @@ def window_table(r: Results) -> pd.DataFrame:
         x = w.loc[w["mode"] == mode, "mean"].dropna()
         m, lo, hi = metrics.difference_ci(x, None, "mean", seed=r.seed)
         rows.append({"mode": mode, "window": f"0 < t < {paper.DELTA_WINDOWS_S[mode]:g} s", "runs": len(x),
-                     "mean δ [95 %]": "–" if pd.isna(m) else f"{m:.3f} [{lo:.3f}, {hi:.3f}]"})
+                     "mean δ [95 %]": "–" if pd.isna(m) else f"{m:.3f}" + (f" [{lo:.3f}, {hi:.3f}]" if pd.notna(lo) else "")})
     return pd.DataFrame(rows)
+
+
+def matching_table(r: Results, seconds: int = 10) -> pd.DataFrame:
+    """Mean number of matching hypotheses per second of the storage-room runs, covert against
+    overt (Figure 10C, D), over the first ``seconds`` seconds."""
+    s = r.storage
+    if not s.get("available"):
+        return pd.DataFrame()
+    st = s["steps"]
+    st = st[st["t"] < seconds].assign(second=lambda d: (d["t"] // 1).astype(int))
+    tab = st.groupby(["mode", "second"])["n_matching"].mean().unstack()
+    tab = tab.reindex([m for m in metrics.MODES if m in tab.index])
+    tab.columns = [f"{c}–{c + 1} s" for c in tab.columns]
+    return tab.round(0).astype("Int64").reset_index()
 
 
 def percepts_table(r: Results) -> pd.DataFrame:

@@ -311,6 +311,9 @@ def section_storage(d: Doc, r, plan, figures, timing) -> None:
             "Figure 10C, D), how much of the first steps the imagined place spends in the room, when it is last there, "
             "and how often it jumps (the paper's \"oscillating perceptions\", Section 7.1).")
         d.table(R.percepts_table(r))
+        d.p("Matching hypotheses over time, mean per second over the runs (Figure 10C, D; the paper: a long initial "
+            "period of many matches covertly, a short one overtly):")
+        d.table(R.matching_table(r))
         d.p("With δ of the goal context instead (it never saw the storage room, so its δ there is near 1):")
         d.table(R.storage_table(r, "tests_goal_context"))
         d.p("Our addition, over every run starting in the storage room (all three goals; not the paper's subset, so "
