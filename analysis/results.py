@@ -245,8 +245,11 @@ def storage_table(r: Results, key: str = "tests") -> pd.DataFrame:
         rows.append({"mode": t["mode"], "runs": int(t["runs_paired"]),
                      "exit from room, median [95 %] (s)": _median_ci_text(ex, r.seed),
                      "δ in room": f"{t['delta_in']:.3f}", "δ elsewhere": f"{t['delta_out']:.3f}",
+                     "direction": "–" if pd.isna(t["delta_in"]) or pd.isna(t["delta_out"]) else
+                                  ("larger in room" if t["delta_in"] > t["delta_out"] else "smaller in room"),
                      "paired t p (runs)": p_text(t["paired_p"]), "Welch p (steps)": p_text(t["welch_p"]),
-                     "paper p": f"{ref[0]} {ref[1]}" if ref and key != "tests_all_starts" else "–"})
+                     "paper p": (f"{ref[0]} {ref[1]}" + (", larger in room" if ref[0] == "<" else ", no difference"))
+                                if ref and key != "tests_all_starts" else "–"})
     return pd.DataFrame(rows)
 
 
