@@ -497,9 +497,15 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
     doc = build(r, plan, figures, {"analysis": analysis_s, "figures": t2 - t1})
     out.mkdir(parents=True, exist_ok=True)
     md, htm = out / "report.md", out / "report.html"
-    md.write_text(doc.markdown(out), encoding="utf-8")
-    htm.write_text(doc.html(f"psl_repro report {r.run.get('run_id') or ''}"), encoding="utf-8")
+    write_text(md, doc.markdown(out))
+    write_text(htm, doc.html(f"psl_repro report {r.run.get('run_id') or ''}"))
     return md, htm
+
+
+def write_text(path: Path, text: str) -> Path:
+    """The one place a report file is written (the run report's and the sweep report's)."""
+    Path(path).write_text(text, encoding="utf-8")
+    return Path(path)
 
 
 def finish_run(con, out: Path, say=print) -> None:

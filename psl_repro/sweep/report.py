@@ -348,6 +348,8 @@ def write_sweep_report(out: Path) -> tuple[Path, Path]:
     out = Path(out)
     d = build(out)
     md, htm = out / "sweep.md", out / "sweep.html"
-    md.write_text(d.markdown(out), encoding="utf-8")
-    htm.write_text(d.html(f"psl_repro sweep {out.name}"), encoding="utf-8")
+    from psl_repro.report import write_text
+
+    write_text(md, d.markdown(out))
+    write_text(htm, d.html(f"psl_repro sweep {out.name}"))
     return md, htm
