@@ -72,6 +72,18 @@ def _judged(trials: pd.DataFrame, mode: str) -> tuple[pd.DataFrame, str]:
     return trials[trials["mode"] == mode], oc
 
 
+def _goal_times(trials: pd.DataFrame, mode: str, condition: str) -> np.ndarray:
+    """The time the correct goal was first reached, by the headline judgement, in the correct runs
+    of a condition: the analogue of the paper's typical successful runs (Figures 10, 11), whose
+    covert simulations the paper ended where the goal was seen; ours run on to rest or the limit."""
+    g, oc = _judged(trials[trials["condition"] == condition], mode)
+    tc = "goal_time_s" if mode == "overt" else metrics.JUDGEMENTS[HEADLINE][1]
+    return g.loc[g[oc] == "correct", tc].to_numpy(float)
+
+
+GOAL_TIME_SAMPLE = "time the correct goal was first reached (overt true path, covert imagined place), correct runs"
+
+
 def _durations(trials: pd.DataFrame, mode: str, condition: str | None = None) -> np.ndarray:
     g = trials[trials["mode"] == mode]
     if condition is not None:
@@ -148,7 +160,7 @@ def h2_test(trials, seed) -> Claim:
 def strongest_differences(trials, seed) -> Claim:
     diffs = {}
     for c in sorted(set(trials["condition"])):
-        a, b = _durations(trials, "overt", c), _durations(trials, "covert", c)
+        a, b = _goal_times(trials, "overt", c), _goal_times(trials, "covert", c)
         diffs[c] = float(np.median(b) - np.median(a)) if len(a) and len(b) else np.nan
     v, why = V.top_differences_rule(diffs, paper.STRONGEST_TIME_DIFFERENCES)
     exp = ", ".join(f"{_cond(c)} covert {'longer' if s > 0 else 'shorter'}"
@@ -156,13 +168,13 @@ def strongest_differences(trials, seed) -> Claim:
     top = sorted((c for c in diffs if pd.notna(diffs[c])), key=lambda c: (-abs(diffs[c]), c))[:2]
     return Claim("strongest", "strongest time differences between the modes", "7.1", exp,
                  ", ".join(f"{_cond(c)} {diffs[c]:+.1f} s" for c in top) or "–",
-                 "median duration per condition, covert − overt, all runs", v, why)
+                 f"median per condition, covert − overt; {GOAL_TIME_SAMPLE}", v, why)
 
 
 def _ordering(key, claim, section, paper_text, trials, cond, sign, seed, values=None, min_ratio=None,
               sample="") -> Claim:
     if values is None:
-        a, b = _durations(trials, "overt", cond), _durations(trials, "covert", cond)
+        a, b = _goal_times(trials, "overt", cond), _goal_times(trials, "covert", cond)
     else:
         a, b = values
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -173,7 +185,7 @@ def _ordering(key, claim, section, paper_text, trials, cond, sign, seed, values=
     v, why = V.ordering_rule(d, lo, hi, sign, ratio, min_ratio)
     return Claim(key, claim, section, paper_text,
                  f"covert {_s(mb)}, overt {_s(ma)} (medians); difference {_s(d, lo, hi)}",
-                 sample or f"{cond}: all runs' durations ({len(a)} overt, {len(b)} covert)", v, why)
+                 sample or f"{cond}: {GOAL_TIME_SAMPLE} ({len(a)} overt, {len(b)} covert)", v, why)
 
 
 def storage_claims(trials, storage, seed) -> list[Claim]:

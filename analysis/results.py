@@ -388,12 +388,14 @@ def abbreviation_lines(r: Results) -> list[str]:
                           "places of the route, which the next real scans correct." if mode == "overt" else ""))
         else:
             out.append(f"{mode}: no run skips ahead along the route by more than {distortions.SKIP_M} m.")
-    tr = r.trials[r.trials["condition"] == a["condition"]]
-    dur = {m: tr.loc[tr["mode"] == m, "n_steps"].astype(float) * 0.05 for m in metrics.MODES}
-    if all(len(v) for v in dur.values()):
-        out.append(f"Durations of all {a['condition']} runs, median [95 %]: overt {_median_ci_text(dur['overt'], r.seed)} s, "
-                   f"covert {_median_ci_text(dur['covert'], r.seed)} s (the paper: overt {paper.ELEVATOR_TOTAL_S['overt']:g} s, "
-                   f"covert {paper.ELEVATOR_TOTAL_S['covert']:g} s).")
+    from analysis import claims
+
+    gt = {m: claims._goal_times(r.trials, m, a["condition"]) for m in metrics.MODES}
+    if all(len(v) for v in gt.values()):
+        out.append(f"Time the correct goal was first reached in the correct {a['condition']} runs (overt true path, covert "
+                   f"imagined place), median [95 %]: overt {_median_ci_text(gt['overt'], r.seed)} s, covert "
+                   f"{_median_ci_text(gt['covert'], r.seed)} s (the paper's typical runs: overt "
+                   f"{paper.ELEVATOR_TOTAL_S['overt']:g} s, covert {paper.ELEVATOR_TOTAL_S['covert']:g} s).")
     out.append("A jump ahead counts as the paper's lost segment only when it is covert-specific and the covert runs are "
                "shorter (claims table): a detector that also fires on overt runs finds percepts that look alike, not "
                "a segment the simulation lost.")

@@ -202,8 +202,11 @@ def section_claims(d: Doc, r, plan, figures, timing) -> None:
         f"the last column: **{V.REPRODUCES}**, **{V.PARTLY}**, **{V.DOES_NOT}** or **{V.NOT_MEASURABLE}**. A share "
         "reproduces when its 95 % interval covers the paper's value; a test only when its effect has the paper's "
         f"direction and its p meets the paper's bound (else {V.ALPHA:g}); an ordering of times only when the "
-        "bootstrap interval of the difference of medians lies on the paper's side of zero. Times are durations of "
-        "runs (the paper's covert times are whole simulations); intervals are 95 % bootstrap intervals.")
+        "bootstrap interval of the difference of medians lies on the paper's side of zero. H2 is tested on the "
+        "durations of all runs (the paper's sample, Section 7.1); the per-condition times are the times the correct "
+        "goal was first reached in the correct runs (the paper's typical runs of Figures 10 and 11 end at the goal, "
+        "while our covert simulations run on until they rest or reach the step limit). Intervals are 95 % bootstrap "
+        "intervals.")
     d.table(R.claims_table(r))
 
 

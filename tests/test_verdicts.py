@@ -218,7 +218,9 @@ def hand_trials(overt, covert, n_steps=(400, 400)):
             for _ in range(k):
                 tid += 1
                 rows.append({"trial_id": tid, "mode": mode, "condition": "bed-tv", "outcome": o if mode == "overt" else "failed",
-                             "place_outcome": o, "n_steps": steps + tid % 7})
+                             "place_outcome": o, "n_steps": steps + tid % 7,
+                             "goal_time_s": 0.05 * (steps + tid % 7) if mode == "overt" and o != "failed" else np.nan,
+                             "place_time_s": 0.05 * (steps + tid % 7) if mode == "covert" and o != "failed" else np.nan})
     return pd.DataFrame(rows)
 
 
@@ -233,6 +235,7 @@ def test_claims_follow_the_log_not_todays_numbers():
     assert c["h2_times"].verdict == V.REPRODUCES and "covert longer" in c["h2_times"].ours
     assert c["storage_exit"].verdict == V.NOT_MEASURABLE and "not in this log" in c["storage_exit"].rule
     assert c["covert_better"].verdict == V.PARTLY  # 75 against 65 of 100: higher, Fisher p > 0.05
+    assert c["elevator_total"].verdict == V.NOT_MEASURABLE  # no bed-elevator runs in this log
     # the same claims fail on another log: failed 15 % overt, equal durations, covert worse
     tr = hand_trials({"correct": 61, "wrong_goal": 24, "failed": 15}, {"correct": 50, "wrong_goal": 30, "failed": 20})
     c = {x.key: x for x in claims.compute(tr, none, none)}
