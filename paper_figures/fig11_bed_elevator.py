@@ -54,9 +54,8 @@ def draw(con_or_db_path, out_dir, result: dict | None = None) -> Path:
             common.map_axes(am, plan, pad=1.0)
             xmin, ymin, xmax, ymax = plan.bounds
             am.set_ylim(ymin - 5.0, ymax + 0.5)  # room for the legend below the plan
-            fig.suptitle(f"Figure 11: {res.get('condition', '').replace('-', ' → ')}: the dead-reckoned path, the "
-                         "imagined places (where the simulated percepts were recorded) and a jump ahead"
-                         + (f" (runs with a jump: {skip_counts(res['runs'])})" if res.get("available") else ""))
+            fig.suptitle(f"Figure 11: {res.get('condition', '').replace('-', ' → ')}: paths, imagined places and a "
+                         "jump ahead" + (f"\n(runs with a jump: {skip_counts(res['runs'])})" if res.get("available") else ""))
             if not res.get("available"):
                 for ax in (am, az, ar):
                     common.note(ax, f"not available: {res.get('note')}")
@@ -93,8 +92,7 @@ def draw(con_or_db_path, out_dir, result: dict | None = None) -> Path:
                     pad = 1.5
                     az.set_xlim(min(fx, tx) - pad, max(fx, tx) + pad)
                     az.set_ylim(min(fy, ty) - pad, max(fy, ty) + pad)
-                    az.set_title(f"magnified: imagined places, jump ahead (arrow) at {ex['skip_s']:.1f} s "
-                                 f"(median-time run)\n"
+                    az.set_title(f"magnified: jump ahead at {ex['skip_s']:.1f} s (median-time run)\n"
                                  f"from ({fx:.1f}, {fy:.1f}) ({ex['skip_from_room'] or 'no room'}), "
                                  f"{ex['skip_m']:.1f} m along the route")
                     x0, x1 = az.get_xlim()
