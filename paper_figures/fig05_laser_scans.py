@@ -75,7 +75,7 @@ def draw(con_or_db_path, out_dir) -> Path:
                 row, how = choose(tr, mode)
                 panel(ax, con, plan, row, how, mode)
             fig.suptitle(f"Figure 5: {CONDITION.replace('-', ' → ')}, one scan (20 sectors) per {EVERY_S:g} s "
-                         "drawn from the pose (overt: true poses, real scans; covert: reconstructed poses, generated scans)")
+                         "drawn from the pose\n(overt: true poses, real scans; covert: reconstructed poses, generated scans)")
             return style.save(fig, Path(out_dir) / FILENAME)
 
 
