@@ -161,14 +161,16 @@ def strongest_differences(trials, seed) -> Claim:
     diffs = {}
     for c in sorted(set(trials["condition"])):
         a, b = _goal_times(trials, "overt", c), _goal_times(trials, "covert", c)
-        diffs[c] = float(np.median(b) - np.median(a)) if len(a) and len(b) else np.nan
+        ok = min(len(a), len(b)) >= V.MIN_RUNS  # a median of fewer runs is no sample
+        diffs[c] = float(np.median(b) - np.median(a)) if ok else np.nan
     v, why = V.top_differences_rule(diffs, paper.STRONGEST_TIME_DIFFERENCES)
     exp = ", ".join(f"{_cond(c)} covert {'longer' if s > 0 else 'shorter'}"
                     for c, s in paper.STRONGEST_TIME_DIFFERENCES.items())
     top = sorted((c for c in diffs if pd.notna(diffs[c])), key=lambda c: (-abs(diffs[c]), c))[:2]
     return Claim("strongest", "strongest time differences between the modes", "7.1", exp,
                  ", ".join(f"{_cond(c)} {diffs[c]:+.1f} s" for c in top) or "–",
-                 f"median per condition, covert − overt; {GOAL_TIME_SAMPLE}", v, why)
+                 f"median per condition, covert − overt; {GOAL_TIME_SAMPLE}; conditions with at least "
+                 f"{V.MIN_RUNS} on each side", v, why)
 
 
 def _ordering(key, claim, section, paper_text, trials, cond, sign, seed, values=None, min_ratio=None,
@@ -182,7 +184,7 @@ def _ordering(key, claim, section, paper_text, trials, cond, sign, seed, values=
     d, lo, hi = metrics.difference_ci(b, a, "median", seed=seed)
     ma, mb = (np.median(a) if len(a) else np.nan), (np.median(b) if len(b) else np.nan)
     ratio = mb / ma if pd.notna(ma) and ma > 0 else np.nan
-    v, why = V.ordering_rule(d, lo, hi, sign, ratio, min_ratio)
+    v, why = V.ordering_rule(d, lo, hi, sign, ratio, min_ratio, n=(len(a), len(b)))
     return Claim(key, claim, section, paper_text,
                  f"covert {_s(mb)}, overt {_s(ma)} (medians); difference {_s(d, lo, hi)}",
                  sample or f"{cond}: {GOAL_TIME_SAMPLE} ({len(a)} overt, {len(b)} covert)", v, why)

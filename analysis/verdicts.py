@@ -41,6 +41,8 @@ ALPHA = 0.05
 #: Issue 16's target for the storage prolongation: the covert exit at least this many times
 #: the overt one (the paper: 17.5 s against 4.0 s, Section 7.1).
 PROLONGATION_RATIO = 2.0
+#: Fewest runs on a side for comparing two modes' times (ours): a median of fewer is no sample.
+MIN_RUNS = 5
 
 
 def _sign(x) -> int:
@@ -118,17 +120,20 @@ def no_difference_rule(effect: float, p: float, alpha: float = ALPHA) -> tuple[s
 
 
 def ordering_rule(diff: float, lo: float, hi: float, paper_sign: int, ratio: float | None = None,
-                  min_ratio: float | None = None) -> tuple[str, str]:
+                  min_ratio: float | None = None, n: tuple[int, int] | None = None) -> tuple[str, str]:
     """One mode's times longer (``paper_sign`` +1) or shorter (-1) than the other's.
 
     ``diff`` is ours (e.g. the covert median minus the overt median) with its 95 % interval
     (lo, hi); ``ratio`` covert over overt, checked against ``min_ratio`` when given.
     Reproduces: the interval lies wholly on the paper's side of 0 (and the ratio reaches
     ``min_ratio``); partly: the estimate is on the paper's side but the interval reaches 0 or
-    the ratio falls short; does not: the estimate is 0 or on the other side.
+    the ratio falls short; does not: the estimate is 0 or on the other side; not measurable with
+    fewer than MIN_RUNS runs on a side (``n``: the two sample sizes).
     """
     if pd.isna(diff):
         return NOT_MEASURABLE, "no runs on one side"
+    if n is not None and min(n) < MIN_RUNS:
+        return NOT_MEASURABLE, f"only {min(n)} runs on one side (fewer than {MIN_RUNS}, our minimum)"
     if _sign(diff) != paper_sign:
         return DOES_NOT, "the difference is zero or runs the other way"
     clear = pd.notna(lo) and pd.notna(hi) and (lo > 0 if paper_sign > 0 else hi < 0)
@@ -382,8 +387,8 @@ def summary_lines(r: Results) -> list[str]:
         a, b = cl["lost_segment"], cl["elevator_total"]
         shown = a.verdict == REPRODUCES and b.verdict == REPRODUCES
         out.append(f"Bed → elevator abbreviation (Figure 11) {'shows' if shown else 'does not show'} as the paper's "
-                   f"(a covert-specific lost segment and shorter covert runs): {a.ours} ({a.verdict}); durations "
-                   f"{b.ours} ({b.verdict}), against the paper's {b.paper}.")
+                   f"(a covert-specific lost segment and shorter covert runs): {a.ours} ({a.verdict}); times to the "
+                   f"correct goal {b.ours} ({b.verdict}: {b.rule}), against the paper's {b.paper}.")
     for name, v, why in hypotheses(r):
         out.append(f"{name} (Section 6): {v}; the paper's own conclusion (Section 8): {paper.CONCLUSIONS[name]}.")
     return out

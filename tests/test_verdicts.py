@@ -154,6 +154,9 @@ def test_ordering_rule_needs_a_clear_interval_and_the_ratio():
     assert V.ordering_rule(-11.0, -14.0, -8.0, -1)[0] == V.REPRODUCES
     assert V.ordering_rule(7.1, 3.0, 10.0, -1)[0] == V.DOES_NOT  # covert longer where the paper has shorter
     assert V.ordering_rule(np.nan, np.nan, np.nan, -1)[0] == V.NOT_MEASURABLE
+    v, why = V.ordering_rule(-8.5, -13.8, -4.2, -1, n=(2, 12))  # seed 0: 2 correct overt bed → elevator runs
+    assert v == V.NOT_MEASURABLE and "only 2 runs" in why
+    assert V.ordering_rule(-8.5, -13.8, -4.2, -1, n=(5, 12))[0] == V.REPRODUCES
 
 
 def test_paired_shares_need_the_values_and_the_order():
