@@ -170,7 +170,7 @@ def strongest_differences(trials, seed) -> Claim:
     return Claim("strongest", "strongest time differences between the modes", "7.1", exp,
                  ", ".join(f"{_cond(c)} {diffs[c]:+.1f} s" for c in top) or "–",
                  f"median per condition, covert − overt; {GOAL_TIME_SAMPLE}; conditions with at least "
-                 f"{V.MIN_RUNS} on each side", v, why)
+                 f"{V.MIN_RUNS} correct runs on each side", v, why)
 
 
 def _ordering(key, claim, section, paper_text, trials, cond, sign, seed, values=None, min_ratio=None,
