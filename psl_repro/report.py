@@ -20,17 +20,20 @@ CAPTIONS = {
     "fig04_environment": "Figure 4: the floor plan, its numbered areas and the demonstrated paths.",
     "fig05_laser_scans": "Figure 5: bed → kitchen, laser scans along the path; overt real scans at the true poses, "
                          "covert generated scans at the reconstructed (dead-reckoned) poses; dotted: the imagined-place "
-                         "track (where the demonstrations recorded each predicted percept).",
+                         "track (where the demonstrations recorded each predicted percept). Each example is the "
+                         "median-time correct run by the headline judgement (overt: true path, covert: imagined place).",
     "fig06_context_signals": "Figure 6: per-context prediction error δ and confidence γ over time in the runs of Figure 5.",
-    "fig07_goal_rates": "Figure 7: goal-reach frequencies per condition and mode; diamonds: the sensory classifier's correct rate.",
+    "fig07_goal_rates": "Figure 7: goal-reach frequencies per condition and mode, overt by the true path, covert by the "
+                        "imagined place (the headline judgement); diamonds: the covert dead-reckoned path's correct rate.",
     "fig08_covert_failures": "Figure 8: examples of covert runs that failed or reached another goal by the imagined "
                              "place; solid: the dead-reckoned path, dotted: the imagined-place track.",
-    "fig09_execution_times": "Figure 9: overt against covert execution times per condition.",
+    "fig09_execution_times": "Figure 9: overt against covert execution times per condition: the durations of all "
+                             "runs, the paper's sample (Section 7.1); markers by the headline judgement.",
     "fig10_storage_room": "Figure 10: storage → TV: paths (dotted: imagined places), matching hypotheses over time "
                           "and δ in the storage room.",
-    "fig11_bed_elevator": "Figure 11: bed → elevator: the dead-reckoned path and the imagined-place track, the "
-                          "skipped segment (magnified: places as points coloured by time), and the resemblance to the "
-                          "elevator-approach percepts.",
+    "fig11_bed_elevator": "Figure 11: bed → elevator: the dead-reckoned path and the imagined-place track, a jump "
+                          "ahead of the imagined places in the covert run of median jump time (magnified: places as "
+                          "points coloured by time), and the resemblance to the elevator-approach percepts.",
     "diag_lost_matches": "Diagnostic (not in the paper): where overt runs first lose their match, joined to the "
                          "nearest demonstrated event, and which dimensions that event missed (docs/world.md).",
 }
@@ -206,6 +209,26 @@ def as_run_facts(settings: dict, params: dict) -> list[str]:
     return lines
 
 
+def section_claims(d: Doc, r, plan, figures, timing) -> None:
+    from analysis import results as R, verdicts as V
+
+    d.h(2, "Claims of Sections 7, 7.1 and 8")
+    if not r.claims:
+        d.p("**Not available:** the log holds no trials.")
+        return
+    d.p("One row per quantitative claim of the paper's results and discussion; the paper's values come from "
+        "`analysis/paper.py`, ours from this log. Each verdict follows one rule of `analysis/verdicts.py`, named in "
+        f"the last column: **{V.REPRODUCES}**, **{V.PARTLY}**, **{V.DOES_NOT}** or **{V.NOT_MEASURABLE}**. A share "
+        "reproduces when its 95 % interval covers the paper's value; a test only when its effect has the paper's "
+        f"direction and its p meets the paper's bound (else {V.ALPHA:g}); an ordering of times only when the "
+        "bootstrap interval of the difference of medians lies on the paper's side of zero. H2 is tested on the "
+        "durations of all runs (the paper's sample, Section 7.1); the per-condition times are the times the correct "
+        "goal was first reached in the correct runs (the paper's typical runs of Figures 10 and 11 end at the goal, "
+        "while our covert simulations run on until they rest or reach the step limit). Intervals are 95 % bootstrap "
+        "intervals.")
+    d.table(R.claims_table(r))
+
+
 def section_hypotheses(d: Doc, r, plan, figures, timing) -> None:
     from analysis import paper, verdicts
 
@@ -249,10 +272,11 @@ def section_times(d: Doc, r, plan, figures, timing) -> None:
     from analysis import paper, results as R
 
     d.h(2, "Execution times: overt against covert")
-    d.p(f"Two-tailed two-sample t-tests of the time at which the goal was first reached, overt (true path) "
-        f"against covert (per judgement), over every run that reached a goal; this is the paper's test over all "
-        f"runs (p < {paper.TIME_TEST_P_BELOW}). The correct-goal-only rows are our addition. **Student's** test "
-        "assumes equal variances (pooled); **Welch's** does not. Per condition: Figure 9.")
+    d.p(f"Two-tailed two-sample t-tests, overt against covert. The first row is the paper's sample (Section 7.1: "
+        f"\"over all runs\", p < {paper.TIME_TEST_P_BELOW}): the duration of every run, which needs no judgement of "
+        "the goal. The other rows are ours: the time at which a goal was first reached, covert by each judgement, over "
+        "the runs that reached a goal and over the correct-goal runs only. **Student's** test assumes equal variances "
+        "(pooled); **Welch's** does not. The direction column gives the sign of each effect. Per condition: Figure 9.")
     d.table(R.time_table(r))
 
 
@@ -278,8 +302,8 @@ def section_places(d: Doc, r, plan, figures, timing) -> None:
     d.p(f"Per run, the imagined place is followed along the goal behaviour's route (remaining route length, from "
         f"the demonstration step of each place). A **jump** is a place move of more than {distortions.JUMP_M:g} m in "
         f"one step (the robot moves at most 0.03 m); a **back-jump** lengthens the remaining route (the oscillating "
-        f"percepts the paper blames for Figure 10's prolonged simulation), a **forward jump** shortens it (Figure "
-        f"11's skipped segment). The paper argues that many matching hypotheses drive the oscillation: the table "
+        f"percepts the paper blames for Figure 10's prolonged simulation), a **forward jump** shortens it (the "
+        f"shape Figure 11's lost segment would take, though jumps are counted in overt runs too). The paper argues that many matching hypotheses drive the oscillation: the table "
         f"compares n_matching at back-jumps with the other steps, and the rank correlation (Spearman) over runs of "
         f"back-jumps per second with mean n_matching. The **gap** is the distance between the pose (true overt, "
         f"dead-reckoned covert) and the imagined place; the tracks **part ways** when it stays above "
@@ -297,8 +321,21 @@ def section_storage(d: Doc, r, plan, figures, timing) -> None:
             "of the most confident context (largest γ) at each step, in the room against the rest of the path. Two "
             "two-tailed tests: paired t-test over runs of each run's mean δ (runs with steps on both sides), and "
             "Welch's t-test over all steps (steps are autocorrelated, so its p is optimistic). Exit: first step "
-            "outside the room.")
+            "outside the room (overt by the true pose, covert by the dead-reckoned one, as the paper's Figure 5B); "
+            "exit times are summarised by their median with a bootstrap interval, here and in Figure 10.")
         d.table(R.storage_table(r))
+        d.p("The paper's own δ comparison (Section 7.1): δ of overt against covert runs over their room periods, "
+            "each run's mean over the paper's window (p = 0.24 in the paper, no difference); the test is in the claims "
+            "table.")
+        d.table(R.window_table(r))
+        d.p("What the percepts do at the start (medians over runs): the number of matching hypotheses over the first "
+            "seconds and while the pose is in the room (the paper: \"a relatively large number\" until the exit, "
+            "Figure 10C, D), how much of the first steps the imagined place spends in the room, when it is last there, "
+            "and how often it jumps (the paper's \"oscillating perceptions\", Section 7.1).")
+        d.table(R.percepts_table(r))
+        d.p("Matching hypotheses over time, mean per second over the runs (Figure 10C, D; the paper: a long initial "
+            "period of many matches covertly, a short one overtly):")
+        d.table(R.matching_table(r))
         d.p("With δ of the goal context instead (it never saw the storage room, so its δ there is near 1):")
         d.table(R.storage_table(r, "tests_goal_context"))
         d.p("Our addition, over every run starting in the storage room (all three goals; not the paper's subset, so "
@@ -418,14 +455,43 @@ def section_control(d: Doc, r, plan, figures, timing) -> None:
     d.img(path, CAPTIONS["diag_lost_matches"], err)
 
 
+def captions(r) -> dict[str, str]:
+    """The captions, with how typical each example is, computed from the log (issue 17, items 6 and 8)."""
+    from paper_figures import common
+    from paper_figures.fig05_laser_scans import CONDITION
+
+    out = dict(CAPTIONS)
+    if r.has_trials:
+        parts = []
+        for mode in ("overt", "covert"):
+            row, how, k, n = common.typical(r.trials, CONDITION, mode)
+            if row is not None:
+                parts.append(f"{mode} trial {row['trial_id']}: {how}")
+        g = r.trials[(r.trials["condition"] == CONDITION) & (r.trials["mode"] == "covert")]
+        if len(g):
+            parts.append(f"the dead-reckoned path reaches the kitchen in {int((g['outcome'] == 'correct').sum())} of "
+                         f"{len(g)} covert runs")
+        out["fig05_laser_scans"] += " Here: " + "; ".join(parts) + "."
+    a = r.abbreviation
+    if a.get("available"):
+        runs = a["runs"]
+        k = {m: (int(runs.loc[runs["mode"] == m, "skip_s"].notna().sum()), int((runs["mode"] == m).sum()))
+             for m in ("overt", "covert")}
+        out["fig11_bed_elevator"] += (f" The same detector finds a jump in {k['covert'][0]} of {k['covert'][1]} covert "
+                                      f"and {k['overt'][0]} of {k['overt'][1]} overt runs, so a jump alone is not the "
+                                      "paper's lost segment (claims table).")
+    return out
+
+
 def section_figures(d: Doc, r, plan, figures, timing) -> None:
     d.h(2, "Figures")
+    caps = captions(r)
     for name in FIGURES:
         path, err = figures.get(name, (None, "not drawn"))
-        d.img(path, CAPTIONS[name], err)
+        d.img(path, caps[name], err)
 
 
-SECTIONS = [section_title, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
+SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
             section_storage, section_abbreviation, section_control, section_differences, section_model_and_run,
             section_figures]
 
@@ -455,9 +521,15 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
     doc = build(r, plan, figures, {"analysis": analysis_s, "figures": t2 - t1})
     out.mkdir(parents=True, exist_ok=True)
     md, htm = out / "report.md", out / "report.html"
-    md.write_text(doc.markdown(out), encoding="utf-8")
-    htm.write_text(doc.html(f"psl_repro report {r.run.get('run_id') or ''}"), encoding="utf-8")
+    write_text(md, doc.markdown(out))
+    write_text(htm, doc.html(f"psl_repro report {r.run.get('run_id') or ''}"))
     return md, htm
+
+
+def write_text(path: Path, text: str) -> Path:
+    """The one place a report file is written (the run report's and the sweep report's)."""
+    Path(path).write_text(text, encoding="utf-8")
+    return Path(path)
 
 
 def finish_run(con, out: Path, say=print) -> None:
