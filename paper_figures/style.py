@@ -11,6 +11,8 @@ from pathlib import Path
 import matplotlib
 from matplotlib.figure import Figure
 
+from psl_repro import atomic
+
 #: Fixed colours of the three paper contexts (Okabe-Ito, colour-blind safe), used by all figures.
 CONTEXT_COLORS: dict[str, str] = {
     "ToKitchen": "#D55E00",  # vermillion
@@ -67,5 +69,5 @@ def save(fig: Figure, path: str | Path) -> Path:
     """Write ``fig`` as PNG (creating folders) and return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
+    atomic.save_figure(fig, path, dpi=DPI)  # whole or not at all (docs/failure.md)
     return path

@@ -80,6 +80,13 @@ def _positive_int(name: str, maximum: int = MAX_COUNT):
 _seed = _int_option("--seed", 0, SEED_MAX)
 
 
+def _out_file(text: str) -> Path:
+    """An argparse type for an output file: ``newdir/`` names a folder (Path would drop the slash)."""
+    if text.endswith(("/", os.sep)) or (os.altsep and text.endswith(os.altsep)):
+        raise UsageError(f"--out {text}: names a folder (it ends in a slash); give a file name")
+    return Path(text)
+
+
 def _add_parser(sub, name: str, help: str, description: str | None = None):
     """A subcommand whose --help starts with a description line (its one-line help by default)."""
     return sub.add_parser(name, help=help, description=description or help[0].upper() + help[1:] + ".")
@@ -174,7 +181,7 @@ def _add_run_all(sub) -> None:
 def _add_train(sub) -> None:
     p = _add_parser(sub, "train", "train and save a PSL model from a log's demonstrations")
     p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (from demonstrate or run-all)")
-    p.add_argument("--out", type=Path, default=None, help="model file to write (default: model.npz beside the log)")
+    p.add_argument("--out", type=_out_file, default=None, help="model file to write (default: model.npz beside the log)")
     p.add_argument("--epochs", type=_positive_int("--epochs"), default=8, help="training epochs (default 8)")
     p.add_argument("--seed", type=_seed, default=0, help="seed (default 0)")
 
@@ -188,6 +195,8 @@ def _add_train(sub) -> None:
         out = paths.new_file(args.out or args.db.parent / "model.npz")
         if out.suffix != ".npz":
             raise UsageError(f"--out {out}: must end in .npz")
+        con = eventlog.open_log(args.db, read_only=True)  # a missing file or not a log: refused, nothing created
+        con.close()
         eventlog.open_log(args.db).close()  # refuses a locked or unwritable log before training
         con = eventlog.open_log(args.db, read_only=True)
         demos = load_demos(con)
@@ -219,7 +228,7 @@ def _add_trial(sub) -> None:
     p.add_argument("--seed", type=_seed, required=True, help="the trial seed (trials.seed in a log)")
     p.add_argument("--model", type=Path, default=None, help="model file (default: the log's newest model)")
     p.add_argument("--trial-id", type=_int_option("--trial-id", 0, TRIAL_ID_MAX), default=0, help="trial_id to write with --out (default 0)")
-    p.add_argument("--out", type=Path, default=None, help="also write the trial to this new log file")
+    p.add_argument("--out", type=_out_file, default=None, help="also write the trial to this new log file")
     _add_trial_options(p)
 
     def run(args) -> int:
@@ -340,6 +349,7 @@ def _add_analyze(sub) -> None:
 
         con = _open_log_ro(args.db)
         try:
+            _require_trials(con, args.db, "analyze")
             r = results.compute(con, seed=metrics.DEFAULT_SEED if args.seed is None else args.seed)
             results.print_tables(r)
         finally:
@@ -364,7 +374,7 @@ def _add_figures(sub) -> None:
         paths.out_dir(args.out)
         con = _open_log_ro(args.db)
         try:
-            _require_trials(con, args.db)
+            _require_trials(con, args.db, "figures")
             if args.report:
                 md, htm = write_report(con, args.out)
                 figs = {p.name: (p, "") for p in sorted((args.out / "figures").glob("fig*.png"))}
@@ -382,19 +392,19 @@ def _add_figures(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _require_trials(con, db: Path) -> None:
+def _require_trials(con, db: Path, command: str) -> None:
     from psl_repro import eventlog
 
     if eventlog.one(con, "SELECT count(*) FROM trials")[0] == 0:
         raise UsageError(f"{db}: holds no trials (a demonstrate or import-demos log?); "
-                         "figures need a run-all log")
+                         f"{command} needs a run-all log")
 
 
 def _add_replay(sub) -> None:
     p = _add_parser(sub, "replay", "draw an animated GIF of one trial (robot or imagined robot, laser rays, matching hypotheses)")
     p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
     p.add_argument("--trial", type=_int_option("--trial", 0, TRIAL_ID_MAX), required=True, help="trial_id (see: query --db FILE \"SELECT * FROM trials\")")
-    p.add_argument("--out", type=Path, required=True, help="the GIF to write, e.g. trial.gif")
+    p.add_argument("--out", type=_out_file, required=True, help="the GIF to write, e.g. trial.gif")
     p.add_argument("--frames", type=_positive_int("--frames"), default=60, help="at most this many frames (default 60)")
 
     def run(args) -> int:
@@ -481,7 +491,7 @@ def _add_demonstrate(sub) -> None:
         for name, sp in route_spread(plan, demos).items():
             print(f"  spread of {name}'s demonstrations across the route: median {sp['median']:.2f} m, "
                   f"90th percentile {sp['p90']:.2f} m, at doors {sp['doors']:.2f} m ({sp['stations']} stations)")
-        runs = 10 if args.verify_runs is None else _verify_runs(args)
+        runs = 0 if args.no_verify else 10 if args.verify_runs is None else args.verify_runs
         if runs:
             from psl_repro import verification as V
 
@@ -563,15 +573,19 @@ def _add_sweep(sub) -> None:
     def run(args) -> int:
         from psl_repro.sweep.run import run_sweep
 
-        run_sweep(args.grid, args.out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
-                  resume=args.resume, map_path=None if args.map is None else str(args.map))
-        return 0
+        from psl_repro.sweep.run import failed_points
+
+        out = run_sweep(args.grid, args.out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
+                        resume=args.resume, map_path=None if args.map is None else str(args.map))
+        return 1 if failed_points(out) else 0  # a sweep with a failed point is no success (docs/sweeps.md)
 
     p.set_defaults(func=run)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m psl_repro", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="python -m psl_repro",
+                     description="Reproduce Billing, Svensson, Lowe & Ziemke (2016): python -m psl_repro run-all "
+                                 "runs the whole experiment. Every command has --help.")
     parser.add_argument("--version", action="version", version=f"psl_repro {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="<command>", parser_class=_Parser)
     sub.required = True
@@ -593,7 +607,11 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C (workers stopped, log closed)."""
 
 
+_signalled: dict = {}  # "term": a SIGTERM arrived (DuckDB may turn its exception into "Query interrupted")
+
+
 def _on_sigterm(signum, frame):
+    _signalled["term"] = True
     raise Terminated()
 
 
@@ -601,9 +619,22 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
+    args = None
+    _signalled.clear()
     try:
-        args = parser.parse_args(argv)
-        return int(args.func(args) or 0)
+        try:
+            args = parser.parse_args(argv)
+            return int(args.func(args) or 0)
+        except (UsageError, KeyboardInterrupt, BrokenPipeError):
+            raise
+        except Exception as exc:  # a full disk or a signal inside DuckDB: one line (docs/failure.md)
+            from psl_repro import crash
+
+            if (words := crash.disk_full(exc)) is not None:
+                raise UsageError(crash.disk_full_line(getattr(args, "command", None), words)) from None
+            if crash.interrupted(exc):  # DuckDB swallowed the signal's exception; which one was it?
+                raise (Terminated() if _signalled.get("term") else KeyboardInterrupt()) from None
+            raise
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

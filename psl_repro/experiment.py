@@ -313,13 +313,14 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
                 ctx.run_id, ctx.model_id, ctx.places)
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                     initializer=_init_worker, initargs=args) as pool:
-            futures = [pool.submit(_run_in_worker, s) for s in specs]
+            from psl_repro.workers import signals_deferred, stop_pool
+
             try:
+                with signals_deferred():  # a Ctrl-C while the workers start lands after it (docs/failure.md)
+                    futures = [pool.submit(_run_in_worker, s) for s in specs]
                 for fut in cf.as_completed(futures):
                     written(fut.result())
             except BaseException:
-                from psl_repro.workers import stop_pool
-
                 stop_pool(pool)  # Ctrl-C, SIGTERM or an error: no worker outlives the run
                 raise
     finally:

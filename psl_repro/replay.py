@@ -27,6 +27,8 @@ def replay(con, trial_id: int, out: Path, max_frames: int = MAX_FRAMES) -> tuple
     rows = con.execute("SELECT * FROM trials WHERE trial_id = ?", [int(trial_id)]).df()
     if not len(rows):
         lo_hi = con.execute("SELECT min(trial_id), max(trial_id), count(*) FROM trials").fetchall()[0]
+        if not lo_hi[2]:
+            raise UsageError(f"--trial {trial_id}: the log holds no trials (a demonstrate or import-demos log?)")
         raise UsageError(f"--trial {trial_id}: no such trial in the log (trial ids {lo_hi[0]}..{lo_hi[1]}, {lo_hi[2]} trials)")
     row = rows.iloc[0]
     plan = data.plan_from_log(con)

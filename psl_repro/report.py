@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from psl_repro import atomic, crash
+
 FIGURES = ("fig04_environment", "fig05_laser_scans", "fig06_context_signals", "fig07_goal_rates",
            "fig08_covert_failures", "fig09_execution_times", "fig10_storage_room", "fig11_bed_elevator")
 CAPTIONS = {
@@ -53,6 +55,8 @@ def draw_figures(con, out_dir: Path, results=None) -> dict[str, tuple[Path | Non
                 path = mod.draw(con, out_dir)
             out[name] = (Path(path), "")
         except Exception as exc:  # a broken figure must not lose the report
+            if crash.disk_full(exc):  # but a full disk stops the report: one line (docs/failure.md)
+                raise
             out[name] = (None, f"{type(exc).__name__}: {exc}".splitlines()[0])
             traceback.print_exc()
     return out
@@ -434,8 +438,8 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
     doc = build(r, plan, figures, {"analysis": analysis_s, "figures": t2 - t1})
     out.mkdir(parents=True, exist_ok=True)
     md, htm = out / "report.md", out / "report.html"
-    md.write_text(doc.markdown(out), encoding="utf-8")
-    htm.write_text(doc.html(f"psl_repro report {r.run.get('run_id') or ''}"), encoding="utf-8")
+    atomic.write_text(md, doc.markdown(out))  # whole or not at all (docs/failure.md)
+    atomic.write_text(htm, doc.html(f"psl_repro report {r.run.get('run_id') or ''}"))
     return md, htm
 
 

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import threading
 import time
+from contextlib import contextmanager
 
 POLL_SECONDS = 0.5
 
@@ -25,11 +27,34 @@ def _watch(parent: int) -> None:
 
 
 def exit_with_parent() -> None:
+    # Ctrl-C reaches the whole process group: the parent alone handles it and stops the
+    # workers; a worker started while its parent deferred signals gets them back here
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, DEFERRED)
     # the pid the pool started us from, not os.getppid() now: the parent may already be gone
     # while this worker was still importing
     parent = multiprocessing.parent_process()
     pid = parent.pid if parent is not None else os.getppid()
     threading.Thread(target=_watch, args=(pid,), name="exit-with-parent", daemon=True).start()
+
+
+DEFERRED = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextmanager
+def signals_deferred():
+    """SIGINT and SIGTERM wait until the block ends (then they act as usual), so that they
+    never land while a worker process is being started and sent its arguments: a worker that
+    reads half of them dies with a traceback, and a pool interrupted mid-start is not
+    stopped cleanly (docs/failure.md)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, DEFERRED)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def stop_pool(pool) -> None:

@@ -499,7 +499,7 @@ def test_trial_outcome_line(reached, time_s, expected):
 # ---------------------------------------------------------------- layering (issue 9 item 8)
 LAYERS = {  # package -> the psl_repro packages/modules it may import (besides itself)
     "psl": set(),
-    "world": {"errors", "events"},
+    "world": {"errors", "events", "tomlfile"},  # tomlfile: a leaf (tomllib with one-line errors)
     "demos": {"errors", "events", "world"},
     "trials": {"errors", "events", "psl", "world"},
     "eventlog": {"errors"},

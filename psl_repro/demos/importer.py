@@ -49,6 +49,8 @@ BOUNDS = {"u_lin": (-V_MAX, V_MAX, "m/s, the robot's speed limit"),
 
 def read_table(path: str | Path) -> pd.DataFrame:
     p = Path(path)
+    if p.is_dir():
+        raise DemoError(f"{path}: is a folder; give a .csv or .parquet file")
     if not p.is_file():
         raise DemoError(f"{path}: no such file")
     suffix = p.suffix.lower()

@@ -15,6 +15,8 @@ import multiprocessing as mp
 from psl_repro.errors import UsageError
 
 EXECUTORS = ("processes", "dask")
+#: how long ``--scheduler`` may take to answer before the sweep is refused (nothing written yet)
+CONNECT_TIMEOUT_S = 20
 DASK_MISSING = ("--executor dask: needs the optional packages dask and distributed; "
                 "install them with: pip install -e \".[dask]\"  (or: pip install dask distributed)")
 
@@ -65,9 +67,10 @@ class DaskExecutor:
 
         if self.scheduler:
             try:
-                self._client = Client(self.scheduler, timeout="20s")
-            except (OSError, TimeoutError) as exc:
-                raise UsageError(f"--scheduler {self.scheduler}: cannot connect ({exc})") from None
+                self._client = Client(self.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+            except (OSError, TimeoutError, ValueError, TypeError) as exc:
+                first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise UsageError(f"--scheduler {self.scheduler}: cannot connect ({first})") from None
         else:
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                          dashboard_address=None, silence_logs=40)
@@ -100,5 +103,22 @@ def make_executor(kind: str, workers: int, scheduler: str | None = None):
     if scheduler and kind != "dask":
         raise UsageError("--scheduler: only with --executor dask")
     if kind == "dask":
+        if scheduler:
+            check_address(scheduler)
         return DaskExecutor(workers, scheduler)
     return ProcessExecutor(workers)
+
+
+def check_address(address: str) -> None:
+    """A scheduler address Dask can parse (``tcp://host:port``), else one line naming it."""
+    try:
+        from distributed.comm import parse_address, parse_host_port
+
+        scheme, loc = parse_address(address)
+        if scheme in ("tcp", "tls"):
+            parse_host_port(loc)
+    except ImportError:
+        raise UsageError(DASK_MISSING) from None
+    except (ValueError, TypeError) as exc:
+        raise UsageError(f"--scheduler {address}: not a scheduler address such as tcp://host:8786 "
+                         f"({str(exc).splitlines()[0]})") from None

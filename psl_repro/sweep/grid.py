@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -92,10 +91,16 @@ class Grid:
     description: str = ""
 
     def points(self) -> list[Point]:
-        out = []
+        out, seen = [], {}
         for combo in itertools.product(*(self.values[k] for k in self.keys)):
             vals = tuple(zip(self.keys, combo))
-            out.append(Point(point_id(vals), vals))
+            p = Point(point_id(vals), vals)
+            # ids name folders: two that differ only in case would share one on some file systems
+            twin = seen.setdefault(p.point_id.casefold(), p)
+            if twin is not p:
+                raise UsageError(f"grid: points {dict(twin.values)} and {dict(vals)} would share the point id "
+                                 f"{p.point_id!r}; make the values distinct")
+            out.append(p)
         return out
 
     def to_dict(self) -> dict:
@@ -104,8 +109,11 @@ class Grid:
 
 
 def format_value(v) -> str:
+    """Short (``0.1``, ``1e-05``) where that reads back as the same number, else full precision:
+    distinct values never share a point id or a folder (docs/sweeps.md)."""
     if isinstance(v, float):
-        return f"{v:g}"
+        short = f"{v:g}"
+        return short if float(short) == v else repr(v)
     return str(v)
 
 
@@ -159,11 +167,9 @@ def load_grid(path: str | Path) -> Grid:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise UsageError(f"--grid {path}: cannot read ({exc.strerror or exc})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"--grid {path}: not valid TOML ({str(exc).splitlines()[0]})") from None
-    return parse_grid(data, f"--grid {path}")
+    from psl_repro.tomlfile import parse
+
+    return parse_grid(parse(text, f"--grid {path}", UsageError, first_line=True), f"--grid {path}")
 
 
 def point_config(grid: Grid, point: Point, map_path: str | None = None):

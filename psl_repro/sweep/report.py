@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import metrics, paper
+from psl_repro import atomic
 from psl_repro.sweep.grid import GRID_KEYS, format_value
 
 #: Judged rate groups: (column prefix, label, the paper's mode). Overt runs by their true path;
@@ -175,7 +176,7 @@ def fig_point_rates(h: pd.DataFrame, path: Path) -> Path:
     axes[0][0].invert_yaxis()
     axes[0][-1].legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic.save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -207,7 +208,7 @@ def fig_parameter(h: pd.DataFrame, key: str, path: Path) -> Path:
     axes[0].set_ylabel("fraction of runs")
     axes[1].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic.save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -299,6 +300,6 @@ def write_sweep_report(out: Path) -> tuple[Path, Path]:
     out = Path(out)
     d = build(out)
     md, htm = out / "sweep.md", out / "sweep.html"
-    md.write_text(d.markdown(out), encoding="utf-8")
-    htm.write_text(d.html(f"psl_repro sweep {out.name}"), encoding="utf-8")
+    atomic.write_text(md, d.markdown(out))  # whole or not at all (docs/failure.md)
+    atomic.write_text(htm, d.html(f"psl_repro sweep {out.name}"))
     return md, htm

@@ -23,7 +23,8 @@ from psl_repro.errors import UsageError
 from psl_repro.sweep.grid import GRID_KEYS, Grid, Point, load_grid, point_config
 
 SWEEP_DB = "sweep.duckdb"
-SQL_TYPES = {"seed": "INTEGER", "epochs": "INTEGER", "repetitions": "INTEGER", "lam_other": "DOUBLE",
+# seeds are 64-bit everywhere (docs/failure.md): BIGINT, like runs.seed and trials.seed
+SQL_TYPES = {"seed": "BIGINT", "epochs": "BIGINT", "repetitions": "BIGINT", "lam_other": "DOUBLE",
              "laser_width": "DOUBLE", "alpha_hat": "DOUBLE"}
 
 
@@ -58,23 +59,59 @@ def run_point(config, out_dir: str, report: bool) -> dict:
 
 # ------------------------------------------------------------------ sweep.duckdb
 def _create(con, grid: Grid, points: list[Point]) -> None:
+    """The whole plan in one transaction, before any work: a sweep.duckdb holds all of it or none."""
     cols = ", ".join(f"{k} {SQL_TYPES.get(k, 'VARCHAR')}" for k in grid.keys)
-    con.execute("CREATE TABLE sweep_meta (key VARCHAR, value VARCHAR)")
-    con.execute(f"CREATE TABLE sweep_points (point_id VARCHAR, {cols}, status VARCHAR, error VARCHAR, "
-                "wall_seconds DOUBLE, n_trials INTEGER, log_path VARCHAR, finished_at TIMESTAMP)")
-    con.executemany("INSERT INTO sweep_meta VALUES (?, ?)", [
-        ("grid_json", json.dumps(grid.to_dict(), sort_keys=True)), ("started_at", dt.datetime.now().isoformat()),
-        ("code_version", __version__), ("description", grid.description)])
-    ph = ", ".join("?" for _ in grid.keys)
-    con.executemany(f"INSERT INTO sweep_points (point_id, {', '.join(grid.keys)}, status, log_path) "
-                    f"VALUES (?, {ph}, 'pending', ?)",
-                    [(p.point_id, *(v for _, v in p.values), f"points/{p.point_id}/log.duckdb") for p in points])
+    with _transaction(con):
+        con.execute("CREATE TABLE sweep_meta (key VARCHAR, value VARCHAR)")
+        con.execute(f"CREATE TABLE sweep_points (point_id VARCHAR, {cols}, status VARCHAR, error VARCHAR, "
+                    "wall_seconds DOUBLE, n_trials INTEGER, log_path VARCHAR, finished_at TIMESTAMP)")
+        con.executemany("INSERT INTO sweep_meta VALUES (?, ?)", [
+            ("grid_json", json.dumps(grid.to_dict(), sort_keys=True)), ("started_at", dt.datetime.now().isoformat()),
+            ("code_version", __version__), ("description", grid.description)])
+        _insert_points(con, grid, points)
+
+
+def _insert_points(con, grid: Grid, points: list[Point]) -> None:
+    """``points``' plan rows, 'pending', in one insert (a 5,000-point plan is one statement, not 5,000)."""
+    if not points:
+        return
+    import pyarrow as pa
+
+    cols = {"point_id": [p.point_id for p in points]}
+    for i, k in enumerate(grid.keys):
+        cols[k] = [p.values[i][1] for p in points]
+    cols["log_path"] = [f"points/{p.point_id}/log.duckdb" for p in points]
+    con.register("_plan", pa.table(cols))
+    try:
+        names = ", ".join(cols)
+        con.execute(f"INSERT INTO sweep_points ({names}, status) SELECT {names}, 'pending' FROM _plan")
+    finally:
+        con.unregister("_plan")
+
+
+def _restore_plan(con, grid: Grid, points: list[Point]) -> int:
+    """On --resume: rebuild plan rows that are missing (a sweep.duckdb from before plans were
+    written in one transaction); returns how many."""
+    have = {r[0] for r in con.execute("SELECT point_id FROM sweep_points").fetchall()}
+    missing = [p for p in points if p.point_id not in have]
+    with _transaction(con):
+        _insert_points(con, grid, missing)
+    return len(missing)
+
+
+def _transaction(con):
+    from psl_repro.eventlog import transaction
+
+    return transaction(con)
 
 
 def _record(con, point_id: str, res: dict) -> None:
-    con.execute("UPDATE sweep_points SET status = ?, error = ?, wall_seconds = ?, n_trials = ?, finished_at = ? "
-                "WHERE point_id = ?", [res["status"], res["error"], res["wall_seconds"], res["n_trials"],
-                                       dt.datetime.now(), point_id])
+    """The point's result into its plan row; a point is never reported finished without one."""
+    hit = con.execute("UPDATE sweep_points SET status = ?, error = ?, wall_seconds = ?, n_trials = ?, finished_at = ? "
+                      "WHERE point_id = ? RETURNING point_id", [res["status"], res["error"], res["wall_seconds"],
+                                                                res["n_trials"], dt.datetime.now(), point_id]).fetchall()
+    if len(hit) != 1:
+        raise RuntimeError(f"sweep_points: {len(hit)} plan rows for point {point_id!r}, expected 1")
 
 
 def collect_trials(con, out: Path) -> int:
@@ -109,23 +146,34 @@ def _point_columns(con) -> set[str]:
 
 
 def _check_out(out: Path, grid: Grid, resume: bool) -> bool:
-    """True when ``out`` already holds this sweep (resume); UsageError when it must not be used."""
+    """True when ``out`` already holds this sweep (resume); UsageError when it must not be used.
+
+    A sweep.duckdb without any table (a sweep stopped while its plan was being written, which
+    is one transaction) is taken over, like run-all's folder before its first trial."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out}: exists and is not a directory")
     db = out / SWEEP_DB
     if not db.exists():
         return False
-    if not resume:
-        raise UsageError(f"--out {out}: already holds a sweep; add --resume to complete it, or choose another --out")
-    con = duckdb.connect(str(db), read_only=True)
+    from psl_repro.eventlog import _connect
+
+    con = _connect(db, read_only=True)  # a locked file or one that is not DuckDB: one line
     try:
-        old = dict(con.execute("SELECT key, value FROM sweep_meta").fetchall()).get("grid_json")
+        tables = {r[0] for r in con.execute("SELECT table_name FROM information_schema.tables").fetchall()}
+        old = (dict(con.execute("SELECT key, value FROM sweep_meta").fetchall()).get("grid_json")
+               if "sweep_meta" in tables else None)
     except duckdb.Error:
-        old = None
+        tables, old = {"?"}, None
     finally:
         con.close()
+    if not tables:
+        for name in (SWEEP_DB, SWEEP_DB + ".wal"):
+            (out / name).unlink(missing_ok=True)
+        return False
     if old is None:
-        raise UsageError(f"--resume: {db} is not a psl_repro sweep; choose another --out")
+        raise UsageError(f"--out {out}: {db} is not a psl_repro sweep; choose another --out")
+    if not resume:
+        raise UsageError(f"--out {out}: already holds a sweep; add --resume to complete it, or choose another --out")
     if json.loads(old) != grid.to_dict():
         raise UsageError(f"--resume: {db} was started with a different grid; choose another --out")
     return True
@@ -139,55 +187,74 @@ def progress_enabled() -> bool:
 
 def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None = None, workers: int | None = None,
               resume: bool = False, say=print, map_path: str | None = None, report: bool = True) -> Path:
+    """Everything is checked, and a --scheduler connected to, before anything is written
+    (docs/failure.md); then the plan goes into sweep.duckdb in one transaction."""
+    from contextlib import ExitStack
+
+    from psl_repro import paths
     from psl_repro.sweep.executors import make_executor
+    from psl_repro.world.floorplan import load_map
 
     grid = load_grid(grid_path)
-    out = Path(out)
+    out = paths.out_dir(Path(out))
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise UsageError(f"--workers: must be a positive integer, got {workers}")
+    if map_path is not None:
+        load_map(map_path)  # a bad map is one line now, not a failure at every point
     points = grid.points()
     configs = {p.point_id: point_config(grid, p, map_path) for p in points}  # bad values fail here, before writing
     exe = make_executor(executor, workers, scheduler)
     resuming = _check_out(out, grid, resume)
-    out.mkdir(parents=True, exist_ok=True)
-    con = duckdb.connect(str(out / SWEEP_DB))
-    t0 = time.perf_counter()
-    try:
+    with ExitStack() as stack:
+        if resuming:
+            con = duckdb.connect(str(out / SWEEP_DB), read_only=True)
+            try:
+                status = dict(con.execute("SELECT point_id, status FROM sweep_points").fetchall())
+            finally:
+                con.close()
+        else:
+            status = {}
+        todo = [p for p in points if status.get(p.point_id) != "finished"]
+        if todo:
+            stack.enter_context(exe)  # connects to a --scheduler: an unreachable one is refused here
+        out.mkdir(parents=True, exist_ok=True)
+        con = duckdb.connect(str(out / SWEEP_DB))
+        stack.callback(con.close)
+        t0 = time.perf_counter()
         if not resuming:
             _create(con, grid, points)
-        status = dict(con.execute("SELECT point_id, status FROM sweep_points").fetchall())
-        todo = [p for p in points if status.get(p.point_id) != "finished"]
+        elif (n := _restore_plan(con, grid, points)):
+            say(f"sweep_points: restored {n} missing plan row(s) from the grid")
         say(f"sweep {grid_path} -> {out}: {len(points)} points, {len(points) - len(todo)} finished already, "
             f"{len(todo)} to run on {exe.describe() if todo else 'no executor'}")
         bar = tqdm(total=len(points), initial=len(points) - len(todo), desc="points", unit="point",
                    disable=not progress_enabled())
         try:
-            if todo:
-                with exe:
-                    futures = {}
-                    for p in todo:
-                        con.execute("UPDATE sweep_points SET status = 'running' WHERE point_id = ?", [p.point_id])
-                        futures[exe.submit(run_point, configs[p.point_id], str(point_dir(out, p)), grid.point_reports)] = p
-                    for fut in exe.as_completed(list(futures)):
-                        p = futures[fut]
-                        try:
-                            res = fut.result()
-                        except Exception as exc:  # the worker itself died
-                            res = {"status": "failed", "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
-                                   "wall_seconds": None, "n_trials": None}
-                        _record(con, p.point_id, res)
-                        bar.update(1)
-                        tail = f"{res['n_trials']} trials" if res["status"] == "finished" else res["error"]
-                        say(f"point {p.point_id}: {res['status']} ({tail}; {res['wall_seconds'] or 0:.1f} s)")
+            futures = {}
+            from psl_repro.workers import signals_deferred
+
+            with signals_deferred():  # a Ctrl-C while workers start lands after, not inside a worker's start
+                for p in todo:
+                    con.execute("UPDATE sweep_points SET status = 'running' WHERE point_id = ?", [p.point_id])
+                    futures[exe.submit(run_point, configs[p.point_id], str(point_dir(out, p)), grid.point_reports)] = p
+            for fut in exe.as_completed(list(futures)) if futures else ():
+                p = futures[fut]
+                try:
+                    res = fut.result()
+                except Exception as exc:  # the worker itself died
+                    res = {"status": "failed", "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
+                           "wall_seconds": None, "n_trials": None}
+                _record(con, p.point_id, res)
+                bar.update(1)
+                tail = f"{res['n_trials']} trials" if res["status"] == "finished" else res["error"]
+                say(f"point {p.point_id}: {res['status']} ({tail}; {res['wall_seconds'] or 0:.1f} s)")
         finally:
             bar.close()
         n = collect_trials(con, out)
         failed = con.execute("SELECT count(*) FROM sweep_points WHERE status <> 'finished'").fetchone()[0]
         say(f"sweep_trials: {n} trials from {len(points) - failed} points" + (f"; {failed} point(s) failed" if failed else ""))
         con.execute("CHECKPOINT")
-    finally:
-        con.close()
     if report:
         from psl_repro.sweep.report import write_sweep_report
 
@@ -195,3 +262,12 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
         say(f"report: {md} and {htm}")
     say(f"sweep done in {time.perf_counter() - t0:.1f} s: {out / SWEEP_DB}")
     return out
+
+
+def failed_points(out: Path) -> int:
+    """How many points of the sweep in ``out`` did not finish."""
+    con = duckdb.connect(str(Path(out) / SWEEP_DB), read_only=True)
+    try:
+        return con.execute("SELECT count(*) FROM sweep_points WHERE status <> 'finished'").fetchone()[0]
+    finally:
+        con.close()

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -196,10 +195,9 @@ def load_map(path: str | Path | None = None) -> FloorPlan:
 
 def load_map_from_source(text: str, name: str = "map.toml", path: Path | None = None) -> FloorPlan:
     """Parse and validate TOML text; ``name`` labels error messages (usually the file name)."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise MapError(f"{name}: not valid TOML ({exc})") from None
+    from psl_repro.tomlfile import parse
+
+    doc = parse(text, name, MapError)
     return _Builder(name, text, path).build(doc)
 
 
@@ -227,6 +225,14 @@ class _Builder:
             self.fail(key, f"must be > 0, got {value!r}")
         if v > limit:
             self.fail(key, f"must be <= {limit:g} m, got {value!r}")
+        return v
+
+    def circle_radius(self, value, key: str) -> float:
+        """An area's circle: it must hold the robot, or no run could ever reach it (docs/failure.md)."""
+        v = self.positive(value, key)
+        if v < ROBOT_RADIUS:
+            self.fail(key, f"must be >= {ROBOT_RADIUS:g} m (the robot's radius: the circle must hold the robot), "
+                           f"got {value!r}")
         return v
 
     def string(self, value, key: str) -> str:
@@ -264,7 +270,7 @@ class _Builder:
         self.keys(doc, _TOP_KEYS, "", required=("walls", "areas", "behaviors"))
         name = self.string(doc["name"], "name") if "name" in doc else Path(self.label).stem
         description = self.string(doc["description"], "description") if "description" in doc else ""
-        goal_radius = self.positive(doc.get("goal_radius", 0.7), "goal_radius")
+        goal_radius = self.circle_radius(doc.get("goal_radius", 0.7), "goal_radius")
 
         walls, wall_segs = self.walls(doc["walls"])
         furniture = self.furniture(doc.get("furniture", []))
@@ -382,7 +388,7 @@ class _Builder:
             x, y = self.number(a["x"], f"{key}.x"), self.number(a["y"], f"{key}.y")
             heading = math.radians(self.number(a.get("heading_deg", 0.0), f"{key}.heading_deg",
                                                limit=HEADING_LIMIT, unit="degrees"))
-            radius = self.positive(a.get("radius", goal_radius), f"{key}.radius")
+            radius = self.circle_radius(a.get("radius", goal_radius), f"{key}.radius")
             if "label" in a:
                 label = a["label"]
                 if isinstance(label, bool) or not isinstance(label, int) or label < 1:
