@@ -333,6 +333,7 @@ def _open_log_ro(path: Path):
     con = eventlog.open_log(path, read_only=True)
     try:
         data.check_log(con)
+        eventlog.check_readable(con, path)  # a corrupt log: one line now, not after minutes of work
     except Exception:
         con.close()
         raise

@@ -19,7 +19,7 @@ import pyarrow as pa
 from psl_repro.errors import UsageError
 from psl_repro.eventlog.schema import SCHEMA_VERSION, TABLES
 
-__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings"]
+__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings", "check_readable"]
 
 
 def create_schema(con: duckdb.DuckDBPyConnection) -> None:
@@ -38,11 +38,19 @@ def one(con: duckdb.DuckDBPyConnection, sql: str, params=None):
     return rows[0] if rows else None
 
 
+def _corrupt(path, exc: duckdb.Error) -> UsageError:
+    return UsageError(f"{path}: corrupt log ({str(exc).splitlines()[0]}); rerun the run that wrote it")
+
+
 def check_version(con: duckdb.DuckDBPyConnection, path: str | Path) -> None:
     try:
         row = one(con, "SELECT value FROM meta WHERE key = 'schema_version'")
     except duckdb.CatalogException:
         row = None
+    except duckdb.Error as exc:
+        if "Corrupt" in str(exc):
+            raise _corrupt(path, exc) from None
+        raise
     if row is None or row[0] != str(SCHEMA_VERSION):
         found = "none" if row is None else row[0]
         raise UsageError(f"{path}: not a psl_repro log of schema version {SCHEMA_VERSION} (found {found})")
@@ -62,6 +70,8 @@ def _connect(path: Path, read_only: bool, config: dict | None = None) -> duckdb.
             raise UsageError(f"{path}: locked by another process{who}; wait for it to finish") from None
         if "Permission denied" in first or "Read-only file system" in first:
             raise UsageError(f"{path}: not writable ({first})") from None
+        if "Corrupt" in first:
+            raise _corrupt(path, exc) from None
         raise UsageError(f"{path}: cannot open as a DuckDB log ({first})") from None
 
 
@@ -84,6 +94,18 @@ def open_log(path: str | Path, *, read_only: bool = False, config: dict | None =
         check_version(con, path)
     create_schema(con)
     return con
+
+
+def check_readable(con: duckdb.DuckDBPyConnection, path: str | Path) -> None:
+    """Read every block of every table once (DuckDB checks each block's checksum), so that a
+    corrupt log is one line before any work, not a traceback after minutes of drawing."""
+    names = {r[0] for r in con.execute("SELECT table_name FROM information_schema.tables").fetchall()}
+    for table in TABLES:
+        if table in names:
+            try:
+                con.execute(f"SELECT count(*), max(hash(COLUMNS(*))) FROM {table}").fetchall()
+            except duckdb.Error as exc:
+                raise _corrupt(path, exc) from None
 
 
 def to_arrow(columns: Mapping[str, object]) -> pa.Table:
