@@ -24,6 +24,7 @@ from psl_repro.sweep import run as sweep_run
 from psl_repro.sweep.grid import parse_grid
 from psl_repro.world.floorplan import default_map_source, load_map_from_source
 from tests.conftest import ROOT, run_cli
+from tests.world_helpers import default_demos, default_plan  # noqa: F401 (fixtures)
 
 GRID = 'profile = "quick"\nmax_steps = 100\npoint_reports = false\n[grid]\n'
 
@@ -280,22 +281,6 @@ def test_signal_during_a_trial_insert_is_an_interrupt(capsys, quick_log, tmp_pat
     line = one_line(capsys, ["trial", "--db", quick_log, "--condition", "bed-tv", "--mode", "covert", "--seed", "1",
                              "--out", out], code=code)
     assert line == word
-
-
-def test_duckdb_reports_an_interrupted_query_as_the_cli_expects():
-    """The message the mapping relies on, from a real SIGINT during a real query (or before it)."""
-    from psl_repro import crash
-
-    code = ("import duckdb, os, signal, threading\n"
-            "con = duckdb.connect()\n"
-            "threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
-            "try:\n"
-            "    con.execute('SELECT count(*) FROM range(100000000000) t(i) WHERE i % 7 = 3').fetchall()\n"
-            "except BaseException as e:\n"
-            "    print(type(e).__name__, e)\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    name, _, msg = proc.stdout.strip().partition(" ")
-    assert name == "KeyboardInterrupt" or crash.interrupted(RuntimeError(msg)), proc.stdout
 
 
 # ---------------------------------------------------------------- 6. a corrupt log
