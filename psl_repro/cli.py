@@ -263,7 +263,12 @@ def _add_query(sub) -> None:
         if args.export_dir is not None and not args.export_dir.is_dir():
             raise UsageError(f"--export-dir {args.export_dir}: not an existing folder")
         con = query_connection(args.db, args.export_dir)
+        cwd = os.getcwd()
         try:
+            if args.export_dir is not None:  # relative paths in COPY ... TO land in DIR (docs/failure.md)
+                os.chdir(args.export_dir)
+            if args.csv and (rel := con.sql(args.sql)) is not None:
+                return _stream_csv(rel)  # a relation streams; an execute() result is materialised first
             res = con.execute(args.sql)
             with warnings.catch_warnings():  # DuckDB notes the extra copy; a query result is small
                 warnings.simplefilter("ignore")
@@ -271,6 +276,7 @@ def _add_query(sub) -> None:
         except duckdb.Error as exc:
             raise UsageError(f"query: {str(exc).splitlines()[0]}") from None
         finally:
+            os.chdir(cwd)
             con.close()
         if table is None:
             if not args.sql.strip().strip(";").strip() or res is None:
@@ -278,13 +284,32 @@ def _add_query(sub) -> None:
             print("(no result)")
             return 0
         df = table.to_pandas()
-        if args.csv:
-            df.to_csv(sys.stdout, index=False)
-        else:
-            print(_show_nulls(df, table).to_string(index=False) if len(df) else "(no rows)")
+        print(_show_nulls(df, table).to_string(index=False) if len(df) else "(no rows)")
         return 0
 
     p.set_defaults(func=run)
+
+
+#: rows per batch when --csv streams a result (memory stays bounded for any result size)
+CSV_BATCH_ROWS = 100_000
+
+
+def _stream_csv(rel) -> int:
+    """A result as CSV on stdout, batch by batch (NULL as an empty field); with stdout
+    redirected and stderr a terminal, a progress line every 10 s."""
+    import pandas as pd
+
+    from psl_repro.progress import Lines
+
+    lines = Lines("query rows written", enabled=sys.stderr.isatty() and not sys.stdout.isatty())
+    header = True
+    for batch in rel.to_arrow_reader(CSV_BATCH_ROWS):
+        batch.to_pandas().to_csv(sys.stdout, index=False, header=header)
+        header = False
+        lines.tick(batch.num_rows)
+    if header:  # no rows: the header alone, as before
+        pd.DataFrame(columns=rel.columns).to_csv(sys.stdout, index=False)
+    return 0
 
 
 def query_connection(db: Path, export_dir: Path | None = None):
@@ -351,7 +376,10 @@ def _add_analyze(sub) -> None:
         con = _open_log_ro(args.db)
         try:
             _require_trials(con, args.db, "analyze")
-            r = results.compute(con, seed=metrics.DEFAULT_SEED if args.seed is None else args.seed)
+            from psl_repro.progress import heartbeat
+
+            with heartbeat("analyze"):  # off a terminal: a line every 10 s (docs/failure.md)
+                r = results.compute(con, seed=metrics.DEFAULT_SEED if args.seed is None else args.seed)
             results.print_tables(r)
         finally:
             con.close()
@@ -376,12 +404,16 @@ def _add_figures(sub) -> None:
         con = _open_log_ro(args.db)
         try:
             _require_trials(con, args.db, "figures")
+            from psl_repro.progress import heartbeat
+
             if args.report:
-                md, htm = write_report(con, args.out)
+                with heartbeat("figures"):
+                    md, htm = write_report(con, args.out)
                 figs = {p.name: (p, "") for p in sorted((args.out / "figures").glob("fig*.png"))}
                 print(f"report: {md}, {htm}")
             else:
-                figs = draw_figures(con, args.out)
+                with heartbeat("figures"):
+                    figs = draw_figures(con, args.out)
         finally:
             con.close()
         bad = 0
@@ -418,7 +450,10 @@ def _add_replay(sub) -> None:
         paths.new_file(args.out, replace=True)
         con = _open_log_ro(args.db)
         try:
-            path, n = replay(con, args.trial, args.out, args.frames)
+            from psl_repro.progress import heartbeat
+
+            with heartbeat("replay"):  # off a terminal: a line every 10 s (docs/failure.md)
+                path, n = replay(con, args.trial, args.out, args.frames)
         finally:
             con.close()
         print(f"{path}: {n} frames")

@@ -175,7 +175,10 @@ def ensure_demos(con, plan, seed: int, say) -> list:
         say(f"demonstrations: {len(demos)} in the log, reused")
         return demos
     t0 = time.perf_counter()
-    demos = record_demonstrations(plan, seed=seed)
+    from psl_repro.progress import Lines
+
+    lines = Lines("demonstrations", 4 * len(plan.behaviors))  # off a terminal: a line every 10 s
+    demos = record_demonstrations(plan, seed=seed, progress=lambda d: lines.tick())
     write_demos(con, plan, demos)
     say(f"demonstrations: recorded {len(demos)} in {time.perf_counter() - t0:.1f} s "
         f"({', '.join(f'{d.behavior} {d.duration_s:.1f} s' for d in demos[:3])}, ...)")
@@ -191,9 +194,14 @@ def train_model(demos, epochs: int, seed: int, params: PSLParams | None = None, 
     psl = PSL(params or psl_params(), contexts)
     bar = tqdm(total=epochs, desc="training", unit="epoch", disable=not show, leave=False)
 
+    from psl_repro.progress import Lines
+
+    lines = Lines("training epochs", epochs, enabled=None if not show else False)
+
     def tick(rec):
         bar.update(1)
         bar.set_postfix(hypotheses=rec.n_hypotheses, correct=f"{rec.correct_fraction:.0%}")
+        lines.tick()
 
     t0 = time.perf_counter()
     records = psl.fit(training, epochs=epochs, rng=np.random.default_rng(train_seed(seed)), progress=tick)
@@ -291,7 +299,10 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
 
     ``say``, when given, gets one line per written trial (``--verbose``).
     """
+    from psl_repro.progress import Lines
+
     bar = tqdm(total=len(specs), desc="trials", unit="trial", disable=not show)
+    lines = Lines("trials", len(specs), enabled=None if not show else False)  # off a terminal: a line every 10 s
     done = 0
 
     def written(r: TrialResult) -> None:
@@ -299,6 +310,7 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
         eventlog.write_trial(con, r.row, r.events, r.signals)
         done += 1
         bar.update(1)
+        lines.tick()
         if say is not None:
             row = r.row
             say(f"trial {done}/{len(specs)}: #{row['trial_id']} {row['condition']} {row['mode']} -> {row['outcome']}"

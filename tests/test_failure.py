@@ -316,11 +316,13 @@ def test_no_worker_outlives_its_run(tmp_path, sig, codes, command):
             assert proc.poll() is None and time.time() < deadline, proc.stderr.read() if proc.poll() is not None else ""
             workers = {p for p in _descendants(proc.pid) if b"spawn_main" in _cmdline(p)}
             time.sleep(0.1)
-        time.sleep(1.0)
+        # at once, while the pool may still be starting its workers: the hostile moment (issue 19)
         family = _descendants(proc.pid)
         proc.send_signal(sig)
-        proc.wait(timeout=60)
-        assert proc.returncode in codes, proc.stderr.read()
+        err = proc.communicate(timeout=900)[1]  # waits on the process; the timeout only guards a hang
+        assert proc.returncode in codes, err
+        if sig != signal.SIGKILL:
+            assert "Traceback" not in err and err.strip().splitlines()[-1] in ("interrupted", "terminated"), err
         gone_by = time.time() + 5.0
         while any(_alive(p) for p in family) and time.time() < gone_by:
             time.sleep(0.1)

@@ -501,3 +501,104 @@ def test_analyze_refuses_a_log_without_trials(capsys, tmp_path):
     eventlog.open_log(log).close()
     line = one_line(capsys, ["analyze", "--db", log])
     assert "holds no trials" in line and "analyze" in line
+
+
+def test_quick_grid_step_limit_can_reach_a_goal(default_demos):
+    from psl_repro.sweep.grid import load_grid
+    from psl_repro.world.kinematics import DT
+
+    g = load_grid(ROOT / "docs" / "sweeps" / "quick.toml")
+    assert g.max_steps * DT >= max(d.duration_s for d in default_demos)
+
+
+@pytest.mark.parametrize("max_steps,longest,warns", [(150, [19.1, 18.0], True), (1000, [19.1], False),
+                                                     (150, [None], False), (380, [19.1], True)])
+def test_sweep_report_warns_of_a_step_limit_below_the_demonstrations(max_steps, longest, warns):
+    from psl_repro.sweep.report import step_limit_warning
+
+    w = step_limit_warning(max_steps, longest)
+    assert (w is not None) == warns
+    if warns:
+        assert f"{max_steps} steps" in w and "19.1 s" in w
+
+
+def test_query_export_dir_resolves_relative_paths_under_it(capsys, tmp_path, monkeypatch):
+    log = tmp_path / "a" / "log.duckdb"
+    eventlog.open_log(log).close()
+    exports = tmp_path / "exports"
+    exports.mkdir()
+    elsewhere = tmp_path / "cwd"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert main(["query", "--db", str(log), "--export-dir", str(exports), "COPY meta TO 'meta.csv'"]) == 0
+    assert (exports / "meta.csv").read_text().startswith("key,value")
+    assert list(elsewhere.iterdir()) == [] and Path.cwd() == elsewhere
+    one_line(capsys, ["query", "--db", log, "--export-dir", exports, "COPY meta TO '../meta.csv'"])
+    assert not (tmp_path / "meta.csv").exists()
+
+
+def test_query_csv_streams_in_batches(capsys, tmp_path, monkeypatch):
+    import psl_repro.cli as cli
+
+    log = tmp_path / "a" / "log.duckdb"
+    eventlog.open_log(log).close()
+    monkeypatch.setattr(cli, "CSV_BATCH_ROWS", 1000)
+    import pandas as pd
+
+    calls = []
+    real = pd.DataFrame.to_csv
+    monkeypatch.setattr(pd.DataFrame, "to_csv", lambda self, *a, **k: calls.append(len(self)) or real(self, *a, **k))
+    assert main(["query", "--db", str(log), "--csv", "SELECT i, NULL::INTEGER AS n FROM range(2500) t(i)"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "i,n" and out[1] == "0," and out[-1] == "2499," and len(out) == 2501
+    assert max(calls) <= 1024 and sum(calls) == 2500  # never the whole result at once
+
+
+def test_progress_lines_when_stderr_is_not_a_terminal(capsys, monkeypatch):
+    import psl_repro.experiment as experiment
+    import psl_repro.progress as progress
+
+    monkeypatch.delenv("PSL_REPRO_NO_PROGRESS", raising=False)
+    monkeypatch.setattr(progress, "EVERY_S", 0.0)
+
+    class R:
+        row = {}
+        events = signals = None
+
+    monkeypatch.setattr(experiment, "run_trial", lambda spec, ctx: R())
+    monkeypatch.setattr(eventlog, "write_trial", lambda *a: None)
+    experiment.run_trials(None, [1, 2, 3], None, None, workers=1, show=False)
+    err = capsys.readouterr().err
+    assert "trials: 3/3 (100 %)" in err
+
+
+@pytest.mark.parametrize("command", ["analyze", "figures"])
+def test_progress_lines_of_analyze_and_figures(capsys, monkeypatch, quick_log, tmp_path, command):
+    import threading
+
+    import analysis.results as results
+    import psl_repro.progress as progress
+    import psl_repro.report as report
+
+    monkeypatch.delenv("PSL_REPRO_NO_PROGRESS", raising=False)
+    monkeypatch.setattr(progress, "EVERY_S", 0.01)
+    beat = threading.Event()
+    real = progress.Lines.say
+
+    def say(self, text):
+        real(self, text)
+        beat.set()
+
+    monkeypatch.setattr(progress.Lines, "say", say)
+
+    def slow(*a, **k):  # work that lasts until a progress line has been printed
+        assert beat.wait(60)
+        return {}
+
+    monkeypatch.setattr(results, "compute", slow)
+    monkeypatch.setattr(results, "print_tables", lambda r, *a: None)
+    monkeypatch.setattr(report, "draw_figures", slow)
+    argv = ["analyze", "--db", str(quick_log)] if command == "analyze" else \
+        ["figures", "--db", str(quick_log), "--out", str(tmp_path / "f")]
+    assert main(argv) == 0
+    assert f"{command}: working" in capsys.readouterr().err

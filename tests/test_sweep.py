@@ -114,14 +114,27 @@ def test_resume_after_a_killed_sweep_does_not_duplicate_a_point(pool_sweep, tiny
         run_sweep(other, out, resume=True, say=quiet)
 
 
-def test_a_failed_point_is_recorded_and_the_sweep_goes_on(tiny_grid, tmp_path):
+def test_a_failed_point_is_recorded_and_the_sweep_goes_on(tiny_grid, tmp_path, monkeypatch):
+    import psl_repro.sweep.run as sweep_run
+
     lines = []
     out = tmp_path / "failing"
-    run_sweep(tiny_grid, out, workers=1, say=lines.append, map_path=str(tmp_path / "no-such-map.toml"))
+    # a map that passes the check up front but is gone when the points run (docs/failure.md)
+    gone = tmp_path / "gone.toml"
+    gone.write_text((ROOT / "psl_repro" / "data" / "apartment.toml").read_text())
+    real = sweep_run.point_config
+
+    def config_then_remove(grid, point, map_path=None):
+        cfg = real(grid, point, map_path)
+        gone.unlink(missing_ok=True)
+        return cfg
+
+    monkeypatch.setattr(sweep_run, "point_config", config_then_remove)
+    run_sweep(tiny_grid, out, workers=1, say=lines.append, map_path=str(gone))
     con = duckdb.connect(str(out / "sweep.duckdb"), read_only=True)
     rows = con.execute("SELECT status, error FROM sweep_points").fetchall()
     con.close()
-    assert len(rows) == 2 and all(s == "failed" and "no-such-map" in e for s, e in rows)
+    assert len(rows) == 2 and all(s == "failed" and "gone.toml" in e for s, e in rows)
     assert "did not finish" in (out / "sweep.md").read_text()
 
 

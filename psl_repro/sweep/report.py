@@ -223,9 +223,10 @@ def build(out: Path):
         points = con.execute("SELECT * FROM sweep_points ORDER BY rowid").df()
         has = con.execute("SELECT count(*) FROM information_schema.tables WHERE table_name = 'point_trials'").fetchone()[0]
         trials = con.execute("SELECT * FROM point_trials").df() if has else pd.DataFrame(columns=["point_id", "mode"])
-        learners = {}
+        learners, longest = {}, []
         for pid, rel in points.loc[points["status"] == "finished", ["point_id", "log_path"]].itertuples(index=False):
             learners[pid] = _learner_of(Path(out) / rel)
+            longest.append(_longest_demo_s(Path(out) / rel))
     finally:
         con.close()
     grid = json.loads(meta["grid_json"])
@@ -243,6 +244,8 @@ def build(out: Path):
         f"{metrics.N_RESAMPLES} resamples, seed {metrics.DEFAULT_SEED}.")
     if meta.get("description"):
         d.p(meta["description"])
+    if (warn := step_limit_warning(grid["max_steps"], longest)):
+        d.p(warn)
     used = sorted(set(learners.values()))
     d.p(f"Learner: **{', '.join(used) or 'none finished'}** (from each point's `runs.config_json`).")
     bad = points[points["status"] != "finished"]
@@ -285,6 +288,30 @@ def _rate(r, col: str) -> str:
     from analysis.results import pct_ci
 
     return pct_ci(r[col], r[f"{col}_lo"], r[f"{col}_hi"]) if f"{col}_lo" in r else "–"
+
+
+def step_limit_warning(max_steps: int, longest_demo_s: list) -> str | None:
+    """A warning when the step limit is shorter than a demonstration: such trials can hardly
+    reach a goal, so every rate is a 'failed' by construction (issue 19)."""
+    from psl_repro.world.kinematics import DT
+
+    known = [s for s in longest_demo_s if s is not None]
+    if not known or max_steps * DT >= max(known):
+        return None
+    return (f"**Warning:** the trial step limit ({max_steps} steps = {max_steps * DT:g} s) is below the "
+            f"demonstrations' durations (the longest {max(known):.1f} s): most trials end at the limit before "
+            f"they can reach a goal, so these rates say little about the paper's.")
+
+
+def _longest_demo_s(log: Path) -> float | None:
+    con = duckdb.connect(str(log), read_only=True)
+    try:
+        row = con.execute("SELECT max(duration_s) FROM demos").fetchone()
+    except duckdb.Error:
+        row = None
+    finally:
+        con.close()
+    return None if row is None else row[0]
 
 
 def _learner_of(log: Path) -> str:

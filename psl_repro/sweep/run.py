@@ -230,6 +230,9 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
             f"{len(todo)} to run on {exe.describe() if todo else 'no executor'}")
         bar = tqdm(total=len(points), initial=len(points) - len(todo), desc="points", unit="point",
                    disable=not progress_enabled())
+        from psl_repro.progress import Lines
+
+        lines = Lines("points", len(todo))  # off a terminal: a line every 10 s (docs/failure.md)
         try:
             futures = {}
             from psl_repro.workers import signals_deferred
@@ -247,6 +250,7 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
                            "wall_seconds": None, "n_trials": None}
                 _record(con, p.point_id, res)
                 bar.update(1)
+                lines.tick()
                 tail = f"{res['n_trials']} trials" if res["status"] == "finished" else res["error"]
                 say(f"point {p.point_id}: {res['status']} ({tail}; {res['wall_seconds'] or 0:.1f} s)")
         finally:
