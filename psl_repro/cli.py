@@ -204,7 +204,8 @@ def _add_train(sub) -> None:
         if not demos:
             raise UsageError(f"{args.db}: holds no demonstrations")
         psl, records, secs = train_model(demos, args.epochs, args.seed, show=progress_enabled())
-        psl.save(out)
+        with _removed_on_failure(out):  # a full disk leaves no half-written model (docs/failure.md)
+            psl.save(out)
         con = eventlog.open_log(args.db)
         try:
             model_id = record_model(con, None, psl, records, secs, out, train_seed(args.seed), args.db.parent)
@@ -238,11 +239,30 @@ def _add_trial(sub) -> None:
         settings = _settings(args, logged_settings(args.db))
         if args.out is not None:
             paths.new_file(args.out)
-        run_single(args.db, args.condition, args.mode, args.seed, settings, model=args.model,
-                   trial_id=args.trial_id, out=args.out)
+        with _removed_on_failure(args.out, args.out and Path(f"{args.out}.wal")):
+            run_single(args.db, args.condition, args.mode, args.seed, settings, model=args.model,
+                       trial_id=args.trial_id, out=args.out)
         return 0
 
     p.set_defaults(func=run)
+
+
+class _removed_on_failure:
+    """New output files that did not exist before are removed again if the command fails
+    (a full disk, Ctrl-C): nothing half-written is left, and rerunning the command works."""
+
+    def __init__(self, *paths):
+        self.paths = [Path(p) for p in paths if p]
+        self.new = [p for p in self.paths if not p.exists()]
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, *exc):
+        if exc_type is not None:
+            for p in self.new:
+                p.unlink(missing_ok=True)
+        return False
 
 
 def _add_query(sub) -> None:

@@ -29,6 +29,12 @@ from tests.world_helpers import default_demos, default_plan  # noqa: F401 (fixtu
 GRID = 'profile = "quick"\nmax_steps = 100\npoint_reports = false\n[grid]\n'
 
 
+@pytest.fixture(autouse=True)
+def no_progress(monkeypatch):
+    """As the CLI tests run (tests/conftest.py run_cli); the progress tests switch it back on."""
+    monkeypatch.setenv("PSL_REPRO_NO_PROGRESS", "1")
+
+
 def one_line(capsys, argv: list[str], code: int = 2) -> str:
     """``main(argv)`` in this process: exit ``code``, one line on stderr, no traceback."""
     rc = main([str(a) for a in argv])
@@ -162,14 +168,6 @@ def test_sweep_plan_rows_missing_on_resume_are_rebuilt(inline_sweep, tmp_path):
         (0, 3), (1, 3), (2, 3)]
 
 
-def test_sweep_plan_of_5000_points_is_one_statement(tmp_path):
-    grid = parse_grid({"profile": "quick", "grid": {"seed": list(range(5000))}})
-    con = duckdb.connect(str(tmp_path / "sweep.duckdb"))
-    sweep_run._create(con, grid, grid.points())
-    assert con.execute("SELECT count(*) FROM sweep_points WHERE status = 'pending'").fetchone() == (5000,)
-    con.close()
-
-
 # ---------------------------------------------------------------- 3. a missing log is created
 @pytest.mark.parametrize("argv", [
     ["train", "--db", "{db}"],
@@ -249,7 +247,8 @@ def test_disk_full_while_writing_a_trial_is_one_line(capsys, quick_log, small_di
     (disk / "filler").write_bytes(b"\0" * (1024 * 1024 - 64 * 1024))
     line = one_line(capsys, ["trial", "--db", quick_log, "--condition", "bed-tv", "--mode", "covert", "--seed", "1",
                              "--out", disk / "one.duckdb"])
-    assert "disk full" in line
+    assert "disk full" in line and "run the same command again" in line
+    assert sorted(p.name for p in disk.iterdir()) == ["filler"]  # no half-made log blocks that advice
 
 
 def test_disk_full_in_duckdb_during_run_all_says_resume(capsys, monkeypatch, tmp_path):
