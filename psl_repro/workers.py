@@ -66,3 +66,13 @@ def stop_pool(pool) -> None:
             p.terminate()
     for p in procs:
         p.join(timeout=5)
+    # The pool's manager thread notices the dead workers and closes its wake-up pipe; if the
+    # interpreter exits first, concurrent.futures' exit hook writes to that closed pipe and
+    # prints an OSError traceback after our one line. Wait for the thread, then forget it.
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(timeout=5)
+        if not manager.is_alive():
+            import concurrent.futures.process as cfp
+
+            getattr(cfp, "_threads_wakeups", {}).pop(manager, None)
