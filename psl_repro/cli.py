@@ -529,7 +529,9 @@ def _add_demonstrate(sub) -> None:
         log_path = out / "log.duckdb"
         _refuse_if_demos(log_path)
         n = len(plan.behaviors) * 4
-        with _progress(n, "demonstrations") as bar:
+        from psl_repro.progress import heartbeat
+
+        with _progress(n, "demonstrations") as bar, heartbeat("demonstrations"):  # off a terminal: a line every 10 s
             demos = record_demonstrations(plan, seed=seed, progress=lambda d: bar.update(1))
         con = open_log(log_path)
         try:
@@ -551,7 +553,7 @@ def _add_demonstrate(sub) -> None:
         if runs:
             from psl_repro import verification as V
 
-            with _progress(len(plan.behaviors), "demonstration check") as bar:
+            with _progress(len(plan.behaviors), "demonstration check") as bar, heartbeat("demonstration check"):
                 results = V.verify_demonstrations(plan, demos, V.PAPER_EPOCHS, seed, runs, progress=lambda v: bar.update(1))
             con = open_log(log_path)
             try:

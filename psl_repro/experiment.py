@@ -159,9 +159,12 @@ def ensure_verification(con, run_id: str, plan, demos, profile: Profile, config:
         return
     results = V.read_verifications(con, run_id)
     if not results:
+        from psl_repro.progress import heartbeat
+
         t0 = time.perf_counter()
-        results = V.verify_demonstrations(plan, demos, profile.epochs, config.seed, profile.verify_runs,
-                                          config.settings, params=run_psl_params(config))
+        with heartbeat("demonstration check"):  # off a terminal: a line every 10 s (docs/failure.md)
+            results = V.verify_demonstrations(plan, demos, profile.epochs, config.seed, profile.verify_runs,
+                                              config.settings, params=run_psl_params(config))
         V.write_verifications(con, run_id, results, profile.epochs)
         say(f"demonstration check (paper, Section 5): {time.perf_counter() - t0:.1f} s")
     V.announce(results, config.strict_verify, say)
