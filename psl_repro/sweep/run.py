@@ -237,9 +237,9 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
             futures = {}
             from psl_repro.workers import signals_deferred
 
-            with signals_deferred():  # a Ctrl-C while workers start lands after, not inside a worker's start
-                for p in todo:
-                    con.execute("UPDATE sweep_points SET status = 'running' WHERE point_id = ?", [p.point_id])
+            for p in todo:
+                con.execute("UPDATE sweep_points SET status = 'running' WHERE point_id = ?", [p.point_id])
+                with signals_deferred():  # a Ctrl-C while a worker starts lands after, not inside its start
                     futures[exe.submit(run_point, configs[p.point_id], str(point_dir(out, p)), grid.point_reports)] = p
             for fut in exe.as_completed(list(futures)) if futures else ():
                 p = futures[fut]
