@@ -53,7 +53,7 @@ def _s(x, lo=np.nan, hi=np.nan, unit=" s", fmt=".1f") -> str:
 
 
 def _p(p) -> str:
-    from analysis.results import p_text
+    from analysis.text import p_text
 
     return p_text(p)
 
@@ -310,5 +310,4 @@ def table(claims: list[Claim]) -> pd.DataFrame:
                                                   "sample": "judgement and sample", "rule": "why (the rule)"})
 
 
-def tally(claims: list[Claim]) -> dict[str, int]:
-    return {v: sum(c.verdict == v for c in claims) for v in V.VERDICTS}
+tally = V.tally

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import metrics, paper
-from analysis.results import JUDGEMENT_LABELS, Results, p_text, pct, pct_ci
+from analysis.text import JUDGEMENT_LABELS, p_text, pct, pct_ci
 
 #: The judgement closest to the paper's method (Section 7): the paper identified each covert
 #: run's goal by eye from plots of its simulated sensory-motor patterns. A reader of such a
@@ -337,14 +337,17 @@ def _storage_differs(r: Results) -> str:
             f"paper describes (Section 7.1)")
 
 
+def tally(claims) -> dict[str, int]:
+    """How many claims have each verdict."""
+    return {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
+
+
 def summary_lines(r: Results) -> list[str]:
     """What reproduced and what did not, by the claims table's rules, with a measured reason for each gap."""
-    from analysis import claims as C
-
     out = []
     cl = {c.key: c for c in r.claims}
     if r.claims:
-        n = C.tally(r.claims)
+        n = tally(r.claims)
         out.append(f"Claims of Sections 7, 7.1 and 8 (table below): {n[REPRODUCES]} reproduce, {n[PARTLY]} partly, "
                    f"{n[DOES_NOT]} do not, {n[NOT_MEASURABLE]} not measurable, of {len(r.claims)}.")
     if "overt_split" in cl:

@@ -67,6 +67,13 @@ def option(p, name: str, default=None, help: str | None = None, **kw):
     return add_option(p, s, default=default, help=text, **kw)
 
 
+def _out_file(text: str) -> Path:
+    """An argparse type for an output file: ``newdir/`` names a folder (Path would drop the slash)."""
+    if text.endswith(("/", os.sep)) or (os.altsep and text.endswith(os.altsep)):
+        raise UsageError(f"--out {text}: names a folder (it ends in a slash); give a file name")
+    return Path(text)
+
+
 def _add_parser(sub, name: str, help: str, description: str | None = None):
     """A subcommand whose --help starts with a description line (its one-line help by default)."""
     return sub.add_parser(name, help=help, description=description or help[0].upper() + help[1:] + ".")
@@ -163,7 +170,7 @@ def _train_overrides(args) -> tuple:
 def _add_train(sub) -> None:
     p = _add_parser(sub, "train", "train and save a PSL model from a log's demonstrations")
     p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (from demonstrate or run-all)")
-    p.add_argument("--out", type=Path, default=None, help="model file to write (default: model.npz beside the log)")
+    p.add_argument("--out", type=_out_file, default=None, help="model file to write (default: model.npz beside the log)")
     from psl_repro.trials.conditions import PROFILES
 
     option(p, "epochs", default=PROFILES["paper"].epochs, help="training epochs")
@@ -185,6 +192,8 @@ def _add_train(sub) -> None:
         out = paths.new_file(args.out or args.db.parent / "model.npz")
         if out.suffix != ".npz":
             raise UsageError(f"--out {out}: must end in .npz")
+        con = eventlog.open_log(args.db, read_only=True)  # a missing file or not a log: refused, nothing created
+        con.close()
         eventlog.open_log(args.db).close()  # refuses a locked or unwritable log before training
         con = eventlog.open_log(args.db, read_only=True)
         demos = load_demos(con)
@@ -193,7 +202,8 @@ def _add_train(sub) -> None:
             raise UsageError(f"{args.db}: holds no demonstrations")
         params = replace(psl_params(), **dict(_train_overrides(args)))
         psl, records, secs = train_model(demos, args.epochs, args.seed, params=params, show=progress_enabled())
-        psl.save(out)
+        with _removed_on_failure(out):  # a full disk leaves no half-written model (docs/failure.md)
+            psl.save(out)
         con = eventlog.open_log(args.db)
         try:
             model_id = record_model(con, None, psl, records, secs, out, train_seed(args.seed), args.db.parent)
@@ -217,7 +227,7 @@ def _add_trial(sub) -> None:
     option(p, "seed", required=True, help="the trial seed (trials.seed in a log)")
     p.add_argument("--model", type=Path, default=None, help="model file (default: the log's newest model)")
     p.add_argument("--trial-id", type=_int_option("--trial-id", 0, TRIAL_ID_MAX), default=0, help="trial_id to write with --out (default 0)")
-    p.add_argument("--out", type=Path, default=None, help="also write the trial to this new log file")
+    p.add_argument("--out", type=_out_file, default=None, help="also write the trial to this new log file")
     _add_trial_options(p)
 
     def run(args) -> int:
@@ -227,11 +237,30 @@ def _add_trial(sub) -> None:
         settings = _settings(args, logged_settings(args.db))
         if args.out is not None:
             paths.new_file(args.out)
-        run_single(args.db, args.condition, args.mode, args.seed, settings, model=args.model,
-                   trial_id=args.trial_id, out=args.out)
+        with _removed_on_failure(args.out, args.out and Path(f"{args.out}.wal")):
+            run_single(args.db, args.condition, args.mode, args.seed, settings, model=args.model,
+                       trial_id=args.trial_id, out=args.out)
         return 0
 
     p.set_defaults(func=run)
+
+
+class _removed_on_failure:
+    """New output files that did not exist before are removed again if the command fails
+    (a full disk, Ctrl-C): nothing half-written is left, and rerunning the command works."""
+
+    def __init__(self, *paths):
+        self.paths = [Path(p) for p in paths if p]
+        self.new = [p for p in self.paths if not p.exists()]
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, *exc):
+        if exc_type is not None:
+            for p in self.new:
+                p.unlink(missing_ok=True)
+        return False
 
 
 def _add_query(sub) -> None:
@@ -252,7 +281,12 @@ def _add_query(sub) -> None:
         if args.export_dir is not None and not args.export_dir.is_dir():
             raise UsageError(f"--export-dir {args.export_dir}: not an existing folder")
         con = query_connection(args.db, args.export_dir)
+        cwd = os.getcwd()
         try:
+            if args.export_dir is not None:  # relative paths in COPY ... TO land in DIR (docs/failure.md)
+                os.chdir(args.export_dir)
+            if args.csv and (rel := con.sql(args.sql)) is not None:
+                return _stream_csv(rel)  # a relation streams; an execute() result is materialised first
             res = con.execute(args.sql)
             with warnings.catch_warnings():  # DuckDB notes the extra copy; a query result is small
                 warnings.simplefilter("ignore")
@@ -260,6 +294,7 @@ def _add_query(sub) -> None:
         except duckdb.Error as exc:
             raise UsageError(f"query: {str(exc).splitlines()[0]}") from None
         finally:
+            os.chdir(cwd)
             con.close()
         if table is None:
             if not args.sql.strip().strip(";").strip() or res is None:
@@ -267,13 +302,32 @@ def _add_query(sub) -> None:
             print("(no result)")
             return 0
         df = table.to_pandas()
-        if args.csv:
-            df.to_csv(sys.stdout, index=False)
-        else:
-            print(_show_nulls(df, table).to_string(index=False) if len(df) else "(no rows)")
+        print(_show_nulls(df, table).to_string(index=False) if len(df) else "(no rows)")
         return 0
 
     p.set_defaults(func=run)
+
+
+#: rows per batch when --csv streams a result (memory stays bounded for any result size)
+CSV_BATCH_ROWS = 100_000
+
+
+def _stream_csv(rel) -> int:
+    """A result as CSV on stdout, batch by batch (NULL as an empty field); with stdout
+    redirected and stderr a terminal, a progress line every 10 s."""
+    import pandas as pd
+
+    from psl_repro.progress import Lines
+
+    lines = Lines("query rows written", enabled=sys.stderr.isatty() and not sys.stdout.isatty())
+    header = True
+    for batch in rel.to_arrow_reader(CSV_BATCH_ROWS):
+        batch.to_pandas().to_csv(sys.stdout, index=False, header=header)
+        header = False
+        lines.tick(batch.num_rows)
+    if header:  # no rows: the header alone, as before
+        pd.DataFrame(columns=rel.columns).to_csv(sys.stdout, index=False)
+    return 0
 
 
 def query_connection(db: Path, export_dir: Path | None = None):
@@ -322,6 +376,7 @@ def _open_log_ro(path: Path):
     con = eventlog.open_log(path, read_only=True)
     try:
         data.check_log(con)
+        eventlog.check_readable(con, path)  # a corrupt log: one line now, not after minutes of work
     except Exception:
         con.close()
         raise
@@ -338,7 +393,11 @@ def _add_analyze(sub) -> None:
 
         con = _open_log_ro(args.db)
         try:
-            r = results.compute(con, seed=metrics.DEFAULT_SEED if args.seed is None else args.seed)
+            _require_trials(con, args.db, "analyze")
+            from psl_repro.progress import heartbeat
+
+            with heartbeat("analyze"):  # off a terminal: a line every 10 s (docs/failure.md)
+                r = results.compute(con, seed=metrics.DEFAULT_SEED if args.seed is None else args.seed)
             results.print_tables(r)
         finally:
             con.close()
@@ -362,13 +421,17 @@ def _add_figures(sub) -> None:
         paths.out_dir(args.out)
         con = _open_log_ro(args.db)
         try:
-            _require_trials(con, args.db)
+            _require_trials(con, args.db, "figures")
+            from psl_repro.progress import heartbeat
+
             if args.report:
-                md, htm = write_report(con, args.out)
+                with heartbeat("figures"):
+                    md, htm = write_report(con, args.out)
                 figs = {p.name: (p, "") for p in sorted((args.out / "figures").glob("fig*.png"))}
                 print(f"report: {md}, {htm}")
             else:
-                figs = draw_figures(con, args.out)
+                with heartbeat("figures"):
+                    figs = draw_figures(con, args.out)
         finally:
             con.close()
         bad = 0
@@ -380,19 +443,19 @@ def _add_figures(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _require_trials(con, db: Path) -> None:
+def _require_trials(con, db: Path, command: str) -> None:
     from psl_repro import eventlog
 
     if eventlog.one(con, "SELECT count(*) FROM trials")[0] == 0:
         raise UsageError(f"{db}: holds no trials (a demonstrate or import-demos log?); "
-                         "figures need a run-all log")
+                         f"{command} needs a run-all log")
 
 
 def _add_replay(sub) -> None:
     p = _add_parser(sub, "replay", "draw an animated GIF of one trial (robot or imagined robot, laser rays, matching hypotheses)")
     p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
     p.add_argument("--trial", type=_int_option("--trial", 0, TRIAL_ID_MAX), required=True, help="trial_id (see: query --db FILE \"SELECT * FROM trials\")")
-    p.add_argument("--out", type=Path, required=True, help="the GIF to write, e.g. trial.gif")
+    p.add_argument("--out", type=_out_file, required=True, help="the GIF to write, e.g. trial.gif")
     p.add_argument("--frames", type=_int_option("--frames", 1, MAX_COUNT), default=None, help="at most this many frames, spread evenly at real time (default: every step, 20 per second)")
 
     def run(args) -> int:
@@ -405,7 +468,10 @@ def _add_replay(sub) -> None:
         paths.new_file(args.out, replace=True)
         con = _open_log_ro(args.db)
         try:
-            path, n = replay(con, args.trial, args.out, args.frames)
+            from psl_repro.progress import heartbeat
+
+            with heartbeat("replay"):  # off a terminal: a line every 10 s (docs/failure.md)
+                path, n = replay(con, args.trial, args.out, args.frames)
         finally:
             con.close()
         print(f"{path}: {n} frames")
@@ -462,7 +528,9 @@ def _add_demonstrate(sub) -> None:
         log_path = out / "log.duckdb"
         _refuse_if_demos(log_path)
         n = len(plan.behaviors) * 4
-        with _progress(n, "demonstrations") as bar:
+        from psl_repro.progress import heartbeat
+
+        with _progress(n, "demonstrations") as bar, heartbeat("demonstrations"):  # off a terminal: a line every 10 s
             demos = record_demonstrations(plan, seed=seed, progress=lambda d: bar.update(1))
         con = open_log(log_path)
         try:
@@ -480,9 +548,10 @@ def _add_demonstrate(sub) -> None:
         for name, sp in route_spread(plan, demos).items():
             print(f"  spread of {name}'s demonstrations across the route: median {sp['median']:.2f} m, "
                   f"90th percentile {sp['p90']:.2f} m, at doors {sp['doors']:.2f} m ({sp['stations']} stations)")
-        runs = V.DEFAULT_RUNS if args.verify_runs is None else _verify_runs(args)
+        runs = _verify_runs(args)
+        runs = V.DEFAULT_RUNS if runs is None else runs
         if runs:
-            with _progress(len(plan.behaviors), "demonstration check") as bar:
+            with _progress(len(plan.behaviors), "demonstration check") as bar, heartbeat("demonstration check"):
                 results = V.verify_demonstrations(plan, demos, V.PAPER_EPOCHS, seed, runs, progress=lambda v: bar.update(1))
             con = open_log(log_path)
             try:
@@ -559,15 +628,19 @@ def _add_sweep(sub) -> None:
     def run(args) -> int:
         from psl_repro.sweep.run import run_sweep
 
-        run_sweep(args.grid, args.out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
-                  resume=args.resume, map_path=None if args.map is None else str(args.map))
-        return 0
+        from psl_repro.sweep.run import failed_points
+
+        out = run_sweep(args.grid, args.out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
+                        resume=args.resume, map_path=None if args.map is None else str(args.map))
+        return 1 if failed_points(out) else 0  # a sweep with a failed point is no success (docs/sweeps.md)
 
     p.set_defaults(func=run)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m psl_repro", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="python -m psl_repro",
+                     description="Reproduce Billing, Svensson, Lowe & Ziemke (2016): python -m psl_repro run-all "
+                                 "runs the whole experiment. Every command has --help.")
     parser.add_argument("--version", action="version", version=f"psl_repro {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="<command>", parser_class=_Parser)
     sub.required = True
@@ -591,7 +664,11 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C (workers stopped, log closed)."""
 
 
+_signalled: dict = {}  # "term": a SIGTERM arrived (DuckDB may turn its exception into "Query interrupted")
+
+
 def _on_sigterm(signum, frame):
+    _signalled["term"] = True
     raise Terminated()
 
 
@@ -599,9 +676,22 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
+    args = None
+    _signalled.clear()
     try:
-        args = parser.parse_args(argv)
-        return int(args.func(args) or 0)
+        try:
+            args = parser.parse_args(argv)
+            return int(args.func(args) or 0)
+        except (UsageError, KeyboardInterrupt, BrokenPipeError):
+            raise
+        except Exception as exc:  # a full disk or a signal inside DuckDB: one line (docs/failure.md)
+            from psl_repro import crash
+
+            if (words := crash.disk_full(exc)) is not None:
+                raise UsageError(crash.disk_full_line(getattr(args, "command", None), words)) from None
+            if crash.interrupted(exc):  # DuckDB swallowed the signal's exception; which one was it?
+                raise (Terminated() if _signalled.get("term") else KeyboardInterrupt()) from None
+            raise
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

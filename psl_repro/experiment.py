@@ -71,9 +71,12 @@ def ensure_verification(con, run_id: str, plan, demos, profile: Profile, config:
         return
     results = V.read_verifications(con, run_id)
     if not results:
+        from psl_repro.progress import heartbeat
+
         t0 = time.perf_counter()
-        results = V.verify_demonstrations(plan, demos, profile.epochs, config.seed, profile.verify_runs,
-                                          config.settings, params=run_psl_params(config))
+        with heartbeat("demonstration check"):  # off a terminal: a line every 10 s (docs/failure.md)
+            results = V.verify_demonstrations(plan, demos, profile.epochs, config.seed, profile.verify_runs,
+                                              config.settings, params=run_psl_params(config))
         V.write_verifications(con, run_id, results, profile.epochs)
         say(f"demonstration check (paper, Section 5): {time.perf_counter() - t0:.1f} s")
     V.announce(results, config.strict_verify, say)
@@ -87,7 +90,10 @@ def ensure_demos(con, plan, seed: int, say) -> list:
         say(f"demonstrations: {len(demos)} in the log, reused")
         return demos
     t0 = time.perf_counter()
-    demos = record_demonstrations(plan, seed=seed)
+    from psl_repro.progress import Lines
+
+    lines = Lines("demonstrations", 4 * len(plan.behaviors))  # off a terminal: a line every 10 s
+    demos = record_demonstrations(plan, seed=seed, progress=lambda d: lines.tick())
     write_demos(con, plan, demos)
     say(f"demonstrations: recorded {len(demos)} in {time.perf_counter() - t0:.1f} s "
         f"({', '.join(f'{d.behavior} {d.duration_s:.1f} s' for d in demos[:3])}, ...)")
@@ -140,7 +146,10 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
 
     ``say``, when given, gets one line per written trial (``--verbose``).
     """
+    from psl_repro.progress import Lines
+
     bar = tqdm(total=len(specs), desc="trials", unit="trial", disable=not show)
+    lines = Lines("trials", len(specs), enabled=None if not show else False)  # off a terminal: a line every 10 s
     done = 0
 
     def written(r: TrialResult) -> None:
@@ -148,6 +157,7 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
         eventlog.write_trial(con, r.row, r.events, r.signals)
         done += 1
         bar.update(1)
+        lines.tick()
         if say is not None:
             row = r.row
             say(f"trial {done}/{len(specs)}: #{row['trial_id']} {row['condition']} {row['mode']} -> {row['outcome']}"
@@ -162,13 +172,14 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
                 ctx.run_id, ctx.model_id, ctx.places)
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                     initializer=_init_worker, initargs=args) as pool:
-            futures = [pool.submit(_run_in_worker, s) for s in specs]
+            from psl_repro.workers import signals_deferred, stop_pool
+
             try:
+                with signals_deferred():  # a Ctrl-C while the workers start lands after it (docs/failure.md)
+                    futures = [pool.submit(_run_in_worker, s) for s in specs]
                 for fut in cf.as_completed(futures):
                     written(fut.result())
             except BaseException:
-                from psl_repro.workers import stop_pool
-
                 stop_pool(pool)  # Ctrl-C, SIGTERM or an error: no worker outlives the run
                 raise
     finally:

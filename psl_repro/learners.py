@@ -39,10 +39,14 @@ def train_model(demos, epochs: int, seed: int, params=None, show: bool = False):
     contexts = tuple(dict.fromkeys(c for c, _ in training))
     psl = PSL(params or psl_params(), contexts)
     bar = tqdm(total=epochs, desc="training", unit="epoch", disable=not show, leave=False)
+    from psl_repro.progress import Lines
+
+    lines = Lines("training epochs", epochs, enabled=None if not show else False)  # off a terminal (docs/failure.md)
 
     def tick(rec):
         bar.update(1)
         bar.set_postfix(hypotheses=rec.n_hypotheses, correct=f"{rec.correct_fraction:.0%}")
+        lines.tick()
 
     t0 = time.perf_counter()
     records = psl.fit(training, epochs=epochs, rng=np.random.default_rng(train_seed(seed)), progress=tick)

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from psl_repro import atomic, crash
+
 FIGURES = ("fig04_environment", "fig05_laser_scans", "fig06_context_signals", "fig07_goal_rates",
            "fig08_covert_failures", "fig09_execution_times", "fig10_storage_room", "fig11_bed_elevator")
 CAPTIONS = {
@@ -56,6 +58,8 @@ def draw_figures(con, out_dir: Path, results=None) -> dict[str, tuple[Path | Non
                 path = mod.draw(con, out_dir)
             out[name] = (Path(path), "")
         except Exception as exc:  # a broken figure must not lose the report
+            if crash.disk_full(exc):  # but a full disk stops the report: one line (docs/failure.md)
+                raise
             out[name] = (None, f"{type(exc).__name__}: {exc}".splitlines()[0])
             traceback.print_exc()
     return out
@@ -527,8 +531,9 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
 
 
 def write_text(path: Path, text: str) -> Path:
-    """The one place a report file is written (the run report's and the sweep report's)."""
-    Path(path).write_text(text, encoding="utf-8")
+    """The one place a report file is written (the run report's and the sweep report's): whole or
+    not at all, through a temporary name (docs/failure.md)."""
+    atomic.write_text(Path(path), text)
     return Path(path)
 
 

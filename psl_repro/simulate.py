@@ -95,8 +95,9 @@ def simulate(db: Path, goal: str, model: Path | None = None, start_demo: int | N
              start_scan: Path | None = None, steps: int = 1000, seed: int = 0, out: Path | None = None, say=print):
     from psl_repro import eventlog
     from psl_repro.demos.record import load_demos
-    from psl_repro.experiment import demo_places
-    from psl_repro.learners import learner_of, load_model
+    from psl_repro.learners import load_model
+    from psl_repro.psl import PSL
+    from psl_repro.trials.from_demos import demo_places
     from psl_repro.trials.runner import TrialSettings
 
     con = eventlog.open_log(Path(db), read_only=True)
@@ -117,8 +118,8 @@ def simulate(db: Path, goal: str, model: Path | None = None, start_demo: int | N
         psl = load_model(model)
     except (ValueError, OSError) as exc:
         raise UsageError(f"--model {model}: {exc}") from None
-    if learner_of(psl) != "psl":
-        raise UsageError(f"--model {model}: a {learner_of(psl)} baseline; simulate needs a PSL model")
+    if not isinstance(psl, PSL):
+        raise UsageError(f"--model {model}: a {type(psl).__name__} baseline; simulate needs a PSL model")
     ctx = goal_context(goal, psl, demos)
     if start_scan is not None:
         scan, where = read_scan(start_scan), f"the scan in {start_scan}"
@@ -183,7 +184,7 @@ def simulate(db: Path, goal: str, model: Path | None = None, start_demo: int | N
 
 
 def add_parser(sub) -> None:
-    from psl_repro.explore.cli import int_option
+    from psl_repro.explore.options import int_option
 
     p = sub.add_parser(
         "simulate", help="run a covert simulation (imagined trip) from one percept, e.g. on imported demonstrations",

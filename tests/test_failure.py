@@ -349,13 +349,17 @@ def test_no_worker_outlives_its_run(tmp_path, sig, codes, command, prepared):
             assert proc.poll() is None, proc.stderr.read()
             workers = {p for p in _descendants(proc.pid) if b"spawn_main" in _cmdline(p)}
             time.sleep(0.1)
-        _wait_until_working(proc, command, tmp_path / "r")
+        # at once, while the pool may still be starting its workers: the hostile moment (issue 19)
         family = _descendants(proc.pid)
         proc.send_signal(sig)
-        proc.wait(timeout=120)
-        assert proc.returncode in codes, proc.stderr.read()
-        left = _wait_for_exit(family, timeout=60)
-        assert not left, f"processes outlived their run: {left}"
+        err = proc.communicate(timeout=900)[1]  # waits on the process; the timeout only guards a hang
+        assert proc.returncode in codes, err
+        if sig != signal.SIGKILL:
+            assert "Traceback" not in err and err.strip().splitlines()[-1] in ("interrupted", "terminated"), err
+        gone_by = time.time() + 5.0
+        while any(_alive(p) for p in family) and time.time() < gone_by:
+            time.sleep(0.1)
+        assert not [p for p in family if _alive(p)], "processes outlived their run by more than 5 s"
     finally:
         if proc.poll() is None:
             proc.kill()

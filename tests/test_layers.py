@@ -14,14 +14,15 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Layers from the bottom; a module is matched by its longest prefix (docs/architecture.md).
 LAYERS = [
     ("base", ["psl_repro.errors", "psl_repro.events", "psl_repro.settings", "psl_repro.seeding",
-              "psl_repro.paths", "psl_repro.workers", "psl_repro.__init__"]),
+              "psl_repro.paths", "psl_repro.workers", "psl_repro.__init__", "psl_repro.atomic", "psl_repro.crash",
+              "psl_repro.progress", "psl_repro.tomlfile"]),
     ("engine", ["psl_repro.psl", "psl_repro.world", "psl_repro.demos", "psl_repro.trials", "psl_repro.eventlog",
                 "psl_repro.learner", "psl_repro.learners", "psl_repro.baselines", "psl_repro.config",
                 "psl_repro.verification", "psl_repro.single"]),
     ("analysis", ["analysis"]),
     ("figures", ["paper_figures"]),
     ("composition", ["psl_repro.report", "psl_repro.replay", "psl_repro.sweep", "psl_repro.experiment",
-                     "psl_repro.benches"]),
+                     "psl_repro.benches", "psl_repro.explore", "psl_repro.simulate"]),
     ("command line", ["psl_repro.cli", "psl_repro.__main__"]),
 ]
 RANK = {name: i for i, (name, _) in enumerate(LAYERS)}
