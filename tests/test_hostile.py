@@ -24,7 +24,6 @@ from psl_repro.sweep import run as sweep_run
 from psl_repro.sweep.grid import parse_grid
 from psl_repro.world.floorplan import default_map_source, load_map_from_source
 from tests.conftest import ROOT, run_cli
-from tests.world_helpers import default_demos, default_plan  # noqa: F401 (fixtures)
 
 GRID = 'profile = "quick"\nmax_steps = 100\npoint_reports = false\n[grid]\n'
 
