@@ -21,7 +21,6 @@ from psl_repro import events as E
 from psl_repro.errors import UsageError
 
 
-SEED_MAX = 2**63 - 1  # seeds are DuckDB BIGINT elsewhere in the log; the same range here
 MAX_STEPS = 100_000
 
 
@@ -200,7 +199,10 @@ def add_parser(sub) -> None:
     start.add_argument("--start-scan", type=Path, default=None, metavar="FILE",
                        help=f"start from {E.N_SECTORS} sector ranges in metres in a text file")
     p.add_argument("--steps", type=int_option("--steps", 1, MAX_STEPS), default=1000, help="at most this many predicted events (default 1000 = 50 s)")
-    p.add_argument("--seed", type=int_option("--seed", 0, SEED_MAX), default=0, help="seed of PSL's draws (default 0)")
+    from psl_repro.config import find
+    from psl_repro.settings import add_option
+
+    add_option(p, find("seed"), default=0, help="seed of PSL's draws (default 0)")
     p.add_argument("--out", type=Path, default=None, help="write every step to this CSV file")
 
     def run(args) -> int:

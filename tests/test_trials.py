@@ -270,12 +270,18 @@ def test_first_event_has_no_motor_part_in_both_modes(ctx):
             self.histories.append(np.array(history))
             return self._psl.predict_with_contexts(history, lam, rng)
 
+    events = replace(ctx.settings, overt_history="events")  # Section 4's event, command included
     for mode in ("overt", "covert"):
         spy = Spy(ctx.psl)
-        run_trial(TrialSpec(0, get_condition(ctx.plan, "bed-tv"), mode, 0, seed=5), replace(ctx, psl=spy))
+        run_trial(TrialSpec(0, get_condition(ctx.plan, "bed-tv"), mode, 0, seed=5), replace(ctx, psl=spy, settings=events))
         first = spy.histories[0]
         assert first.shape[0] == 1 and np.isnan(first[0, :2]).all() and np.isfinite(first[0, 2:]).all()
         assert np.isfinite(spy.histories[1][-1, :2]).all()  # later events carry the command
+    # the paper profile's overt history holds the laser only, as the authors' code ran it (docs/psl.md, row 4)
+    spy = Spy(ctx.psl)
+    run_trial(TrialSpec(0, get_condition(ctx.plan, "bed-tv"), "overt", 0, seed=5),
+              replace(ctx, psl=spy, settings=replace(ctx.settings, overt_history="sensors")))
+    assert all(np.isnan(h[:, :2]).all() and np.isfinite(h[:, 2:]).all() for h in spy.histories[:20])
     # the option: an overt run may start from the zero command of a robot at rest; covert never does
     for mode, motor_missing in (("overt", False), ("covert", True)):
         spy = Spy(ctx.psl)
