@@ -487,12 +487,50 @@ def captions(r) -> dict[str, str]:
     return out
 
 
+def explore_links(r) -> dict[str, list[str]]:
+    """Explorer URLs (docs/explore.md) of the trials a figure shows, chosen by the figure's own rule:
+    Figure 5's overt and covert examples side by side, Figure 11's covert example beside its
+    overt partner. Start the viewer with ``python -m psl_repro explore --db log.duckdb``."""
+    from paper_figures import fig05_laser_scans as f5, fig11_bed_elevator as f11
+    from psl_repro.explore.links import view_url
+
+    out: dict[str, list[str]] = {}
+    t = r.trials
+    if t is None or not len(t):
+        return out
+    overt, _ = f5.choose(t, "overt")
+    covert, _ = f5.choose(t, "covert")
+    if overt is not None and covert is not None:
+        out["fig05_laser_scans"] = [f"overt trial {int(overt['trial_id'])} beside covert trial {int(covert['trial_id'])}: "
+                                    f"{view_url(int(overt['trial_id']), compare=int(covert['trial_id']))}"]
+    ab = r.abbreviation or {}
+    runs = ab.get("runs") if isinstance(ab, dict) and ab.get("available") else None
+    ex = f11.example(runs) if runs is not None and len(runs) else None
+    if ex is not None:
+        tid = int(ex["trial_id"])
+        row = t[t["trial_id"] == tid]
+        partner = t[(t["mode"] == "overt") & (t["condition"] == row["condition"].iloc[0])
+                    & (t["repetition"] == int(row["repetition"].iloc[0]))] if len(row) else t.iloc[:0]
+        other = int(partner["trial_id"].iloc[0]) if len(partner) else None
+        out["fig11_bed_elevator"] = [f"covert trial {tid}" + (f" beside overt trial {other}" if other is not None else "")
+                                     + f": {view_url(tid, compare=other)}"]
+    return out
+
+
 def section_figures(d: Doc, r, plan, figures, timing) -> None:
     d.h(2, "Figures")
     caps = captions(r)
+    try:
+        links = explore_links(r)
+    except Exception as exc:  # a link is a convenience: it must not lose the report
+        links = {}
+        print(f"report: explorer links not made ({type(exc).__name__}: {exc})")
     for name in FIGURES:
         path, err = figures.get(name, (None, "not drawn"))
         d.img(path, caps[name], err)
+        if links.get(name):
+            d.p("Explore these runs step by step (`python -m psl_repro explore --db log.duckdb`, then open): "
+                + "; ".join(links[name]))
 
 
 SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,

@@ -127,3 +127,16 @@ def test_claims_table_near_the_top_computed_from_the_log(quick_run):
     h2 = next(r for r in rows if r[0].startswith("H2"))
     assert f"Student p = {p_text(stats.ttest_ind(b, a).pvalue)}" in h2[3]
     assert ("covert longer" in h2[3]) == (sum(b) / len(b) > sum(a) / len(a))
+
+
+def test_figures_link_their_example_runs_to_the_explorer(quick_run):
+    """Figure 5's overt and covert examples, chosen by the figure's own rule, open side by side."""
+    from paper_figures import fig05_laser_scans as f5
+
+    md = (quick_run / "report.md").read_text(encoding="utf-8")
+    con = duckdb.connect(str(quick_run / "log.duckdb"), read_only=True)
+    trials = con.execute("SELECT * FROM trials").df()
+    con.close()
+    o, c = f5.choose(trials, "overt")[0], f5.choose(trials, "covert")[0]
+    url = f"#a=trial:{int(o['trial_id'])}&step=0&b=trial:{int(c['trial_id'])}"
+    assert f"overt trial {int(o['trial_id'])} beside covert trial {int(c['trial_id'])}" in md and url in md
