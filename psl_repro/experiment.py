@@ -58,11 +58,13 @@ def _phase(con, run_id: str, phase: str, event: str, seconds: float | None = Non
         })
 
 
-def ensure_verification(con, run_id: str, plan, demos, profile: Profile, config: "RunConfig", say) -> None:
+def ensure_verification(con, run_id: str, plan, demos, profile: Profile, config: "RunConfig", say,
+                        pending=None) -> None:
     """The paper's demonstration check (Section 5), once per run; logged in demo_verifications.
 
     A behaviour under ``verification.required(runs)`` correct is a warning in the output and the report; with
-    ``strict_verify`` (``--strict-verify``) it stops the run with an error naming it.
+    ``strict_verify`` (``--strict-verify``) it stops the run with an error naming it. ``pending``: the
+    check already running beside training (``start_verification``), whose result is collected here.
     """
     from psl_repro import verification as V
 
@@ -75,11 +77,47 @@ def ensure_verification(con, run_id: str, plan, demos, profile: Profile, config:
 
         t0 = time.perf_counter()
         with heartbeat("demonstration check"):  # off a terminal: a line every 10 s (docs/failure.md)
-            results = V.verify_demonstrations(plan, demos, profile.epochs, config.seed, profile.verify_runs,
-                                              config.settings, params=run_psl_params(config))
+            if pending is not None:
+                results, secs = pending.result()
+            else:
+                results = V.verify_demonstrations(plan, demos, profile.epochs, config.seed, profile.verify_runs,
+                                                  config.settings, params=run_psl_params(config))
+                secs = time.perf_counter() - t0
         V.write_verifications(con, run_id, results, profile.epochs)
-        say(f"demonstration check (paper, Section 5): {time.perf_counter() - t0:.1f} s")
+        beside = " (beside training)" if pending is not None else ""
+        say(f"demonstration check (paper, Section 5): {secs:.1f} s{beside}")
     V.announce(results, config.strict_verify, say)
+
+
+def _check_in_worker(map_source: str, map_name: str, demos, epochs: int, seed: int, runs: int, settings,
+                     params) -> tuple[list, float]:
+    from psl_repro import verification as V
+    from psl_repro.workers import exit_with_parent
+    from psl_repro.world.floorplan import load_map_from_source
+
+    exit_with_parent()
+    t0 = time.perf_counter()
+    plan = load_map_from_source(map_source, map_name)
+    return V.verify_demonstrations(plan, demos, epochs, seed, runs, settings, params=params), time.perf_counter() - t0
+
+
+def start_verification(con, run_id: str, plan, demos, profile: Profile, config: "RunConfig", workers: int):
+    """``(pool, future)`` of the demonstration check started in its own process, so that it runs
+    while the main process trains; None when it is not needed, already logged, or must come
+    first (``--strict-verify`` stops the run before training) or there is only one worker.
+    The check's seeds do not depend on where it runs, so its result is the same."""
+    from psl_repro import verification as V
+
+    if (workers < 2 or profile.verify_runs < 1 or config.strict_verify or V.read_verifications(con, run_id)
+            or eventlog.one(con, "SELECT model_id FROM models WHERE run_id = ?", [run_id]) is not None):
+        return None
+    from psl_repro.workers import signals_deferred
+
+    pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    with signals_deferred():
+        fut = pool.submit(_check_in_worker, plan.source, plan.name, list(demos), profile.epochs, config.seed,
+                          profile.verify_runs, config.settings, run_psl_params(config))
+    return pool, fut
 
 
 def ensure_demos(con, plan, seed: int, say) -> list:
@@ -251,8 +289,22 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
         say(f"run {run_id} -> {out} ({'resuming' if state != 'new' else 'new'}; {workers} worker(s))")
         _phase(con, run_id, "run", "start")
         demos = ensure_demos(con, plan, config.seed, say)
-        ensure_verification(con, run_id, plan, demos, profile, config, say)
-        psl, model_id, model_path = ensure_model(con, run_id, demos, profile, config.seed, out, say, show, config)
+        beside = start_verification(con, run_id, plan, demos, profile, config, workers)
+        if beside is None:
+            ensure_verification(con, run_id, plan, demos, profile, config, say)
+            psl, model_id, model_path = ensure_model(con, run_id, demos, profile, config.seed, out, say, show, config)
+        else:  # the check in its own process while this one trains (docs/performance.md)
+            from psl_repro.workers import stop_pool
+
+            pool, fut = beside
+            try:
+                psl, model_id, model_path = ensure_model(con, run_id, demos, profile, config.seed, out, say, show,
+                                                         config)
+                ensure_verification(con, run_id, plan, demos, profile, config, say, pending=fut)
+            except BaseException:
+                stop_pool(pool)
+                raise
+            pool.shutdown()
         ctx = TrialContext(plan, psl, demo_classifier(demos, plan), config.settings, run_id, model_id,
                            demo_places(demos))
         specs = trial_list(plan, profile, config.seed)

@@ -31,14 +31,23 @@ def test_docs_settings_table_is_generated_from_the_definitions():
         "docs/settings.md is stale: python -m psl_repro.config > docs/settings.md"
 
 
+#: flags spelled like a setting's that are not that setting: (file, flag)
+NOT_A_SETTING = {("psl_repro/cli.py", "--profile")}  # bench trial --profile: a cProfile table
+
+
 def test_no_setting_option_is_defined_by_hand():
     """A setting's option comes from its definition (settings.add_option), never add_argument("--flag")."""
     flags = {s.cli for s in ALL if s.cli}
     bad = []
+    allowed = {f: 0 for f in NOT_A_SETTING}
     for f in _python_files():
         for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
             if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "add_argument"
                     and node.args and isinstance(node.args[0], ast.Constant) and node.args[0].value in flags):
+                key = (str(f.relative_to(ROOT)), node.args[0].value)
+                if key in allowed and allowed[key] == 0:
+                    allowed[key] += 1
+                    continue
                 bad.append(f"{f.relative_to(ROOT)}:{node.lineno} {node.args[0].value}")
     assert not bad, bad
 

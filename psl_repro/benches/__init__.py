@@ -49,13 +49,15 @@ def target(value: float, limit: float, unit: str = "µs") -> str:
     return f"target <= {limit:g} {unit}: {'ok' if value <= limit else 'MISSED'}"
 
 
-def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "psl") -> int:
+def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "psl", profile: bool = False) -> int:
     if learner == "knn":  # ``bench trial --learner knn``: the baseline's steps beside PSL's
         names = ["knn" if n == "trial" else n for n in names] or ["knn"]
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise UsageError(f"unknown benchmark {unknown[0]!r} (known: {', '.join(BENCHMARKS)})")
-    chosen = names or list(BENCHMARKS)
+    if profile and any(n != "trial" for n in names):
+        raise UsageError(f"--profile: only bench trial has a profile, not {next(n for n in names if n != 'trial')!r}")
+    chosen = names or (["trial"] if profile else list(BENCHMARKS))
     size = "quick sizes; --full runs the full sizes, about 10 minutes" if quick else "full sizes"
     print(f"bench: {', '.join(chosen)} ({size})", flush=True)
     t_all = time.perf_counter()
@@ -66,7 +68,8 @@ def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "ps
         def part(text: str, _name=name, _t0=t0) -> None:
             print(f"-- [{_name} {time.perf_counter() - _t0:5.1f} s] {text}", flush=True)
 
-        importlib.import_module(BENCHMARKS[name]).run(seed=seed, quick=quick, part=part)
+        extra = {"profile": True} if profile else {}
+        importlib.import_module(BENCHMARKS[name]).run(seed=seed, quick=quick, part=part, **extra)
         print(f"== bench {name}: {time.perf_counter() - t0:.1f} s ==", flush=True)
         print(flush=True)
     print(f"bench: done in {time.perf_counter() - t_all:.1f} s", flush=True)

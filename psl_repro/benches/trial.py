@@ -14,10 +14,72 @@ import duckdb
 import numpy as np
 
 
-from psl_repro.benches import describe_us
+from psl_repro.benches import describe_us, target
+
+#: median step targets (paper-profile model, 2 cores; docs/performance.md)
+STEP_TARGET_US = {"overt": 250.0, "covert": 150.0}
+TRAIN_TARGET_S = 10.0  # 8 epochs on the 12 demonstrations
+
+#: (part, the functions whose cumulative time it is, the parts inside them to subtract), for
+#: ``bench trial --profile``; the functions are (file suffix, name)
+PARTS = (
+    ("laser cast", [("world/laser.py", "scan")], ()),
+    ("pymunk step and speed controller", [("world/robot.py", "step")], ("laser cast",)),
+    ("PSL prediction for control", [("psl/library.py", "predict_with_contexts")],
+     ("per-context predictions (eq. 14)",)),
+    ("per-context predictions (eq. 14)", [("psl/library.py", "_context_predictions")], ()),
+    ("delta and gamma (eqs. 14-15)", [("psl/signals.py", "prediction_error"), ("psl/signals.py", "update")], ()),
+    ("provenance lookup", [("trials/places.py", "lookup")], ()),
+    ("buffering (trial columns)", [("trials/runner.py", "columns")], ("provenance lookup",)),
+    ("DuckDB insert", [("eventlog/__init__.py", "write_trial")], ()),
+    ("sensory classifier", [("trials/goals.py", "classify")], ()),
+)
+PARTS_BY_NAME = {name: (funcs, sub) for name, funcs, sub in PARTS}
 
 
-def run(seed: int = 0, quick: bool = True, part=print) -> None:
+def step_parts(stats: dict, total: float) -> list[tuple[str, float]]:
+    """Seconds per part of ``PARTS`` from ``pstats.Stats(...).stats``, then the rest of ``total``."""
+    def cum(name: str) -> float:
+        funcs = PARTS_BY_NAME[name][0]
+        return sum(v[3] for (fname, _line, fn), v in stats.items()
+                   if any(fname.replace("\\", "/").endswith(sfx) and fn == f for sfx, f in funcs))
+
+    out = [(name, max(0.0, cum(name) - sum(cum(s) for s in sub))) for name, _f, sub in PARTS]
+    return out + [("the runner's loop and the rest", max(0.0, total - sum(s for _, s in out)))]
+
+
+def profile_table(ctx, chosen, unprofiled_us: float) -> str:
+    """Where a step's time goes: cProfile over ``chosen`` trials (run and logged), as shares
+    and as µs per step scaled to the unprofiled median (the profiler's overhead cancels)."""
+    import cProfile
+    import pstats
+
+    from psl_repro import eventlog
+    from psl_repro.trials.runner import run_trial
+
+    con = duckdb.connect(":memory:")  # a fresh log: these trials are logged a second time
+    eventlog.create_schema(con)
+    prof = cProfile.Profile()
+    n_steps = 0
+    t0 = time.perf_counter()
+    prof.enable()
+    for spec in chosen:
+        r = run_trial(spec, ctx)
+        eventlog.write_trial(con, r.row, r.events, r.signals)
+        n_steps += r.row["n_steps"]
+    prof.disable()
+    total = time.perf_counter() - t0
+    parts = step_parts(pstats.Stats(prof).stats, total)
+    lines = [f"  {'part':<36} {'share':>6} {'µs/step':>8}"]
+    for name, secs in parts:
+        share = secs / total if total > 0 else 0.0
+        lines.append(f"  {name:<36} {share:6.1%} {share * unprofiled_us:8.1f}")
+    lines.append(f"  ({n_steps} steps; µs/step are shares of the unprofiled per-step time {unprofiled_us:.0f} µs, "
+                 f"trial and log work included)")
+    return "\n".join(lines)
+
+
+def run(seed: int = 0, quick: bool = True, part=print, profile: bool = False) -> None:
     from psl_repro import eventlog
     from psl_repro.demos.record import record_demonstrations
     from psl_repro.experiment import demo_classifier, train_model
@@ -33,7 +95,8 @@ def run(seed: int = 0, quick: bool = True, part=print) -> None:
     epochs = 2 if quick else 8
     psl, recs, secs = train_model(demos, epochs, seed)
     print(f"training: {epochs} epochs in {secs:.1f} s -> {len(psl)} hypotheses "
-          f"(mean length {psl.summary()['mean_length']:.2f})")
+          f"(mean length {psl.summary()['mean_length']:.2f})"
+          + (f"   {target(secs, TRAIN_TARGET_S, 's')}" if epochs == 8 else ""))
     ctx = TrialContext(plan, psl, demo_classifier(demos, plan), TrialSettings(), "bench", "bench")
     specs = trial_list(plan, Profile("bench", epochs, repetitions=1), seed)
     per_mode = 3 if quick else 9
@@ -52,7 +115,14 @@ def run(seed: int = 0, quick: bool = True, part=print) -> None:
             eventlog.write_trial(con, r.row, r.events, r.signals)
             writes.append(time.perf_counter() - t2)
         st = np.array(steps) * 1e6
-        print(f"{mode} step ({len(chosen)} trials, {len(st)} steps): {describe_us(st)}")
+        verdict = (target(float(np.median(st)), STEP_TARGET_US[mode]) if epochs == 8 else
+                   f"({epochs}-epoch model; the target of {STEP_TARGET_US[mode]:g} µs is for 8 epochs: --full)")
+        print(f"{mode} step ({len(chosen)} trials, {len(st)} steps): {describe_us(st)}   {verdict}")
+        per_step = (trial_secs + sum(writes)) / n_steps * 1e6
         print(f"  whole trials: {trial_secs / len(chosen):.2f} s per trial on average "
               f"({trial_secs / n_steps * 1e6:.0f} µs per step including per-trial work); "
               f"log write {np.median(writes) * 1e3:.1f} ms per trial (median)")
+        if profile:
+            part(f"profiling the {len(chosen)} {mode} trials again")
+            print(f"{mode} step, where the time goes (cProfile):")
+            print(profile_table(ctx, chosen, per_step))
