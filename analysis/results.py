@@ -331,7 +331,8 @@ def print_tables(r: Results, say=print) -> None:
         say(pt.to_string(index=False))
     m = r.model
     if m:
-        say(f"\nmodel {m['model_id']}: {m['n_hypotheses']} hypotheses, {m['n_roots']} roots, mean length "
+        roots = "" if m.get("n_roots") is None else f"{m['n_roots']} roots, "
+        say(f"\nmodel {m['model_id']}: {m['n_hypotheses']} hypotheses, {roots}mean length "
             f"{m['mean_length']:.2f}, {m['epochs']} epochs in {m['train_seconds']:.1f} s; per context "
             f"{m['hypotheses_per_context']}")
     say("\ncontrol: " + "; ".join(f"{c['mode']}: {100 * c['fallback_share']:.0f} % fallback steps, "

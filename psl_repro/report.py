@@ -181,7 +181,8 @@ def section_title(d: Doc, r, plan, figures, timing) -> None:
              f"({', '.join(f'{m}: {n}' for m, n in r.trials.groupby('mode').size().items())}) on map '{plan.name}'"]
     if r.model:
         m = r.model
-        facts.append(f"model {m['model_id']}: **{m['n_hypotheses']} hypotheses** ({m['n_roots']} roots, mean length "
+        roots = "" if m.get("n_roots") is None else f"{m['n_roots']} roots, "
+        facts.append(f"model {m['model_id']}: **{m['n_hypotheses']} hypotheses** ({roots}mean length "
                      f"{m['mean_length']:.2f}, longest {m['max_length']}), {m['epochs']} epochs, trained in "
                      f"{m['train_seconds']:.1f} s")
     d.ul(facts)

@@ -99,6 +99,7 @@ def test_save_load_roundtrip_and_fit_record(tmp_path):
     np.testing.assert_array_equal(a[0].event, b[0].event)
     assert knn.summary()["n_hypotheses"] == 4
     assert knn.summary()["hypotheses_per_context"] == {"A": 3, "B": 1}
+    assert "n_roots" not in knn.summary() and "n_nodes" not in knn.summary()  # no tree: nothing to count
 
 
 def test_runner_gives_identical_logs_for_one_and_two_workers(tmp_path):

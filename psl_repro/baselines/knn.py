@@ -223,9 +223,7 @@ class KNN:
         n = len(self)
         return {
             "learner": "knn",
-            "n_hypotheses": n,
-            "n_roots": n,
-            "n_nodes": n,
+            "n_hypotheses": n,  # stored (event, next event) pairs; no tree, so no roots or nodes
             "hypotheses_per_context": {c: int((self._ctx == i).sum()) for i, c in enumerate(self.contexts)},
             "length_histogram": {1: n} if n else {},
             "mean_length": 1.0 if n else 0.0,
