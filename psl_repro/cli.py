@@ -137,6 +137,7 @@ def _add_run_all(sub) -> None:
     option(p, "epochs")
     _add_training_options(p)
     p.add_argument("-v", "--verbose", action="store_true", help="print one line per finished trial")
+    option(p, "no_report")
     _add_trial_options(p)
     _add_learner_options(p)
     _add_verify_options(p)
@@ -155,7 +156,8 @@ def _add_run_all(sub) -> None:
                         learner=args.learner, knn_k=args.knn_k, verify_runs=_verify_runs(args),
                         strict_verify=args.strict_verify,
                         psl_overrides=_train_overrides(args))
-        run_all(cfg, out=args.out, workers=args.workers, resume=args.resume, verbose=args.verbose)
+        run_all(cfg, out=args.out, workers=args.workers, resume=args.resume, verbose=args.verbose,
+                report=not args.no_report)
         return 0
 
     p.set_defaults(func=run)

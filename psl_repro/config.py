@@ -104,6 +104,8 @@ class Execution:
 
     workers: int | None = setting(None, "worker processes (default: all CPUs)", kind=int, lo=1, hi=1024,
                                   optional=True, cli="--workers", results=False)
+    no_report: bool = setting(False, "log only: no printed tables, figures or report (draw them later with "
+                              "figures --db LOG --out DIR --report)", cli="--no-report", results=False)
 
 
 #: Every setting, by group (docs/settings.md).

@@ -63,8 +63,9 @@ def test_quick_run_log_has_every_table_and_valid_trials(quick_log):
 
 def test_workers_one_and_two_give_identical_logs(quick_run, prepared, tmp_path):
     out = copy_run(prepared(profile="quick"), tmp_path / "serial")
-    cli("run-all", "--profile", "quick", "--workers", "1", "--out", str(out))
+    cli("run-all", "--profile", "quick", "--workers", "1", "--no-report", "--out", str(out))
     _compare_runs(quick_run / "log.duckdb", out / "log.duckdb")
+    assert not (out / "report.md").exists()  # --no-report: the log only
 
 
 @pytest.mark.parametrize("mode", ["overt", "covert"])
@@ -113,7 +114,7 @@ def test_resume_after_sigkill_completes_without_duplicates(quick_run, prepared, 
     # without --resume the unfinished run is refused
     refused = cli("run-all", "--profile", "quick", "--out", str(out), check=False)
     assert refused.returncode == 2 and "--resume" in refused.stderr
-    done = cli("run-all", "--profile", "quick", "--workers", "2", "--resume", "--out", str(out))
+    done = cli("run-all", "--profile", "quick", "--workers", "2", "--resume", "--no-report", "--out", str(out))
     assert f"{before} of 18 already in the log" in done.stdout
     con = connect(out / "log.duckdb")
     ids = [r[0] for r in con.execute("SELECT trial_id FROM trials ORDER BY trial_id").fetchall()]

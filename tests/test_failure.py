@@ -218,7 +218,7 @@ def test_a_run_that_failed_before_its_first_trial_is_taken_over(tmp_path, resume
     out = tmp_path / "run"
     _pre_trial_leftover(out, '{"map_id": "of a bad map"}')
     proc = cli("run-all", "--profile", "quick", "--workers", "1", "--epochs", "1", "--max-steps", "20",
-                   "--out", str(out), *resume)
+                   "--no-report", "--out", str(out), *resume)
     assert "done in" in proc.stdout
     con = duckdb.connect(str(out / "log.duckdb"), read_only=True)
     assert con.execute("SELECT count(*) FROM trials").fetchall()[0][0] == 18

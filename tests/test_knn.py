@@ -102,18 +102,15 @@ def test_save_load_roundtrip_and_fit_record(tmp_path):
     assert "n_roots" not in knn.summary() and "n_nodes" not in knn.summary()  # no tree: nothing to count
 
 
-def test_runner_gives_identical_logs_for_one_and_two_workers(tmp_path):
+def test_runner_gives_identical_logs_for_one_and_two_workers(tmp_path, default_plan, default_demos):
     from psl_repro import eventlog
-    from psl_repro.demos.record import record_demonstrations
     from psl_repro.events import default_widths
     from psl_repro.experiment import demo_classifier, run_trials
     from psl_repro.learners import fit_knn
     from psl_repro.trials.conditions import get_profile, trial_list
     from psl_repro.trials.runner import TrialContext, TrialSettings
-    from psl_repro.world.floorplan import load_map
 
-    plan = load_map()
-    demos = record_demonstrations(plan, seed=3)
+    plan, demos = default_plan, default_demos  # the session's (tests/conftest.py)
     knn, recs, secs = fit_knn(demos, default_widths())
     path = knn.save(tmp_path / "model.npz")
     ctx = TrialContext(plan, load_model(path), demo_classifier(demos, plan), TrialSettings(max_steps=120), "r", "m")

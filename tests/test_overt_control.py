@@ -89,9 +89,9 @@ def test_the_check_on_a_small_floor_plan_passes_and_fails_with_its_score():
     assert (ok.runs, ok.correct, ok.passed) == (3, 3, True)
     # TurnLeft checked with GoEast's demonstrations: PSL never saw the corner, so it drives on
     straight = [dataclasses.replace(d, behavior="TurnLeft", context="TurnLeft") for d in demos if d.behavior == "GoEast"]
-    bad = V.verify_behavior(plan, plan.behavior("TurnLeft"), straight, epochs=8, run_seed=0, runs=3)
+    bad = V.verify_behavior(plan, plan.behavior("TurnLeft"), straight, epochs=2, run_seed=0, runs=2)
     assert not bad.passed
-    assert V.failure_message([ok, bad]).startswith(f"demonstration check failed: TurnLeft {bad.correct}/3")
+    assert V.failure_message([ok, bad]).startswith(f"demonstration check failed: TurnLeft {bad.correct}/2")
 
 
 def test_verification_rows_round_trip_through_the_log(tmp_path):

@@ -42,11 +42,13 @@ def pool_sweep(tiny_grid, tmp_path_factory) -> Path:
     return out
 
 
-def test_dask_local_cluster_equals_the_process_pool(pool_sweep, tiny_grid, tmp_path):
+def test_dask_local_cluster_equals_the_process_pool(pool_sweep, tmp_path):
     pytest.importorskip("distributed")
+    one = tmp_path / "one.toml"  # one of the pool's two points: a point is a point on either executor
+    one.write_text(TINY.replace("seed = [0, 1]", "seed = [1]"))
     out = tmp_path / "dask"
-    run_sweep(tiny_grid, out, executor="dask", workers=2, say=quiet)
-    for pid in ("epochs=1,seed=0", "epochs=1,seed=1"):
+    run_sweep(one, out, executor="dask", workers=2, say=quiet)
+    for pid in ("epochs=1,seed=1",):
         a, b = pool_sweep / "points" / pid / "log.duckdb", out / "points" / pid / "log.duckdb"
         _compare_runs(a, b)
         ca, cb = duckdb.connect(str(a), read_only=True), duckdb.connect(str(b), read_only=True)

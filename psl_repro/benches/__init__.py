@@ -40,6 +40,34 @@ def timings_us(fn, n: int, warmup: int = 5) -> np.ndarray:
     return out * 1e6
 
 
+def calibrate(repeats: int = 15) -> float:
+    """Median µs of a fixed workload shaped like a trial step (small numpy reductions, a gather
+    and a short Python loop), timed in this process: the unit the benches' ratios are in, so
+    that figures from a machine that is busier or slower today stay comparable (±30 % drift
+    in absolute times is common on shared VMs)."""
+    rng = np.random.default_rng(0)
+    X = rng.random((22, 4000))
+    q = rng.random((22, 1))
+    idx = rng.integers(0, 4000, 1500)
+
+    def work(_i):
+        a = X.take(idx, axis=1)
+        a -= q
+        np.abs(a, out=a)
+        m = a.max(axis=0)
+        s = 0.0
+        for v in m[:300].tolist():
+            s += v
+        return s + float(np.cumsum(m)[-1])
+
+    return float(np.median(timings_us(work, repeats, warmup=3)))
+
+
+def in_units(us: float, unit_us: float | None) -> str:
+    """``= N.NN units`` of the calibration workload, or nothing without one."""
+    return "" if not unit_us else f" = {us / unit_us:.2f} units"
+
+
 def describe_us(samples: np.ndarray) -> str:
     return f"median {np.median(samples):8.1f} µs   p95 {np.percentile(samples, 95):8.1f} µs   (n={len(samples)})"
 
@@ -60,6 +88,9 @@ def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "ps
     chosen = names or (["trial"] if profile else list(BENCHMARKS))
     size = "quick sizes; --full runs the full sizes, about 10 minutes" if quick else "full sizes"
     print(f"bench: {', '.join(chosen)} ({size})", flush=True)
+    unit = calibrate()
+    print(f"calibration unit: {unit:.1f} µs (a fixed numpy and Python workload timed now, in this process; "
+          "ratios to it travel between machines and busy days better than absolute times)", flush=True)
     t_all = time.perf_counter()
     for name in chosen:
         t0 = time.perf_counter()
@@ -69,6 +100,8 @@ def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "ps
             print(f"-- [{_name} {time.perf_counter() - _t0:5.1f} s] {text}", flush=True)
 
         extra = {"profile": True} if profile else {}
+        if name == "trial":
+            extra["unit_us"] = unit
         importlib.import_module(BENCHMARKS[name]).run(seed=seed, quick=quick, part=part, **extra)
         print(f"== bench {name}: {time.perf_counter() - t0:.1f} s ==", flush=True)
         print(flush=True)

@@ -14,7 +14,7 @@ import duckdb
 import numpy as np
 
 
-from psl_repro.benches import describe_us, target
+from psl_repro.benches import describe_us, in_units, target
 
 #: median step targets (paper-profile model, 2 cores; docs/performance.md)
 STEP_TARGET_US = {"overt": 250.0, "covert": 150.0}
@@ -79,7 +79,7 @@ def profile_table(ctx, chosen, unprofiled_us: float) -> str:
     return "\n".join(lines)
 
 
-def run(seed: int = 0, quick: bool = True, part=print, profile: bool = False) -> None:
+def run(seed: int = 0, quick: bool = True, part=print, profile: bool = False, unit_us: float | None = None) -> None:
     from psl_repro import eventlog
     from psl_repro.demos.record import record_demonstrations
     from psl_repro.experiment import demo_classifier, train_model
@@ -118,6 +118,8 @@ def run(seed: int = 0, quick: bool = True, part=print, profile: bool = False) ->
         verdict = (target(float(np.median(st)), STEP_TARGET_US[mode]) if epochs == 8 else
                    f"({epochs}-epoch model; the target of {STEP_TARGET_US[mode]:g} µs is for 8 epochs: --full)")
         print(f"{mode} step ({len(chosen)} trials, {len(st)} steps): {describe_us(st)}   {verdict}")
+        if unit_us:
+            print(f"  median{in_units(float(np.median(st)), unit_us)} of the calibration workload")
         per_step = (trial_secs + sum(writes)) / n_steps * 1e6
         print(f"  whole trials: {trial_secs / len(chosen):.2f} s per trial on average "
               f"({trial_secs / n_steps * 1e6:.0f} µs per step including per-trial work); "
