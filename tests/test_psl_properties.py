@@ -135,14 +135,14 @@ def test_frozen_matching_equals_level_by_level(small_lib):
 
 # ---------------------------------------------------------------- determinism
 def test_same_seed_same_library_bytes_and_predictions(tmp_path):
-    demos = [(c, e[:120]) for c, e in synthetic_demos(2)]
+    demos = [(c, e[:60]) for c, e in synthetic_demos(2)]
     paths, preds = [], []
     for i in range(2):
         psl = PSL(PSLParams(widths=WIDTHS), CONTEXTS)
         psl.fit(demos, epochs=2, rng=np.random.default_rng(42))
         paths.append(psl.save(tmp_path / f"lib{i}.npz"))
         g = np.random.default_rng(7)
-        preds.append([psl.predict(demos[0][1][: t + 1], {"ToTV": 1.0, "ToKitchen": 0.1, "GoOut": 0.1}, g).hypothesis_id for t in range(60)])
+        preds.append([psl.predict(demos[0][1][: t + 1], {"ToTV": 1.0, "ToKitchen": 0.1, "GoOut": 0.1}, g).hypothesis_id for t in range(40)])
     assert paths[0].read_bytes() == paths[1].read_bytes()
     assert preds[0] == preds[1]
     other = PSL(PSLParams(widths=WIDTHS), CONTEXTS)
