@@ -412,6 +412,27 @@ def _add_analyze(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _add_digest(sub) -> None:
+    p = _add_parser(sub, "digest", "print SHA-256 digests of a log's trial tables, to show two runs logged the same",
+                    "Print the SHA-256 digest of each trial table (trials, trial_events, context_signals): its "
+                    "rows in key order, the wall-clock column left out. Two runs of one configuration print "
+                    "the same digests, whatever their worker counts (docs/performance.md).")
+    p.add_argument("--db", type=Path, required=True, help="the log (opened read-only)")
+
+    def run(args) -> int:
+        from psl_repro.eventlog.digest import log_digest
+
+        con = _open_log_ro(args.db)
+        try:
+            for table, digest in log_digest(con).items():
+                print(f"{table:<16} {digest}")
+        finally:
+            con.close()
+        return 0
+
+    p.set_defaults(func=run)
+
+
 def _add_figures(sub) -> None:
     p = _add_parser(sub, "figures", "draw every figure (4-11) of a run's log into a folder")
     p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
@@ -655,6 +676,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_trial(sub)
     _add_query(sub)
     _add_analyze(sub)
+    _add_digest(sub)
     _add_figures(sub)
     _add_replay(sub)
     _add_bench(sub)

@@ -38,6 +38,16 @@ def test_quick_run_logs_exactly_what_it_logged_before_the_speed_work(quick_log):
         con.close()
 
 
+def test_digest_command_prints_the_three_tables(quick_log):
+    from tests.conftest import cli
+
+    out = cli("digest", "--db", str(quick_log)).stdout.splitlines()
+    assert [line.split()[0] for line in out] == ["trials", "trial_events", "context_signals"]
+    assert all(len(line.split()[1]) == 64 for line in out)
+    bad = cli("digest", "--db", "/nonexistent/log.duckdb", check=False)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
 def test_digest_sees_one_changed_bit_and_ignores_insertion_order_and_the_wall_clock():
     def log(rows):
         con = duckdb.connect(":memory:")
