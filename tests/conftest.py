@@ -11,8 +11,10 @@ from __future__ import annotations
 import io
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import warnings
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
@@ -46,6 +48,27 @@ def cli(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     if check and code != 0:
         raise AssertionError(f"psl_repro {' '.join(map(str, args))} exited {code}\n{proc.stdout}\n{proc.stderr}")
     return proc
+
+
+def default_signals() -> None:
+    """``preexec_fn`` of a child whose signal handling a test checks: SIGINT and SIGTERM as a
+    shell gives them (default action, unblocked), whatever the test process inherited."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
+@pytest.fixture(autouse=True)
+def _signals_left_as_found(request):
+    """A test must leave Ctrl-C as it found it: a SIGINT left ignored or blocked would be
+    inherited by every later test's child process. Put back, and named in a warning."""
+    before = signal.getsignal(signal.SIGINT), signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    yield
+    after = signal.getsignal(signal.SIGINT), signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    if after != before:
+        signal.signal(signal.SIGINT, before[0])
+        signal.pthread_sigmask(signal.SIG_SETMASK, before[1])
+        warnings.warn(f"{request.node.nodeid} changed SIGINT handling ({before} -> {after}); restored")
 
 
 @pytest.fixture(scope="session")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import ROOT
+from tests.conftest import ROOT, default_signals
 
 
 @pytest.fixture(scope="session")
@@ -24,7 +24,7 @@ def start_explore(db: Path, *extra: str, timeout: float = 120.0):
     """``explore --db DB --port 0`` in a subprocess; returns (process, base URL) once it listens."""
     proc = subprocess.Popen([sys.executable, "-m", "psl_repro", "explore", "--db", str(db), "--port", "0", *extra],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PSL_REPRO_NO_PROGRESS": "1"})
+                            env={**os.environ, "PSL_REPRO_NO_PROGRESS": "1"}, preexec_fn=default_signals)
     got: list[str] = []
     reader = threading.Thread(target=lambda: got.append(proc.stdout.readline()), daemon=True)
     reader.start()

@@ -22,7 +22,7 @@ from psl_repro import eventlog
 from psl_repro.cli import SEED_MAX, build_parser
 from psl_repro.errors import DemoError, MapError, plain
 from psl_repro.world.floorplan import default_map_source, load_map_from_source
-from tests.conftest import ROOT, cli, copy_run
+from tests.conftest import ROOT, cli, copy_run, default_signals
 from tests.world_helpers import GOOD, bad_csv as _bad_csv
 
 IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
@@ -342,7 +342,7 @@ def test_no_worker_outlives_its_run(tmp_path, sig, codes, command, prepared):
             ["sweep", "--grid", str(ROOT / "docs" / "sweeps" / "quick.toml"), "--workers", "2"])
     proc = subprocess.Popen([sys.executable, "-m", "psl_repro", *args, "--out", str(tmp_path / "r")],
                             cwd=ROOT, stdout=subprocess.PIPE if command == "run-all" else subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, env=env)
+                            stderr=subprocess.PIPE, text=True, env=env, preexec_fn=default_signals)
     try:
         workers: set[int] = set()
         while len(workers) < 2:  # the pool has started
@@ -511,7 +511,8 @@ def test_bench_is_quick_unless_full(argv, quick, monkeypatch):
     import psl_repro.benches as benches
 
     seen = {}
-    monkeypatch.setattr(benches, "main", lambda names, seed, quick, learner="psl": seen.update(quick=quick) or 0)
+    monkeypatch.setattr(benches, "main", lambda names, seed, quick, learner="psl", profile=False:
+                        seen.update(quick=quick) or 0)
     args = build_parser().parse_args(["bench", *argv])
     assert args.func(args) == 0 and seen["quick"] is quick
 
