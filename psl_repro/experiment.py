@@ -255,7 +255,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
         psl, model_id, model_path = ensure_model(con, run_id, demos, profile, config.seed, out, say, show, config)
         ctx = TrialContext(plan, psl, demo_classifier(demos, plan), config.settings, run_id, model_id,
                            demo_places(demos))
-        specs = trial_list(plan, profile, config.seed)
+        specs = trial_list(plan, profile, config.seed, config.settings.lambda_mode)
         done = eventlog.completed_trials(con)
         todo = [s for s in specs if s.trial_id not in done]
         if done:

@@ -78,7 +78,7 @@ def run_single(db: Path, condition: str, mode: str, seed: int, settings: TrialSe
     if out is not None and Path(out).exists():
         raise UsageError(f"--out {out}: exists; choose a new file")
     ctx = context_from_log(Path(db), settings, model)
-    cond = get_condition(ctx.plan, condition)
+    cond = get_condition(ctx.plan, condition, settings.lambda_mode)
     r = run_trial(TrialSpec(trial_id, cond, mode, 0, seed), ctx)
     row = r.row
     say(outcome_line(row, seed))

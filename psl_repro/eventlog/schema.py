@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 #: Bumped when a table changes incompatibly; a log of another version is refused.
-SCHEMA_VERSION = 2  # 2: imagined places (trial_events.source_*, place_*; trials.place_*)
+SCHEMA_VERSION = 3  # 2: imagined places (trial_events.source_*, place_*; trials.place_*); 3: λ modes, recognition
 
 TABLES: dict[str, str] = {
     "meta": """
@@ -115,7 +115,8 @@ TABLES: dict[str, str] = {
         start_y DOUBLE,
         start_theta DOUBLE,
         n_collisions INTEGER,
-        fallback_steps INTEGER
+        fallback_steps INTEGER,
+        lambda_mode VARCHAR  -- goal, all or recognition (docs/recognition.md); NULL goal_area/context without a goal
     """,
     "trial_events": """
         trial_id INTEGER,

@@ -16,13 +16,15 @@ from psl_repro.seeding import MODES, generators, trial_seed  # noqa: F401 (trial
 
 @dataclass(frozen=True)
 class Condition:
+    """A start and goal; without a goal (λ modes all and recognition) the start alone, named by it."""
+
     start_area: str
-    goal_area: str
-    context: str
+    goal_area: str | None
+    context: str | None
 
     @property
     def name(self) -> str:
-        return f"{self.start_area}-{self.goal_area}"
+        return self.start_area if self.goal_area is None else f"{self.start_area}-{self.goal_area}"
 
 
 @dataclass(frozen=True)
@@ -55,12 +57,21 @@ def conditions(plan) -> list[Condition]:
     ]
 
 
-def get_condition(plan, name: str) -> Condition:
-    for c in conditions(plan):
+def goalless_conditions(plan) -> list[Condition]:
+    """Every start area without a goal: the conditions of λ modes all and recognition (docs/recognition.md)."""
+    return [Condition(start, None, None) for start in plan.start_areas]
+
+
+def conditions_for(plan, lambda_mode: str = "goal") -> list[Condition]:
+    return conditions(plan) if lambda_mode == "goal" else goalless_conditions(plan)
+
+
+def get_condition(plan, name: str, lambda_mode: str = "goal") -> Condition:
+    for c in conditions_for(plan, lambda_mode):
         if c.name == name:
             return c
-    known = ", ".join(c.name for c in conditions(plan))
-    raise UsageError(f"unknown condition {name!r} (known: {known})")
+    known = ", ".join(c.name for c in conditions_for(plan, lambda_mode))
+    raise UsageError(f"unknown condition {name!r} (known with --lambda {lambda_mode}: {known})")
 
 
 @dataclass(frozen=True)
@@ -72,10 +83,12 @@ class TrialSpec:
     seed: int
 
 
-def trial_list(plan, profile: Profile, run_seed: int) -> list[TrialSpec]:
+def trial_list(plan, profile: Profile, run_seed: int, lambda_mode: str = "goal") -> list[TrialSpec]:
+    """Modes x conditions x repetitions; without a goal (λ modes all, recognition) the conditions
+    are the starts, and a start's seeds are the same in both modes (paired runs)."""
     specs = []
     for mode in MODES:
-        for cond in conditions(plan):
+        for cond in conditions_for(plan, lambda_mode):
             for rep in range(profile.repetitions):
                 specs.append(TrialSpec(len(specs), cond, mode, rep, trial_seed(run_seed, cond.name, mode, rep)))
     return specs

@@ -63,9 +63,13 @@ class RestWatch:
         return self.moved and self.still >= self.steps
 
 
-def outcome(goal_area: str, reached: str | None) -> str:
+def outcome(goal_area: str | None, reached: str | None) -> str:
+    """``correct``, ``wrong_goal`` or ``failed``; without a goal (λ modes all and recognition,
+    docs/recognition.md) ``reached`` (some goal) or ``failed`` (none)."""
     if reached is None:
         return "failed"
+    if goal_area is None:
+        return "reached"
     return "correct" if reached == goal_area else "wrong_goal"
 
 

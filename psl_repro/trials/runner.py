@@ -35,6 +35,9 @@ from psl_repro.world.robot import World
 OVERT_HISTORIES = ("events", "sensors")
 FALLBACKS = ("search", "straight", "reference")  # trials/fallback.py
 OVERT_FIRST_EVENTS = ("no_command", "at_rest")
+#: λ modes (docs/recognition.md): the paper's goal signal, every context at 1.0 (the reference's
+#: setAllActive), or all active at first and then λ_t = γ_t (eq. 15; the reference's propagateToLibrary)
+LAMBDA_MODES = ("goal", "all", "recognition")
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,10 @@ class TrialSettings:
     lam_goal: float = setting(1.0, "responsibility λ of the goal's context", "Section 5", lo=0.0)
     lam_other: float = setting(0.1, "responsibility λ of the non-goal contexts (the goal's has lam_goal)",
                               "Section 5", lo=0.0, grid="list")
+    lambda_mode: str = setting("goal", "λ of a trial: goal (lam_goal for the goal's context, lam_other for the others), "
+                               "all (every context 1.0, no goal) or recognition (all 1.0 at first, then λ_t = γ_t)",
+                               "Section 4.3, eq. 15; docs/recognition.md", choices=LAMBDA_MODES, cli="--lambda",
+                               grid="list", legacy="goal")
     overt_history: str = setting("sensors", "overt history: laser only, as the authors' code ran the paper's "
                                  "experiment, or full events e_t = (u_{t-1}, y_t) (the paper's Section 4)",
                                  "docs/psl.md, Paper versus reference, row 4", choices=OVERT_HISTORIES,
@@ -123,8 +130,9 @@ class _Log:
         self.src = np.full((n, 2), -1, dtype=np.int64)
         self.delta = np.full((n, len(contexts)), np.nan)
         self.gamma = np.zeros((n, len(contexts)))
+        self.lam = np.zeros((n, len(contexts)))  # the λ each step's prediction used
 
-    def columns(self, trial_id: int, n: int, contexts, lam: np.ndarray, places: PlaceTable | None) -> tuple[dict, dict]:
+    def columns(self, trial_id: int, n: int, contexts, places: PlaceTable | None) -> tuple[dict, dict]:
         step = np.arange(n, dtype=np.int32)
         src = self.src[:n] if places is not None else np.full((n, 2), -1, dtype=np.int64)
         demo_id, px, py = (places or PlaceTable.from_tracks([])).lookup(src[:, 0], src[:, 1])
@@ -153,7 +161,7 @@ class _Log:
             "trial_id": np.full(n * C, trial_id, dtype=np.int32),
             "step": np.repeat(step, C),
             "context": np.tile(np.array(contexts, dtype=object), n),
-            "lambda": np.tile(lam, n),
+            "lambda": self.lam[:n].ravel(),
             "delta": self.delta[:n].ravel(),
             "gamma": self.gamma[:n].ravel(),
         }
@@ -169,8 +177,12 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     s, psl, plan = ctx.settings, ctx.psl, ctx.plan
     cond = spec.condition
     contexts = psl.contexts
-    lam = np.array([s.lam_goal if c == cond.context else s.lam_other for c in contexts])
+    if s.lambda_mode == "goal":  # the paper's constant goal signal (Section 5)
+        lam = np.array([s.lam_goal if c == cond.context else s.lam_other for c in contexts])
+    else:  # all active (the reference's setAllActive); recognition then follows γ (docs/recognition.md)
+        lam = np.ones(len(contexts))
     lam_map = dict(zip(contexts, lam.tolist()))
+    follow_gamma = s.lambda_mode == "recognition"
     jitter_rng, laser_rng, psl_rng = trial_generators(spec.seed)
     pose = start_pose(plan, cond.start_area, jitter_rng, s)
     pose0 = pose
@@ -198,13 +210,16 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     for t in range(n_max):
         t_step = clock()
         e_t = hist[t]
-        pred, cpreds = psl.predict_with_contexts(hist[max(0, t + 1 - window) : t + 1], lam_map, psl_rng)
         if prev_cpreds is None:
             log.gamma[t] = gamma.gamma
-        else:
+        else:  # δ_t of the predictions made at t-1 (eq. 14), then γ_t (eq. 15)
             d = np.array([prediction_error(e_t, prev_cpreds[c], widths) for c in contexts])
             log.delta[t] = d
             log.gamma[t] = gamma.update(d)
+            if follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)
+                lam_map = dict(zip(contexts, log.gamma[t].tolist()))
+        log.lam[t] = [lam_map[c] for c in contexts]
+        pred, cpreds = psl.predict_with_contexts(hist[max(0, t + 1 - window) : t + 1], lam_map, psl_rng)
         prev_cpreds = cpreds
         log.n_matching[t] = pred.n_matching
         log.laser[t] = e_t[E.LASER]
@@ -245,7 +260,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
                 hist[t + 1, E.MOTOR] = np.nan
         if step_times is not None:
             step_times.append(clock() - t_step)
-    ev, sig = log.columns(spec.trial_id, n, contexts, lam, ctx.places)
+    ev, sig = log.columns(spec.trial_id, n, contexts, ctx.places)
     sensory_goal, sensory_step = ctx.classifier.classify(ev["laser"])
     goal_time = None if watch.goal is None else watch.step * DT
     place_goal, place_step = place_reach(ev["place_x"], ev["place_y"], ctx.goals)
@@ -277,6 +292,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
         "start_theta": pose0[2],
         "n_collisions": collisions,
         "fallback_steps": int(log.fallback[:n].sum()),
+        "lambda_mode": s.lambda_mode,
     }
     return TrialResult(row, ev, sig)
 
