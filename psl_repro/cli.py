@@ -637,6 +637,36 @@ def _add_sweep(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _add_recognize(sub) -> None:
+    p = _add_parser(sub, "recognize", "recognise each demonstration while it is shown (leave-one-out), over σ",
+                    "For each demonstration of a log, train on the others, feed the held-out events in order and "
+                    "follow the context confidence γ (eq. 15) at every σ; also the overt trials of the novel "
+                    "conditions. Results go to the log's recognition tables (docs/recognition.md).")
+    p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (run-all or demonstrate)")
+    option(p, "holdout", default="leave-one-out")
+    option(p, "sigmas", nargs="+", metavar="SIGMA")
+    option(p, "learner", help="psl or knn (default: the log's run's learner, else psl)")
+    option(p, "knn_k", help="with knn: neighbours per context (default: the log's, else 1)")
+    option(p, "epochs", default=8, help="training epochs of each held-out model (psl)")
+    option(p, "seed", default=0, help="seed of the held-out trainings (seeding.recognition_seed)")
+    option(p, "workers", help="worker processes, one model each (default 1)")
+    p.add_argument("--no-novel", action="store_true", help="only the held-out demonstrations, not the novel overt trials")
+
+    def run(args) -> int:
+        from psl_repro.config import RECOGNITION_SIGMAS, RecognitionSettings, check_workers
+        from psl_repro.progress import heartbeat
+        from psl_repro.recognition import recognize
+
+        settings = RecognitionSettings(args.holdout, tuple(args.sigmas or RECOGNITION_SIGMAS))
+        workers = 1 if args.workers is None else check_workers(args.workers)
+        with heartbeat("recognize"):
+            recognize(args.db, settings, learner=args.learner, knn_k=args.knn_k, epochs=args.epochs, seed=args.seed,
+                      workers=workers, novel=not args.no_novel)
+        return 0
+
+    p.set_defaults(func=run)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python -m psl_repro",
                      description="Reproduce Billing, Svensson, Lowe & Ziemke (2016): python -m psl_repro run-all "
@@ -655,6 +685,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_demonstrate(sub)
     _add_import_demos(sub)
     _add_sweep(sub)
+    _add_recognize(sub)
     from psl_repro.explore.cli import add_parsers  # explore, simulate (issue 22)
     add_parsers(sub)
     return parser

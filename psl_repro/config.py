@@ -106,12 +106,41 @@ class Execution:
                                   optional=True, cli="--workers", results=False)
 
 
+#: How ``recognize`` holds demonstrations out (docs/recognition.md).
+HOLDOUTS = ("leave-one-out",)
+#: σ of eq. 15 swept by ``recognize``: five values, as the reference's PslRecognitionApp swept five
+#: (its 0.5-4 scaled errors in metres; our δ lies in [0, 1]), around the trials' 0.1.
+RECOGNITION_SIGMAS = (0.025, 0.05, 0.1, 0.2, 0.4)
+
+
+@dataclass(frozen=True)
+class RecognitionSettings:
+    """``recognize``: recognising a behaviour while it is shown (docs/recognition.md)."""
+
+    holdout: str = setting("leave-one-out", "each demonstration is recognised by a model trained on the others",
+                           "docs/recognition.md", choices=HOLDOUTS, cli="--holdout")
+    sigmas: tuple = setting(RECOGNITION_SIGMAS, "the widths σ of the context-confidence update to sweep (each > 0)",
+                            "eq. 15", kind=float, lo=0.0, lo_open=True, cli="--sigma")
+
+    def __post_init__(self):
+        s = {x.name: x for x in of(RecognitionSettings)}
+        try:
+            s["holdout"].check(self.holdout, "--holdout")
+            if not self.sigmas:
+                raise ValueError("--sigma: needs at least one value")
+            for v in self.sigmas:
+                s["sigmas"].check(v, "--sigma")
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+
+
 #: Every setting, by group (docs/settings.md).
 SETTINGS: dict[str, tuple[Setting, ...]] = {
     "run": of(RunConfig),
     "trial": of(TrialSettings),
     "psl": of(PSLOverrides),
     "execution": of(Execution),
+    "recognition": of(RecognitionSettings),
 }
 
 
@@ -209,7 +238,7 @@ def settings_markdown() -> str:
         "this table come from that definition (`psl_repro/settings.py`).\n\n"
         "Groups: `run` (RunConfig), `trial` (TrialSettings, in `config_json` under `settings`),\n"
         "`psl` (PSL parameters a run or sweep point may change: `psl_overrides`), `execution`\n"
-        "(how a run is executed; never changes the log). A `[grid]` list may vary the settings\n"
+        "(how a run is executed; never changes the log), `recognition` (`recognize`, docs/recognition.md). A `[grid]` list may vary the settings\n"
         "marked so (docs/sweeps.md). `--resume` refuses a run whose settings differ, except those\n"
         "that cannot change results (`map_path`: the map is compared by content, `strict_verify`,\n"
         "`workers`).\n\n"

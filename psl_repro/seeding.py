@@ -13,6 +13,7 @@ demo_seed            (sha256(behaviour)[:4] little-endian, repetition)          
 trial_seed           (0x7419, crc32(condition), mode index, repetition)            ``(hi << 31) ^ lo``
 verification_seed    (0x5EF1, crc32(behaviour), 0 for training / 1 + run)          ``u64 >> 1``
 train_seed           (0x7EA1,)                                                     ``u64 >> 1``
+recognition_seed     (0x2EC0, 0 for all demonstrations / 1 + held-out demo_id)     ``u64 >> 1``
 ===================  ==========================================================  ===========
 
 A derived seed is then split into a thing's own generators by :func:`generators`.
@@ -27,7 +28,7 @@ import numpy as np
 
 MODES = ("overt", "covert")  # the order of the mode index in trial seeds
 
-_TRIAL, _VERIFICATION, _TRAIN = 0x7419, 0x5EF1, 0x7EA1
+_TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION = 0x7419, 0x5EF1, 0x7EA1, 0x2EC0
 _MASK63 = (1 << 63) - 1
 
 
@@ -66,6 +67,11 @@ def verification_seed(run_seed: int, behavior: str, repetition: int | None) -> i
 def train_seed(run_seed: int) -> int:
     """Seed of a run's training."""
     return _u64_half(derive(run_seed, (_TRAIN,)))
+
+
+def recognition_seed(run_seed: int, held_out: int | None) -> int:
+    """Run seed of one ``recognize`` training: without demonstration ``held_out`` (None: on all)."""
+    return _u64_half(derive(run_seed, (_RECOGNITION, 0 if held_out is None else 1 + int(held_out))))
 
 
 def generators(seed: int, n: int) -> tuple[np.random.Generator, ...]:

@@ -148,4 +148,49 @@ TABLES: dict[str, str] = {
         delta DOUBLE,
         gamma DOUBLE
     """,
+    # recognize (psl_repro/recognition.py, docs/recognition.md): one row per invocation
+    "recognitions": """
+        recognition_id VARCHAR PRIMARY KEY,
+        created_at TIMESTAMP,
+        learner VARCHAR,
+        holdout VARCHAR,
+        epochs INTEGER,  -- NULL for knn (it has no epochs)
+        seed BIGINT,
+        sigmas_json VARCHAR,
+        best_sigma DOUBLE,  -- highest held-out final accuracy, then earliest median recognition
+        n_holdout INTEGER,
+        n_novel INTEGER,
+        train_seconds DOUBLE,
+        seconds DOUBLE,
+        config_json VARCHAR
+    """,
+    # stream x sigma: a held-out demonstration (kind holdout) or an overt trial of a novel condition (novel_overt)
+    "recognition_streams": """
+        recognition_id VARCHAR,
+        stream_id INTEGER,
+        kind VARCHAR,
+        demo_id INTEGER,
+        trial_id INTEGER,
+        condition VARCHAR,
+        truth VARCHAR,  -- the true behaviour's context (novel_overt: the goal's context that drove the run)
+        sigma DOUBLE,
+        n_steps INTEGER,
+        duration_s DOUBLE,
+        final_guess VARCHAR,  -- context of the largest gamma at the last step; NULL: a tie
+        final_correct BOOLEAN,
+        fraction_right DOUBLE,
+        recognition_step INTEGER,  -- first step from which the largest gamma stays right; NULL: never
+        recognition_s DOUBLE,
+        recognition_fraction DOUBLE
+    """,
+    # held-out stream x sigma x step x context
+    "recognition_signals": """
+        recognition_id VARCHAR,
+        stream_id INTEGER,
+        sigma DOUBLE,
+        step INTEGER,
+        context VARCHAR,
+        delta DOUBLE,
+        gamma DOUBLE
+    """,
 }
