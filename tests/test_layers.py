@@ -18,7 +18,7 @@ LAYERS = [
               "psl_repro.progress", "psl_repro.tomlfile"]),
     ("engine", ["psl_repro.psl", "psl_repro.world", "psl_repro.demos", "psl_repro.trials", "psl_repro.eventlog",
                 "psl_repro.learner", "psl_repro.learners", "psl_repro.baselines", "psl_repro.config",
-                "psl_repro.verification", "psl_repro.single"]),
+                "psl_repro.verification", "psl_repro.single", "psl_repro.recognition"]),
     ("analysis", ["analysis"]),
     ("figures", ["paper_figures"]),
     ("composition", ["psl_repro.report", "psl_repro.replay", "psl_repro.sweep", "psl_repro.experiment",

@@ -1,0 +1,133 @@
+"""recognize (docs/recognition.md): the metrics by hand, bad input, and one run through the CLI."""
+
+from __future__ import annotations
+
+import math
+import shutil
+
+import duckdb
+import numpy as np
+import pytest
+
+from psl_repro.recognition import (StreamMetrics, Summary, best_sigma, confusion, gamma_track, stream_metrics,
+                                   summarize, time_to_recognition, winners)
+from tests.conftest import cli
+
+ABC = ("A", "B", "C")
+
+
+def test_winners_name_no_one_on_a_tie():
+    g = np.array([[1 / 3] * 3, [0.5, 0.3, 0.2], [0.4, 0.4, 0.2], [0.1, 0.8, 0.1]])
+    assert winners(g).tolist() == [-1, 0, -1, 1]
+
+
+@pytest.mark.parametrize("right, k", [([False, True, True], 1), ([True, True], 0), ([True, False], None), ([], None),
+                                      ([False, True, False, True], 3), ([False, False], None)])
+def test_time_to_recognition_is_the_first_step_after_which_it_stays_right(right, k):
+    assert time_to_recognition(right) == k
+
+
+def test_stream_metrics_by_hand():
+    g = np.array([[1 / 3] * 3, [0.5, 0.3, 0.2], [0.2, 0.5, 0.3], [0.1, 0.8, 0.1]])
+    m = stream_metrics(g, ABC, "B")  # winners: tie, A, B, B
+    assert m == StreamMetrics(n_steps=4, final_guess="B", final_correct=True, fraction_right=0.5,
+                              recognition_step=2, recognition_fraction=0.5)
+    wrong = stream_metrics(g, ABC, "A")
+    assert (wrong.final_guess, wrong.final_correct, wrong.fraction_right, wrong.recognition_step) == ("B", False, 0.25, None)
+    with pytest.raises(ValueError, match="truth"):
+        stream_metrics(g, ABC, "D")
+
+
+def test_confusion_rows_are_the_truth_and_the_last_column_a_tie():
+    c = confusion(["A", "A", "B", "C"], ["A", "B", "B", None], ABC)
+    assert c.tolist() == [[1, 1, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]]
+
+
+def test_summary_counts_a_stream_never_recognised_as_the_whole_stream():
+    ms = [StreamMetrics(10, "A", True, 0.9, 1, 0.1), StreamMetrics(10, "A", True, 0.8, 3, 0.3),
+          StreamMetrics(10, "B", False, 0.0, None, None)]
+    s = summarize(ms)
+    assert s == Summary(n=3, n_final_correct=2, final_accuracy=2 / 3, mean_fraction_right=pytest.approx(1.7 / 3),
+                        median_recognition_fraction=0.3, n_recognised=2)
+    assert summarize(ms[2:]).median_recognition_fraction == 1.0
+
+
+def test_gamma_track_is_eq_15_from_uniform():
+    d = np.array([[np.nan, np.nan], [0.0, 1.0], [0.0, 0.0]])
+    g = gamma_track(d, ("A", "B"), sigma=1.0)
+    a = 1 / (1 + math.exp(-0.5))
+    np.testing.assert_allclose(g, [[0.5, 0.5], [a, 1 - a], [a, 1 - a]])
+
+
+def test_best_sigma_prefers_accuracy_then_early_recognition_then_small():
+    s = {0.1: Summary(12, 11, 11 / 12, 0.9, 0.3, 12), 0.2: Summary(12, 12, 1.0, 0.9, 0.4, 12),
+         0.4: Summary(12, 12, 1.0, 0.9, 0.2, 12), 0.8: Summary(12, 12, 1.0, 0.9, 0.2, 12)}
+    assert best_sigma(s) == 0.4
+
+
+# ------------------------------------------------------------------ the command
+@pytest.fixture()
+def log_copy(quick_log, tmp_path):
+    return shutil.copy(quick_log, tmp_path / "log.duckdb")
+
+
+def _count(db, table):
+    con = duckdb.connect(str(db), read_only=True)
+    try:
+        return con.execute(f"SELECT count(*) FROM {table}").fetchone()[0]
+    finally:
+        con.close()
+
+
+@pytest.mark.parametrize("args, words", [(["--sigma", "0"], "--sigma"), (["--sigma", "0.1", "-2"], "--sigma"),
+                                         (["--holdout", "k-fold"], "--holdout"), (["--learner", "svm"], "--learner")])
+def test_bad_options_are_one_line_and_write_nothing(log_copy, args, words):
+    before = open(log_copy, "rb").read()
+    r = cli("recognize", "--db", log_copy, *args, check=False)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and words in r.stderr
+    assert open(log_copy, "rb").read() == before
+
+
+def test_a_log_without_demonstrations_is_refused(tmp_path):
+    from psl_repro import eventlog
+
+    db = tmp_path / "empty.duckdb"
+    eventlog.open_log(db).close()
+    before = db.read_bytes()
+    r = cli("recognize", "--db", db, check=False)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "no demonstrations" in r.stderr
+    assert db.read_bytes() == before
+    r = cli("recognize", "--db", tmp_path / "missing.duckdb", check=False)
+    assert r.returncode == 2 and not (tmp_path / "missing.duckdb").exists()
+
+
+def test_recognize_end_to_end_with_knn(log_copy):
+    """The real command on a real quick-profile log: held-out demonstrations and novel overt trials."""
+    r = cli("recognize", "--db", log_copy, "--learner", "knn", "--sigma", "0.05", "0.1", "0.2")
+    assert "12 held-out demonstrations (knn" in r.stdout and "6 overt runs of novel conditions" in r.stdout
+    con = duckdb.connect(str(log_copy), read_only=True)
+    try:
+        (rid, learner, best, n_hold, n_novel), = con.execute(
+            "SELECT recognition_id, learner, best_sigma, n_holdout, n_novel FROM recognitions").fetchall()
+        assert (learner, n_hold, n_novel) == ("knn", 12, 6) and best in (0.05, 0.1, 0.2)
+        kinds = dict(con.execute("SELECT kind, count(*) FROM recognition_streams GROUP BY kind").fetchall())
+        assert kinds == {"holdout": 36, "novel_overt": 18}
+        # every held-out stream is as long as its demonstration and its signals have every step x context
+        bad = con.execute("""SELECT count(*) FROM recognition_streams s JOIN demos d USING (demo_id)
+                             WHERE s.kind = 'holdout' AND s.n_steps <> d.n_steps""").fetchone()[0]
+        assert bad == 0
+        n = con.execute("SELECT sum(n_steps) * 3 FROM recognition_streams WHERE kind = 'holdout'").fetchone()[0]
+        assert _count(log_copy, "recognition_signals") == n
+        # the stored metrics are those of the stored γ
+        from psl_repro.recognition import stream_metrics as sm
+
+        sid, truth, frac, step = con.execute("SELECT stream_id, truth, fraction_right, recognition_step FROM "
+                                             "recognition_streams WHERE kind = 'holdout' AND sigma = 0.1 "
+                                             "ORDER BY stream_id LIMIT 1").fetchone()
+        g = con.execute("SELECT gamma FROM recognition_signals WHERE stream_id = ? AND sigma = 0.1 "
+                        "ORDER BY step, context", [sid]).fetchnumpy()["gamma"].reshape(-1, 3)
+        ctx = [c for (c,) in con.execute("SELECT DISTINCT context FROM recognition_signals ORDER BY 1").fetchall()]
+        m = sm(g, ctx, truth)
+        assert (m.fraction_right, m.recognition_step) == (pytest.approx(frac), step)
+    finally:
+        con.close()
