@@ -40,12 +40,34 @@ CAPTIONS = {
                          "nearest demonstrated event, and which dimensions that event missed (docs/world.md).",
 }
 DIAGNOSTICS = ("diag_lost_matches",)
+#: drawn when the log holds recognize results (docs/recognition.md)
+RECOGNITION_FIGURES = ("fig12_recognition_gamma", "fig13_recognition_sigma")
+CAPTIONS.update({
+    "fig12_recognition_gamma": "Figure 12 (not in the paper): δ and γ per context while a held-out demonstration is "
+                               "shown (leave-one-out, at the best σ), one per behaviour: the one of median time to "
+                               "recognition; dotted: from here on the largest γ stays the true behaviour's.",
+    "fig13_recognition_sigma": "Figure 13 (not in the paper): recognition of the held-out demonstrations against σ "
+                               "(eq. 15) per learner: final accuracy, share of steps right, median time to "
+                               "recognition (dashed: the 40 % target).",
+})
+#: goal-free figures: what a log of λ mode all or recognition can show (the others judge a goal)
+GOALLESS_FIGURES = ("fig04_environment",)
+
+
+def figure_names(con) -> tuple[str, ...]:
+    """The figures a log can show: Figures 4-11 and the diagnostic, or only the goal-free ones for a log
+    without goals (λ modes all, recognition); Figures 12-13 when it holds recognize results."""
+    from analysis import recognition as AR
+
+    row = con.execute("SELECT count(*), count(goal_area) FROM trials").fetchone()
+    names = GOALLESS_FIGURES if row[0] and not row[1] else FIGURES + DIAGNOSTICS
+    return names + (RECOGNITION_FIGURES if AR.has_results(con) else ())
 
 
 def draw_figures(con, out_dir: Path, results=None) -> dict[str, tuple[Path | None, str]]:
     """Every figure into ``out_dir``; a figure that fails is reported, not fatal."""
     out = {}
-    for name in FIGURES + DIAGNOSTICS:
+    for name in figure_names(con):
         mod = importlib.import_module(f"paper_figures.{name}")
         try:
             if results is not None and name == "diag_lost_matches":
@@ -391,7 +413,7 @@ def run_time_parts(run: dict, timing: dict) -> list[str]:
              if k.endswith("_seconds") and k != "trial_wall_seconds" and pd.notna(v)]
     parts.append(f"{run.get('n_trials', 0)} trials, {run.get('trial_steps', 0) or 0} steps, "
                  f"{(run.get('trial_wall_seconds') or 0):.1f} s of worker time")
-    parts += [f"{k}: {v:.1f} s" for k, v in timing.items() if v is not None]
+    parts += [f"{k}: {v:.1f} s" for k, v in timing.items() if v is not None and not k.startswith("_")]
     return parts
 
 
@@ -517,6 +539,108 @@ def explore_links(r) -> dict[str, list[str]]:
     return out
 
 
+def section_lambda(d: Doc, r, plan, figures, timing) -> None:
+    """λ modes without a goal (docs/recognition.md): where the robot goes from each start."""
+    from analysis import recognition as AR
+
+    t = r.trials
+    modes = AR.lambda_modes(t)
+    d.h(2, f"λ mode {', '.join(modes)}: where the robot goes from each start")
+    d.p("No context is the goal: under **all** every context has λ = 1.0 throughout (the reference's "
+        "`setAllActive`); under **recognition** every context starts at 1.0 and from the second step on λ_t = γ_t "
+        "(eq. 15, the reference's `Responsibility.propagateToLibrary`). A run's outcome is the goal it reached "
+        "first (or none) under each judgement; `outcome` reads `reached` or `failed`. Shares of the runs from "
+        "each start, with 95 % bootstrap intervals.")
+    d.table(AR.destinations(t, plan.goal_areas, seed=r.seed))
+    d.h(3, "Reaching some goal")
+    d.table(AR.reached_shares(t, seed=r.seed))
+    sett = timing.get("_settling")
+    if sett is not None and len(sett):
+        x = t.merge(sett, on="trial_id")
+        rows = []
+        for (lam, mode), g in x.groupby(["lambda_mode", "mode"], sort=False):
+            ok = g["settle_s"].notna()
+            rows.append({"λ mode": lam, "mode": mode, "runs": len(g), "settled": int(ok.sum()),
+                         "settled after (s, median)": round(float(g.loc[ok, "settle_s"].median()), 2) if ok.any() else None,
+                         "share of the run (median)": R_pct(float((g.loc[ok, "settle_s"] / (0.05 * g.loc[ok, "n_steps_x"])).median()))
+                         if ok.any() else "–",
+                         "final context": ", ".join(f"{k}: {v}" for k, v in g["final_context"].fillna("tie").value_counts().items())})
+        d.p("How fast γ settles: the time from which the most confident context stays the one the run ends on "
+            "(settled: the run ends with one context on top).")
+        d.table(pd.DataFrame(rows))
+
+
+def R_pct(x: float) -> str:
+    return "–" if x != x else f"{100 * x:.0f} %"
+
+
+def section_recognition(d: Doc, r, plan, figures, timing) -> None:
+    """recognize's results (docs/recognition.md), when the log holds them."""
+    rec = timing.get("_recognition")
+    if rec is None:
+        return
+    from analysis import recognition as AR
+
+    runs, st = rec
+    d.h(2, "Recognising a behaviour while it is shown")
+    d.p("Each demonstration is held out, a model is trained on the others and the held-out events are fed in order; "
+        "γ (eq. 15) follows each context's prediction error. **Final accuracy**: the largest γ at the end is the "
+        "true behaviour's; **steps right**: the share of steps where it is; **time to recognition**: the first step "
+        "from which it stays right, as a share of the demonstration (never: 100 %). A tie names no behaviour. "
+        "Targets (issue 21): final accuracy ≥ 11 of 12, median time to recognition ≤ 40 % at the best σ.")
+    tab = AR.sigma_table(runs, st)
+    show = tab.assign(**{"final accuracy": tab["final accuracy"].map(R_pct), "steps right": tab["steps right"].map(R_pct),
+                         "median time to recognition": tab["median time to recognition"].map(R_pct)})
+    d.table(show)
+    for _, run in runs.iterrows():
+        best = float(run["best_sigma"])
+        b = tab[(tab["learner"] == run["learner"]) & tab["best"]]
+        if len(b):
+            b = b.iloc[0]
+            ok = b["final right"] >= b["streams"] - 1 and b["median time to recognition"] <= 0.4
+            d.p(f"**{run['learner']}** (`{run['recognition_id']}`, {run['seconds']:.0f} s): at the best σ = {best:g}, "
+                f"{b['final right']} of {b['streams']} held-out demonstrations recognised at the end, median time to "
+                f"recognition {R_pct(b['median time to recognition'])} of the demonstration "
+                f"({b['median time to recognition (s)']:.1f} s): targets **{'met' if ok else 'missed'}**.")
+        d.p(f"Confusion at σ = {best:g} ({run['learner']}), true behaviour (rows) against the final guess:")
+        d.table(AR.confusion_table(st, run["recognition_id"], best), index=True)
+        nov = AR.sigma_table(runs[runs["recognition_id"] == run["recognition_id"]], st, kind="novel_overt")
+        if len(nov):
+            n = nov[np.isclose(nov["σ"], best)].iloc[0]
+            d.p(f"Overt runs of the novel conditions ({n['streams']} runs, a model on all demonstrations, scored "
+                f"against the goal's context that drove them): final {n['final right']} of {n['streams']}, "
+                f"{R_pct(n['steps right'])} of steps; these routes recombine parts of two behaviours, so a switch of "
+                "the largest γ along the way is expected, not an error.")
+            d.table(AR.confusion_table(st, run["recognition_id"], best, kind="novel_overt"), index=True)
+
+
+def section_goalless_title(d: Doc, r, plan, figures, timing) -> None:
+    from analysis import recognition as AR
+
+    run = r.run
+    d.h(1, f"psl_repro report: {run.get('run_id') or 'run'}")
+    d.p(f"λ mode **{', '.join(AR.lambda_modes(r.trials))}** (docs/recognition.md): no context is the goal, so the "
+        "paper's claims, goal rates and distortions (which judge a goal) do not apply; this report shows where the "
+        "robot goes from each start. Every number is computed from the run's log (`log.duckdb`).")
+    facts = [f"learner **{run.get('learner', 'psl')}**"]
+    facts += as_run_facts(run.get("settings") or {}, (r.model or {}).get("params") or {})
+    facts += [f"profile **{run.get('profile', '?')}**, seed {run.get('seed', '?')}, {len(r.trials)} trials "
+              f"({', '.join(f'{m}: {n}' for m, n in r.trials.groupby('mode').size().items())}) on map '{plan.name}'"]
+    d.ul(facts)
+
+
+def section_some_figures(d: Doc, r, plan, figures, timing) -> None:
+    """The figures drawn that Figures 4-11's section does not show (goal-free logs, recognition)."""
+    names = [n for n in figures if n not in FIGURES + DIAGNOSTICS or timing.get("_goalless")]
+    names = [n for n in names if n not in DIAGNOSTICS]
+    if not names:
+        return
+    d.h(2, "Figures" if timing.get("_goalless") else "Recognition figures")
+    for name in names:
+        path, err = figures.get(name, (None, "not drawn"))
+        d.img(path, CAPTIONS[name], err)
+
+
 def section_figures(d: Doc, r, plan, figures, timing) -> None:
     d.h(2, "Figures")
     caps = captions(r)
@@ -535,14 +659,36 @@ def section_figures(d: Doc, r, plan, figures, timing) -> None:
 
 SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
             section_storage, section_abbreviation, section_control, section_differences, section_model_and_run,
-            section_figures]
+            section_figures, section_recognition, section_some_figures]
+#: a log of λ mode all or recognition (docs/recognition.md)
+GOALLESS_SECTIONS = [section_goalless_title, section_lambda, section_recognition, section_model_and_run,
+                     section_some_figures]
 
 
-def build(r, plan, figures: dict, timing: dict, sections=None) -> Doc:
+def build(r, plan, figures: dict, timing: dict, sections=None, extras: dict | None = None) -> Doc:
+    """``extras``: what the λ-mode and recognition sections read besides ``r`` (``_extras``),
+    passed to them among the timings under keys starting with ``_`` (never printed)."""
     d = Doc()
-    for section in sections or SECTIONS:
-        section(d, r, plan, figures, timing)
+    extras = extras or {}
+    t = {**timing, **extras}
+    for section in sections or (GOALLESS_SECTIONS if extras.get("_goalless") else SECTIONS):
+        section(d, r, plan, figures, t)
     return d
+
+
+def _extras(con, r) -> dict:
+    """The log's recognize results and, for a log without goals, how fast γ settles (docs/recognition.md)."""
+    from analysis import recognition as AR
+
+    out: dict = {}
+    if AR.goalless(r.trials):
+        out["_goalless"] = True
+        sig = con.execute("SELECT trial_id, step, context, gamma FROM context_signals").df()
+        out["_settling"] = AR.settling(sig)
+    runs = AR.latest(con)
+    if len(runs):
+        out["_recognition"] = (runs, AR.streams(con, runs["recognition_id"]))
+    return out
 
 
 def write_report(con, out: Path, say=print, results=None, analysis_seconds: float | None = None) -> tuple[Path, Path]:
@@ -560,7 +706,8 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
     t2 = time.perf_counter()
     plan = data.plan_from_log(con)
     analysis_s = analysis_seconds if results is not None else t1 - t0
-    doc = build(r, plan, figures, {"analysis": analysis_s, "figures": t2 - t1})
+    timing = {"analysis": analysis_s, "figures": t2 - t1}
+    doc = build(r, plan, figures, timing, extras=_extras(con, r))
     out.mkdir(parents=True, exist_ok=True)
     md, htm = out / "report.md", out / "report.html"
     write_text(md, doc.markdown(out))
@@ -582,6 +729,12 @@ def finish_run(con, out: Path, say=print) -> None:
     install_views(con)
     r = R.compute(con)
     t_analysis = time.perf_counter() - t0
-    R.print_tables(r, say)
+    from analysis import recognition as AR
+
+    if AR.goalless(r.trials):  # λ modes all, recognition: no goal to judge (docs/recognition.md)
+        say("where the robot goes from each start (λ mode " + ", ".join(AR.lambda_modes(r.trials)) + "):")
+        say(AR.reached_shares(r.trials, seed=r.seed).to_string(index=False))
+    else:
+        R.print_tables(r, say)
     md, htm = write_report(con, out, say, results=r, analysis_seconds=t_analysis)
     say(f"report: {md} and {htm} ({time.perf_counter() - t0:.1f} s)")

@@ -128,3 +128,11 @@ def test_trial_reruns_a_goalless_trial(goalless_runs):
     bad = cli("trial", "--db", goalless_runs["recognition"], "--condition", "bed-kitchen", "--mode", mode,
               "--seed", seed, check=False)
     assert bad.returncode == 2 and "--lambda recognition" in bad.stderr
+
+
+def test_a_goalless_report_shows_where_the_robot_goes(goalless_runs):
+    md = (goalless_runs["recognition"].parent / "report.md").read_text(encoding="utf-8")
+    assert "## λ mode recognition: where the robot goes from each start" in md
+    assert "| recognition | bed | overt | path | 1 |" in md and "How fast γ settles" in md
+    assert "Claims of Sections 7" not in md and "fig07_goal_rates" not in md
+    assert (goalless_runs["all"].parent / "figures" / "fig04_environment.png").is_file()

@@ -131,3 +131,28 @@ def test_recognize_end_to_end_with_knn(log_copy):
         assert (m.fraction_right, m.recognition_step) == (pytest.approx(frac), step)
     finally:
         con.close()
+
+
+def test_the_report_shows_the_recognition_results(log_copy, tmp_path):
+    """After recognize, the report's recognition section and Figures 12-13 read its tables."""
+    from types import SimpleNamespace
+
+    from analysis import data
+    from psl_repro import report
+
+    cli("recognize", "--db", log_copy, "--learner", "knn", "--sigma", "0.1", "0.2", "--no-novel")
+    con = duckdb.connect(str(log_copy), read_only=True)
+    try:
+        r = SimpleNamespace(trials=data.trials(con))
+        extras = report._extras(con, r)
+        assert "_goalless" not in extras and len(extras["_recognition"][0]) == 1
+        assert report.figure_names(con)[-2:] == report.RECOGNITION_FIGURES
+        figs = {n: (report.importlib.import_module(f"paper_figures.{n}").draw(con, tmp_path), "")
+                for n in report.RECOGNITION_FIGURES}
+        md = report.build(r, data.plan_from_log(con), figs, {}, sections=[report.section_recognition,
+                                                                          report.section_some_figures],
+                          extras=extras).markdown(tmp_path)
+    finally:
+        con.close()
+    assert "## Recognising a behaviour while it is shown" in md and "| knn | 0.2 | 12 |" in md
+    assert "Confusion at σ" in md and "fig12_recognition_gamma.png" in md and "fig13_recognition_sigma.png" in md
