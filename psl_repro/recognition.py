@@ -238,7 +238,8 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
     jobs = [([d for d in demos if d.demo_id != h.demo_id], recognition_seed(seed, h.demo_id), [h]) for h in holdouts]
     if extra:
         jobs.append((demos, recognition_seed(seed, None), extra))
-    say(f"recognize: {len(holdouts)} held-out demonstrations ({config.learner}, {epochs} epochs each)"
+    how = f"{config.learner}, {epochs} epochs each" if config.learner == "psl" else f"{config.learner}, k = {config.knn_k}"
+    say(f"recognize: {len(holdouts)} held-out demonstrations ({how})"
         + (f", {len(extra)} overt runs of novel conditions" if extra else "") + f"; σ = {list(settings.sigmas)}")
     deltas: dict[int, np.ndarray] = {}
     contexts: tuple = ()
@@ -298,7 +299,7 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
     for sigma, sm in by_sigma.items():
         say(f"  σ = {sigma:g}: final {sm.n_final_correct} of {sm.n} held-out demonstrations right, "
             f"{sm.mean_fraction_right:.0%} of steps right, median time to recognition "
-            f"{sm.median_recognition_fraction:.0%} of the demonstration{'  <- best' if sigma == best else ''}")
+            f"{sm.median_recognition_fraction:.1%} of the demonstration{'  <- best' if sigma == best else ''}")
     say(f"recognize: {rec_id} written to {db} in {seconds:.1f} s")
     return rec_id
 

@@ -104,7 +104,7 @@ def test_a_log_without_demonstrations_is_refused(tmp_path):
 def test_recognize_end_to_end_with_knn(log_copy):
     """The real command on a real quick-profile log: held-out demonstrations and novel overt trials."""
     r = cli("recognize", "--db", log_copy, "--learner", "knn", "--sigma", "0.05", "0.1", "0.2")
-    assert "12 held-out demonstrations (knn" in r.stdout and "6 overt runs of novel conditions" in r.stdout
+    assert "12 held-out demonstrations (knn, k = 1)" in r.stdout and "6 overt runs of novel conditions" in r.stdout
     con = duckdb.connect(str(log_copy), read_only=True)
     try:
         (rid, learner, best, n_hold, n_novel), = con.execute(
