@@ -601,7 +601,9 @@ def section_recognition(d: Doc, r, plan, figures, timing) -> None:
             d.p(f"**{run['learner']}** (`{run['recognition_id']}`, {run['seconds']:.0f} s): at the best σ = {best:g}, "
                 f"{b['final right']} of {b['streams']} held-out demonstrations recognised at the end, median time to "
                 f"recognition {R_pct(b['median time to recognition'])} of the demonstration "
-                f"({b['median time to recognition (s)']:.1f} s): targets **{'met' if ok else 'missed'}**.")
+                f"({b['median time to recognition (s)']:.1f} s): accuracy and recognition targets "
+                f"**{'met' if ok else 'missed'}**; the whole recognize took {run['seconds']:.0f} s (target ≤ 180 s on 2 "
+                "cores; `train_seconds` in `recognitions`).")
         d.p(f"Confusion at σ = {best:g} ({run['learner']}), true behaviour (rows) against the final guess:")
         d.table(AR.confusion_table(st, run["recognition_id"], best), index=True)
         nov = AR.sigma_table(runs[runs["recognition_id"] == run["recognition_id"]], st, kind="novel_overt")
