@@ -155,3 +155,34 @@ def confusion_table(st: pd.DataFrame, recognition_id: str, sigma: float, kind: s
 
 def sigmas_of(run) -> list[float]:
     return [float(x) for x in json.loads(run["sigmas_json"])]
+
+
+#: seconds after which a run counts as past its start (``own_behaviour``)
+EARLY_S = 3.0
+
+
+def own_behaviour(con, plan) -> pd.DataFrame:
+    """Per mode and start of a goal-free log: runs, how many reached the goal the start's own
+    demonstrated behaviour leads to (overt by the path, covert by the imagined place), and the
+    share of steps driven by hypotheses from that behaviour's demonstrations (their provenance,
+    ``trial_events.source_demo_id``) in the first ``EARLY_S`` s and after."""
+    own = {b.start: b for b in plan.behaviors}
+    tr = con.execute("SELECT trial_id, mode, start_area, CASE mode WHEN 'covert' THEN place_goal ELSE reached_goal "
+                     "END AS goal FROM trials WHERE goal_area IS NULL").df()
+    drv = con.execute(f"""SELECT e.trial_id, e.t >= {EARLY_S} AS late, d.behavior, count(*) AS n FROM trial_events e
+                         JOIN demos d ON d.demo_id = e.source_demo_id JOIN trials t USING (trial_id)
+                         WHERE t.goal_area IS NULL GROUP BY ALL""").df()
+    drv = drv.merge(tr[["trial_id", "mode", "start_area"]], on="trial_id")
+    rows = []
+    for (mode, start), g in tr.groupby(["mode", "start_area"], sort=False):
+        b = own.get(start)
+        if b is None:
+            continue
+        d = drv[(drv["mode"] == mode) & (drv["start_area"] == start)]
+        share = {late: (d.loc[(d["late"] == late) & (d["behavior"] == b.name), "n"].sum()
+                        / max(1, d.loc[d["late"] == late, "n"].sum())) for late in (False, True)}
+        rows.append({"mode": mode, "start": start, "own behaviour": b.name, "its goal": b.goal, "runs": len(g),
+                     "reached its goal": int((g["goal"] == b.goal).sum()),
+                     f"steps it drove, first {EARLY_S:g} s": pct_ci(share[False], np.nan, np.nan),
+                     f"after {EARLY_S:g} s": pct_ci(share[True], np.nan, np.nan)})
+    return pd.DataFrame(rows)

@@ -554,6 +554,16 @@ def section_lambda(d: Doc, r, plan, figures, timing) -> None:
     d.table(AR.destinations(t, plan.goal_areas, seed=r.seed))
     d.h(3, "Reaching some goal")
     d.table(AR.reached_shares(t, seed=r.seed))
+    own = timing.get("_own")
+    if own is not None and len(own):
+        k, n = int(own["reached its goal"].sum()), int(own["runs"].sum())
+        pairs = ", ".join(f"{b.start} → {b.goal}" for b in plan.behaviors)
+        d.h(3, "Does the start pick its own behaviour's goal?")
+        d.p(f"The goal of the behaviour demonstrated from each start ({pairs}) was reached in **{k} of {n}** runs "
+            f"(overt by the path, covert by the imagined place). Why, from the log: the share of steps driven by "
+            f"hypotheses from that behaviour's demonstrations (their provenance), in the first {AR.EARLY_S:g} s and "
+            "after.")
+        d.table(own)
     sett = timing.get("_settling")
     if sett is not None and len(sett):
         x = t.merge(sett, on="trial_id")
@@ -687,6 +697,9 @@ def _extras(con, r) -> dict:
         out["_goalless"] = True
         sig = con.execute("SELECT trial_id, step, context, gamma FROM context_signals").df()
         out["_settling"] = AR.settling(sig)
+        from analysis import data
+
+        out["_own"] = AR.own_behaviour(con, data.plan_from_log(con))
     runs = AR.latest(con)
     if len(runs):
         out["_recognition"] = (runs, AR.streams(con, runs["recognition_id"]))
