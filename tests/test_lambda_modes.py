@@ -135,4 +135,15 @@ def test_a_goalless_report_shows_where_the_robot_goes(goalless_runs):
     assert "## λ mode recognition: where the robot goes from each start" in md
     assert "| recognition | bed | overt | path | 1 |" in md and "How fast γ settles" in md
     assert "Claims of Sections 7" not in md and "fig07_goal_rates" not in md
+    assert "Does the start pick its own behaviour's goal?" in md and "| overt | bed | ToTV | tv | 1 |" in md
     assert (goalless_runs["all"].parent / "figures" / "fig04_environment.png").is_file()
+
+
+def test_the_sweep_grid_takes_lambda_mode():
+    from psl_repro.errors import UsageError
+    from psl_repro.sweep.grid import parse_grid
+
+    g = parse_grid({"profile": "quick", "grid": {"lambda_mode": ["goal", "all", "recognition"]}})
+    assert g.values["lambda_mode"] == ["goal", "all", "recognition"]
+    with pytest.raises(UsageError, match="lambda_mode"):
+        parse_grid({"profile": "quick", "grid": {"lambda_mode": ["sometimes"]}})
