@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 #: Bumped when a table changes incompatibly; a log of another version is refused.
-SCHEMA_VERSION = 2  # 2: imagined places (trial_events.source_*, place_*; trials.place_*)
+SCHEMA_VERSION = 3  # 2: imagined places (trial_events.source_*, place_*; trials.place_*); 3: λ modes, recognition
 
 TABLES: dict[str, str] = {
     "meta": """
@@ -115,7 +115,8 @@ TABLES: dict[str, str] = {
         start_y DOUBLE,
         start_theta DOUBLE,
         n_collisions INTEGER,
-        fallback_steps INTEGER
+        fallback_steps INTEGER,
+        lambda_mode VARCHAR  -- goal, all or recognition (docs/recognition.md); NULL goal_area/context without a goal
     """,
     "trial_events": """
         trial_id INTEGER,
@@ -144,6 +145,51 @@ TABLES: dict[str, str] = {
         step INTEGER,
         context VARCHAR,
         "lambda" DOUBLE,  -- a keyword in DuckDB: quote it in queries
+        delta DOUBLE,
+        gamma DOUBLE
+    """,
+    # recognize (psl_repro/recognition.py, docs/recognition.md): one row per invocation
+    "recognitions": """
+        recognition_id VARCHAR PRIMARY KEY,
+        created_at TIMESTAMP,
+        learner VARCHAR,
+        holdout VARCHAR,
+        epochs INTEGER,  -- NULL for knn (it has no epochs)
+        seed BIGINT,
+        sigmas_json VARCHAR,
+        best_sigma DOUBLE,  -- highest held-out final accuracy, then earliest median recognition
+        n_holdout INTEGER,
+        n_novel INTEGER,
+        train_seconds DOUBLE,
+        seconds DOUBLE,
+        config_json VARCHAR
+    """,
+    # stream x sigma: a held-out demonstration (kind holdout) or an overt trial of a novel condition (novel_overt)
+    "recognition_streams": """
+        recognition_id VARCHAR,
+        stream_id INTEGER,
+        kind VARCHAR,
+        demo_id INTEGER,
+        trial_id INTEGER,
+        condition VARCHAR,
+        truth VARCHAR,  -- the true behaviour's context (novel_overt: the goal's context that drove the run)
+        sigma DOUBLE,
+        n_steps INTEGER,
+        duration_s DOUBLE,
+        final_guess VARCHAR,  -- context of the largest gamma at the last step; NULL: a tie
+        final_correct BOOLEAN,
+        fraction_right DOUBLE,
+        recognition_step INTEGER,  -- first step from which the largest gamma stays right; NULL: never
+        recognition_s DOUBLE,
+        recognition_fraction DOUBLE
+    """,
+    # held-out stream x sigma x step x context
+    "recognition_signals": """
+        recognition_id VARCHAR,
+        stream_id INTEGER,
+        sigma DOUBLE,
+        step INTEGER,
+        context VARCHAR,
         delta DOUBLE,
         gamma DOUBLE
     """,
