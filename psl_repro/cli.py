@@ -676,7 +676,7 @@ def _add_recognize(sub) -> None:
     option(p, "knn_k", help="with knn: neighbours per context (default: the log's, else 1)")
     option(p, "epochs", default=8, help="training epochs of each held-out model (psl)")
     option(p, "seed", default=0, help="seed of the held-out trainings (seeding.recognition_seed)")
-    option(p, "workers", help="worker processes, one model each (default 1)")
+    option(p, "workers", help="worker processes, one held-out model each (default: all CPUs, as run-all)")
     p.add_argument("--no-novel", action="store_true", help="only the held-out demonstrations, not the novel overt trials")
 
     def run(args) -> int:
@@ -685,7 +685,7 @@ def _add_recognize(sub) -> None:
         from psl_repro.recognition import recognize
 
         settings = RecognitionSettings(args.holdout, tuple(args.sigmas or RECOGNITION_SIGMAS))
-        workers = 1 if args.workers is None else check_workers(args.workers)
+        workers = (os.cpu_count() or 1) if args.workers is None else check_workers(args.workers)
         with heartbeat("recognize"):
             recognize(args.db, settings, learner=args.learner, knn_k=args.knn_k, epochs=args.epochs, seed=args.seed,
                       workers=workers, novel=not args.no_novel)
