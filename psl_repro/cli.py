@@ -131,6 +131,7 @@ def _add_run_all(sub) -> None:
     p.add_argument("--resume", action="store_true", help="complete an interrupted run in --out without duplicating trials")
     option(p, "repetitions")
     option(p, "epochs")
+    option(p, "demos_per_behavior", default=4)
     _add_training_options(p)
     p.add_argument("-v", "--verbose", action="store_true", help="print one line per finished trial")
     _add_trial_options(p)
@@ -149,6 +150,7 @@ def _add_run_all(sub) -> None:
         cfg = RunConfig(profile=args.profile, seed=args.seed, map_path=None if args.map is None else str(args.map),
                         settings=_settings(args), epochs=args.epochs, repetitions=args.repetitions,
                         learner=args.learner, knn_k=args.knn_k, verify_runs=_verify_runs(args),
+                        demos_per_behavior=args.demos_per_behavior,
                         strict_verify=args.strict_verify,
                         psl_overrides=_train_overrides(args))
         run_all(cfg, out=args.out, workers=args.workers, resume=args.resume, verbose=args.verbose)

@@ -35,6 +35,7 @@ from psl_repro.trials.conditions import Profile, TrialSpec, trial_list
 from psl_repro.trials.from_demos import demo_classifier, demo_places
 from psl_repro.trials.goals import SensoryClassifier
 from psl_repro.trials.places import PlaceTable
+from psl_repro.trials.perturb import check_plan_settings
 from psl_repro.trials.runner import TrialContext, TrialResult, TrialSettings, run_trial
 
 MODEL_FILE = "model.npz"
@@ -98,6 +99,21 @@ def ensure_demos(con, plan, seed: int, say) -> list:
     say(f"demonstrations: recorded {len(demos)} in {time.perf_counter() - t0:.1f} s "
         f"({', '.join(f'{d.behavior} {d.duration_s:.1f} s' for d in demos[:3])}, ...)")
     return demos
+
+
+def used_demos(demos, n: int, say) -> list:
+    """The first ``n`` demonstrations of each behaviour (by repetition), in log order."""
+    order = sorted(range(len(demos)), key=lambda i: (demos[i].repetition is None, demos[i].repetition or 0,
+                                                     demos[i].demo_id))
+    counts: dict[str, int] = {}
+    keep = set()
+    for i in order:
+        if counts.setdefault(demos[i].behavior, 0) < n:
+            counts[demos[i].behavior] += 1
+            keep.add(i)
+    if len(keep) < len(demos):
+        say(f"demonstrations: the first {n} per behaviour used ({len(keep)} of {len(demos)})")
+    return [d for i, d in enumerate(demos) if i in keep]
 
 
 def ensure_model(con, run_id: str, demos, profile: Profile, seed: int, out: Path, say, show: bool,
@@ -235,6 +251,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
     workers = (os.cpu_count() or 1) if workers is None else check_workers(workers)
     profile = config.resolved_profile()
     plan = load_map(config.map_path)
+    check_plan_settings(plan, config.settings)
     out = default_out(profile.name, config.seed) if out is None else Path(out)
     config_json = config.to_json(plan.map_id)
     state = check_out(out, resume, config_json)
@@ -250,7 +267,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
                                               "value": [run_id, config_json, dt.datetime.now().isoformat()]})
         say(f"run {run_id} -> {out} ({'resuming' if state != 'new' else 'new'}; {workers} worker(s))")
         _phase(con, run_id, "run", "start")
-        demos = ensure_demos(con, plan, config.seed, say)
+        demos = used_demos(ensure_demos(con, plan, config.seed, say), config.demos_per_behavior, say)
         ensure_verification(con, run_id, plan, demos, profile, config, say)
         psl, model_id, model_path = ensure_model(con, run_id, demos, profile, config.seed, out, say, show, config)
         ctx = TrialContext(plan, psl, demo_classifier(demos, plan), config.settings, run_id, model_id,

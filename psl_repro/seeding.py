@@ -13,6 +13,7 @@ demo_seed            (sha256(behaviour)[:4] little-endian, repetition)          
 trial_seed           (0x7419, crc32(condition), mode index, repetition)            ``(hi << 31) ^ lo``
 verification_seed    (0x5EF1, crc32(behaviour), 0 for training / 1 + run)          ``u64 >> 1``
 train_seed           (0x7EA1,)                                                     ``u64 >> 1``
+perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
 ===================  ==========================================================  ===========
 
 A derived seed is then split into a thing's own generators by :func:`generators`.
@@ -27,7 +28,7 @@ import numpy as np
 
 MODES = ("overt", "covert")  # the order of the mode index in trial seeds
 
-_TRIAL, _VERIFICATION, _TRAIN = 0x7419, 0x5EF1, 0x7EA1
+_TRIAL, _VERIFICATION, _TRAIN, _PERTURB = 0x7419, 0x5EF1, 0x7EA1, 0x9E27
 _MASK63 = (1 << 63) - 1
 
 
@@ -72,3 +73,9 @@ def generators(seed: int, n: int) -> tuple[np.random.Generator, ...]:
     """``n`` independent generators spawned from one derived seed (trial: jitter, laser, PSL;
     demonstration: drive, laser)."""
     return tuple(np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(n))
+
+
+def perturbation_rng(seed: int, name: str) -> np.random.Generator:
+    """A trial's own stream for perturbation ``name`` (docs/perturbations.md): independent of the
+    trial's jitter, laser and PSL generators, of the perturbation's level and of the learner."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_PERTURB, crc_key(name))))

@@ -23,6 +23,7 @@ from psl_repro.errors import UsageError
 from psl_repro.seeding import verification_seed
 from psl_repro.learners import train_model
 from psl_repro.trials.conditions import PROFILES, Condition, TrialSpec
+from psl_repro.trials.perturb import unperturbed
 from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
 from psl_repro.trials.goals import SensoryClassifier
 
@@ -64,7 +65,7 @@ def verify_behavior(plan, behavior, demos: Sequence, epochs: int, run_seed: int,
     t0 = time.perf_counter()
     seed = verification_seed(run_seed, behavior.name, None)
     psl, _, _ = train_model(own, epochs, seed, params=params)
-    ctx = TrialContext(plan, psl, SensoryClassifier({}), settings or TrialSettings())
+    ctx = TrialContext(plan, psl, SensoryClassifier({}), unperturbed(settings or TrialSettings()))  # test trials only
     cond = Condition(behavior.start, behavior.goal, behavior.context)
     correct = fallback = steps = collided = 0
     for rep in range(runs):

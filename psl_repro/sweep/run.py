@@ -194,15 +194,17 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
 
     from psl_repro import paths
     from psl_repro.sweep.executors import make_executor
+    from psl_repro.trials.perturb import check_plan_settings
     from psl_repro.world.floorplan import load_map
 
     grid = load_grid(grid_path)
     out = paths.out_dir(Path(out))
     workers = (os.cpu_count() or 1) if workers is None else check_workers(workers)
-    if map_path is not None:
-        load_map(map_path)  # a bad map is one line now, not a failure at every point
+    plan = load_map(map_path)  # a bad map is one line now, not a failure at every point
     points = grid.points()
     configs = {p.point_id: point_config(grid, p, map_path) for p in points}  # bad values fail here, before writing
+    for c in configs.values():
+        check_plan_settings(plan, c.settings)
     exe = make_executor(executor, workers, scheduler)
     resuming = _check_out(out, grid, resume)
     with ExitStack() as stack:

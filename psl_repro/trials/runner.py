@@ -24,6 +24,7 @@ from psl_repro import events as E
 from psl_repro.learner import Learner
 from psl_repro.psl import ContextConfidence, prediction_error
 from psl_repro.settings import check_fields, setting
+from psl_repro.trials import perturb
 from psl_repro.trials.conditions import TrialSpec, trial_generators
 from psl_repro.trials.fallback import make_fallback
 from psl_repro.trials.history import first_event_has_motor, next_event_has_motor
@@ -63,12 +64,30 @@ class TrialSettings:
     # loses most of its share within a few steps, while the small errors of the right context
     # (delta ~ 0.02-0.05) cost it little, so gamma moves between contexts as the route passes their parts.
     sigma: float = setting(0.1, "width of the context-confidence update", "eq. 15", lo=0.0, lo_open=True)
-    laser_noise: float = setting(0.01, "laser range noise (sd, m)", lo=0.0)
+    laser_noise: float = setting(0.01, "laser range noise (sd, m); levels above 0.01 perturb the test trials only",
+                                 "Section 5; docs/perturbations.md", lo=0.0, grid="list")
     rest_speed: float = setting(0.02, "speed below which a covert robot is at rest: the teleoperator's stick dead "
                                 "zone (psl_repro/demos/teleop.py)", lo=0.0)
     rest_steps: int = setting(20, "steps at rest that end a covert trial (1 s at 20 Hz)", lo=1)
-    start_jitter_xy: float = setting(0.15, "start position jitter (m, uniform)", lo=0.0)
-    start_jitter_theta: float = setting(math.radians(10.0), "start heading jitter (rad, uniform)", lo=0.0)
+    start_jitter_xy: float = setting(0.15, "start position jitter (m, uniform in ±value per axis)",
+                                     "Section 4.2, Figure 3; docs/perturbations.md", lo=0.0, grid="list")
+    start_jitter_theta: float = setting(math.radians(10.0), "start heading jitter (rad, uniform in ±value)",
+                                        "Section 4.2, Figure 3; docs/perturbations.md", lo=0.0, grid="list")
+    # perturbations of the test trials, off by default (trials/perturb.py, docs/perturbations.md)
+    laser_dropout: float = setting(0.0, "probability that a laser sector returns no echo in a scan (reads the "
+                                   "maximum range)", "docs/perturbations.md", lo=0.0, hi=1.0, grid="list",
+                                   cli="--laser-dropout")
+    drive_bias: float = setting(0.0, "wheel bias: one wheel runs this fraction faster, the other slower (side "
+                                "drawn per trial)", "docs/perturbations.md", lo=0.0, hi=0.5, grid="list",
+                                cli="--drive-bias")
+    drive_noise: float = setting(0.0, "command noise: sd of each wheel's speed error per step, as a fraction of "
+                                 "its speed", "docs/perturbations.md", lo=0.0, hi=1.0, grid="list",
+                                 cli="--drive-noise")
+    move_obstacles: float = setting(0.0, "furniture moved: each movable obstacle (the map's movable list) is "
+                                    "displaced by up to this many metres per trial", "Section 4.2; docs/world.md",
+                                    lo=0.0, hi=5.0, grid="list", cli="--move-obstacles")
+    moved_obstacles: str = setting("", "comma-separated names of the obstacles move_obstacles moves (default: "
+                                   "all the map's movable ones)", "docs/world.md", cli="--moved-obstacles")
 
     def __post_init__(self):
         check_fields(self)
@@ -174,8 +193,9 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     jitter_rng, laser_rng, psl_rng = trial_generators(spec.seed)
     pose = start_pose(plan, cond.start_area, jitter_rng, s)
     pose0 = pose
-    world = World(plan, laser_noise=s.laser_noise)
-    y = world.reset(pose, laser_rng)
+    world = World(perturb.moved_plan(plan, spec.seed, s, (pose,)), laser_noise=s.laser_noise)
+    y = world.reset(pose, laser_rng, perturb.dropout_masks(spec.seed, s.laser_dropout, s.max_steps + 1))
+    drive = perturb.Drive(spec.seed, s.drive_bias, s.drive_noise, s.max_steps)
     covert = spec.mode == "covert"
     uni = Unicycle(*pose) if covert else None
     n_max = s.max_steps
@@ -236,7 +256,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
             pose = uni.step(u_lin, u_ang)
             hist[t + 1] = pred.event
         else:
-            res = world.step((u_lin, u_ang))
+            res = world.step(drive(t, u_lin, u_ang))
             pose = res.pose
             log.collided[t] = res.collided
             collisions += bool(res.collided)

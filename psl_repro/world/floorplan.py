@@ -10,6 +10,7 @@ the key and the problem, e.g. ``map.toml: behaviors.ToTV.start: unknown area 'be
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from dataclasses import dataclass, field
@@ -31,7 +32,7 @@ HEADING_LIMIT = 360.0
 #: a route must keep this far from walls and furniture: the robot's radius plus a margin
 ROUTE_CLEARANCE = ROBOT_RADIUS + 0.05
 
-_TOP_KEYS = {"name", "description", "goal_radius", "walls", "furniture", "areas", "behaviors", "rooms"}
+_TOP_KEYS = {"name", "description", "goal_radius", "walls", "furniture", "areas", "behaviors", "rooms", "movable"}
 _ROOM_KEYS = {"rect", "polygon"}
 _WALL_KEYS = {"points", "closed"}
 _FURNITURE_KEYS = {"name", "rect", "polygon"}
@@ -96,6 +97,19 @@ class FloorPlan:
     one_sided: np.ndarray = field(repr=False)  # (S,) True for furniture edges (closed, counter-clockwise)
     description: str = ""
     rooms: dict[str, Room] = field(default_factory=dict, repr=False)  # optional [rooms.<name>]
+    movable: tuple[str, ...] = ()  # optional movable = [...]: furniture a trial may displace
+
+    def displaced(self, offsets: dict[str, tuple[float, float]]) -> "FloorPlan":
+        """This plan with furniture ``name`` shifted by ``offsets[name]`` (m); walls, areas and
+        routes stay (a test world with furniture moved, docs/perturbations.md)."""
+        if not offsets:
+            return self
+        furniture = tuple(Furniture(f.name, f.polygon + np.asarray(offsets[f.name], float)) if f.name in offsets else f
+                          for f in self.furniture)
+        n_wall = sum(o == "wall" for o in self.segment_owner)
+        segs = np.vstack([self.segments[:n_wall]] + [geo.polyline_segments(f.polygon, closed=True) for f in furniture])
+        segs.flags.writeable = False
+        return dataclasses.replace(self, furniture=furniture, segments=segs)
 
     # -- look-ups -------------------------------------------------------------------------
     def area(self, name: str) -> Area:
@@ -288,11 +302,12 @@ class _Builder:
         behaviors = self.behaviors(doc["behaviors"], areas)
         self.check_goal_circles(areas, behaviors)
         rooms = self.rooms(doc.get("rooms", {}))
+        movable = self.movable(doc.get("movable", []), furniture)
         map_id = hashlib.sha256(self.source.encode("utf-8")).hexdigest()[:12]
         return FloorPlan(name=name, source=self.source, map_id=map_id, path=self.path, walls=tuple(walls),
                          furniture=tuple(furniture), areas=areas, behaviors=tuple(behaviors),
                          goal_radius=goal_radius, segments=segments, segment_owner=tuple(owners), one_sided=one_sided,
-                         description=description, rooms=rooms)
+                         description=description, rooms=rooms, movable=movable)
 
     def walls(self, value) -> tuple[list[np.ndarray], np.ndarray]:
         if not isinstance(value, list) or not value:
@@ -350,6 +365,17 @@ class _Builder:
         if abs(area) < 1e-6:
             self.fail(f"{key}.polygon", "has zero area")
         return poly[::-1].copy() if area < 0 else poly
+
+    def movable(self, value, furniture: list[Furniture]) -> tuple[str, ...]:
+        if not isinstance(value, list):
+            self.fail("movable", f"expected a list of furniture names, got {value!r}")
+        names = [f.name for f in furniture]
+        for i, v in enumerate(value):
+            if not isinstance(v, str) or v not in names:
+                self.fail(f"movable[{i}]", f"unknown furniture {v!r} (known: {', '.join(names) or 'none'})")
+        if len(set(value)) != len(value):
+            self.fail("movable", f"repeated name in {value!r}")
+        return tuple(value)
 
     def rooms(self, value) -> dict[str, Room]:
         value = self.table(value, "rooms")

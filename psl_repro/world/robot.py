@@ -30,7 +30,7 @@ import pymunk
 
 from psl_repro.world.floorplan import FloorPlan
 from psl_repro.world.kinematics import A_ANG, A_LIN, DT, ROBOT_RADIUS, SUBSTEPS, clip_command
-from psl_repro.world.laser import Laser
+from psl_repro.world.laser import BEAM_SECTOR, Laser, sector_means
 
 ROBOT_MASS = 20.0  # kg
 MAX_TRACTION = 10.0  # m/s^2: the motor constraints' force bound, per kg
@@ -87,6 +87,7 @@ class World:
         self.a_lin, self.a_ang = float(a_lin), float(a_ang)
         self._space = None
         self._rng: np.random.Generator | None = None
+        self._dropout: np.ndarray | None = None
         self.ranges = np.full(271, self.laser.max_range)  # last full scan
         self.obs = np.zeros(20)
         self.step_count = 0
@@ -103,11 +104,13 @@ class World:
     def t(self) -> float:
         return self.step_count * self.dt
 
-    def reset(self, pose, rng: np.random.Generator) -> np.ndarray:
+    def reset(self, pose, rng: np.random.Generator, dropout: np.ndarray | None = None) -> np.ndarray:
         """Start an episode at ``pose`` (x, y, theta), standing still; returns the first sectors.
 
-        ``rng`` draws the laser noise for the whole episode.
+        ``rng`` draws the laser noise for the whole episode. ``dropout`` (scans x 20, bool): row k
+        marks the sectors of scan k (0: this one) that return no echo and read the maximum range.
         """
+        self._dropout = dropout
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator")
         self._space, self._body, self._control = build_space(self.plan.segments, pose)
@@ -115,8 +118,17 @@ class World:
         self.step_count = 0
         self.v = self.w = 0.0
         self._contact = self._touching()
-        self.ranges, self.obs = self.laser.scan(self.pose, rng)
+        self.ranges, self.obs = self._scan(self.pose)
         return self.obs
+
+    def _scan(self, pose) -> tuple[np.ndarray, np.ndarray]:
+        r, obs = self.laser.scan(pose, self._rng)
+        if self._dropout is not None:
+            drop = self._dropout[self.step_count]
+            if drop.any():
+                r = np.where(drop[BEAM_SECTOR], self.laser.max_range, r)
+                obs = sector_means(r)
+        return r, obs
 
     def _touching(self) -> bool:
         hit = []
@@ -158,5 +170,5 @@ class World:
         self.v, self.w = v, w
         self.step_count += 1
         pose = self.pose
-        self.ranges, self.obs = self.laser.scan(pose, self._rng)
+        self.ranges, self.obs = self._scan(pose)
         return StepResult(self.obs, pose, collided)
