@@ -17,6 +17,7 @@ import pandas as pd
 
 from analysis import metrics, paper
 from psl_repro import atomic
+from psl_repro.sweep import differ
 from psl_repro.sweep.grid import GRID_KEYS, format_value
 
 #: Judged rate groups: (column prefix, label, the paper's mode). Overt runs by their true path;
@@ -56,6 +57,16 @@ VARIANT_NOTES = {
     "train_order": "order of the demonstrations in an epoch: `rounds`, one of every behaviour per round, as the "
                    "reference trainer did (the paper profile), or `shuffled`, all 12 in random order as Section 5 "
                    "describes it (docs/psl.md).",
+    "start_jitter_xy": "start position jitter (m, uniform in ± the value per axis; 0.15 as run by default), "
+                       "docs/perturbations.md.",
+    "start_jitter_theta": "start heading jitter (rad, uniform in ± the value; 10° = 0.1745 by default).",
+    "laser_noise": "Gaussian laser range noise (sd, m; 0.01 by default) in the test trials.",
+    "laser_dropout": "probability per scan and sector of a missing echo (the sector reads the maximum range).",
+    "drive_bias": "one wheel this fraction faster and the other slower (side drawn per trial): a straight command "
+                  "drives a curve.",
+    "drive_noise": "per-step noise on each wheel's executed speed (sd, a fraction of the speed).",
+    "move_obstacles": "each movable obstacle of the map displaced by up to this many metres per test trial.",
+    "demos_per_behavior": "demonstrations per behaviour used for training (the first N of the 4 recorded).",
     "epochs": "training epochs (8 in the paper).",
     "repetitions": "runs per condition and mode (20 in the paper).",
 }
@@ -190,7 +201,7 @@ def fig_parameter(h: pd.DataFrame, key: str, path: Path) -> Path:
     plt = _plt()
     fin = h[h["status"] == "finished"]
     vals = list(dict.fromkeys(fin[key].tolist()))
-    numeric = key in ("lam_other", "laser_width", "alpha_hat", "train_skip", "epochs", "repetitions")
+    numeric = key in ("lam_other", "laser_width", "alpha_hat", "train_skip", "epochs", "repetitions") + differ.AXES
     xs = {v: (float(v) if numeric else i) for i, v in enumerate(vals)}
     fig, axes = plt.subplots(1, len(PANELS), figsize=(14, 3.6), sharey=True)
     for ax, (prefix, title, mode) in zip(axes, PANELS):
@@ -335,6 +346,7 @@ def build(out: Path):
             d.table(ablation_table(h, k))
             d.img(fig_parameter(h, k, figdir / f"sweep_{k}.png"),
                   f"Goal-reach rates against {k}: mean ± sd over the points of each value.")
+    differ.section(d, points, trials, keys, grid, figdir)
     return d
 
 

@@ -1,0 +1,171 @@
+"""The sweep report's section "Where PSL and replay differ" (docs/perturbations.md).
+
+Reads only what ``sweep/report.py`` read from ``sweep.duckdb`` (``sweep_points`` and
+``point_trials``, the points' own trials rows). For a grid with both learners: per perturbation
+axis and level, each learner's overt outcomes and covert place-correct rate with stratified
+bootstrap intervals (strata: the nine conditions; runs: every seed's repetitions), the
+interquartile mean of the per-(seed, condition) overt-correct rates, rliable's probability of
+improvement P(PSL > kNN), and McNemar's test on the overt outcomes paired by seed and trial.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis import paired as P
+from analysis.metrics import OUTCOMES
+from psl_repro.sweep.grid import format_value
+
+#: grid keys that perturb the test trials or the training set, in the report's order
+AXES = ("start_jitter_xy", "start_jitter_theta", "laser_noise", "laser_dropout", "drive_bias", "drive_noise",
+        "move_obstacles", "demos_per_behavior")
+LEARNERS = ("psl", "knn")
+COLORS = {"psl": "tab:blue", "knn": "tab:orange"}
+
+
+def applies(points: pd.DataFrame) -> bool:
+    fin = points[points["status"] == "finished"]
+    return "learner" in fin and set(LEARNERS) <= set(fin["learner"])
+
+
+def axes_of(keys: list[str], grid: dict) -> list[tuple[str, list[str]]]:
+    """(axis name, the keys whose values make its level): each swept perturbation key alone; a
+    grid that sweeps none is one level of the perturbation keys it sets ("combined")."""
+    pk = [k for k in AXES if k in keys]
+    swept = [k for k in pk if len(grid["grid"][k]) > 1]
+    if swept:
+        return [(k, [k]) for k in swept]
+    return [("combined", pk)] if pk else [("as set", [])]
+
+
+def level_label(keys: list[str], values) -> str:
+    return ", ".join(f"{k} = {format_value(v)}" for k, v in zip(keys, values)) or "defaults"
+
+
+def _by_condition(tr: pd.DataFrame, col: str, value: str) -> dict[str, np.ndarray]:
+    return {c: (g[col] == value).to_numpy(float) for c, g in tr.groupby("condition", sort=True)}
+
+
+def _cells(tr: pd.DataFrame, value: str = "correct") -> dict[str, np.ndarray]:
+    """Per condition: the overt-correct rate of each seed (the runs of rliable's tasks)."""
+    return {c: g.groupby("seed_point")["outcome"].apply(lambda s: float((s == value).mean())).to_numpy()
+            for c, g in tr.groupby("condition", sort=True)}
+
+
+def level_rows(trials: pd.DataFrame, points: pd.DataFrame, axis_keys: list[str]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(per level and learner: rates with intervals and the IQM; per level: PSL against kNN)."""
+    fin = points[points["status"] == "finished"]
+    cols = ["point_id", "learner", "seed"] + axis_keys
+    tr = trials.merge(fin[cols].rename(columns={"seed": "seed_point"}), on="point_id", how="inner")
+    groups = tr.groupby(axis_keys, sort=True, dropna=False) if axis_keys else [((), tr)]
+    rates, pairs = [], []
+    for lv, g in groups:
+        lv = lv if isinstance(lv, tuple) else (lv,)
+        label = level_label(axis_keys, lv)
+        x = float(lv[0]) if len(lv) == 1 else np.nan
+        ov = {}
+        for learner in LEARNERS:
+            h = g[g["learner"] == learner]
+            o, cv = h[h["mode"] == "overt"], h[h["mode"] == "covert"]
+            row = {"level": label, "x": x, "learner": learner, "seeds": h["seed_point"].nunique(), "overt trials": len(o)}
+            for out in OUTCOMES:
+                row[out] = P.stratified_bootstrap(_by_condition(o, "outcome", out), P.pooled_mean) if len(o) else None
+            row["covert place correct"] = (P.stratified_bootstrap(_by_condition(cv, "place_outcome", "correct"),
+                                                                  P.pooled_mean) if len(cv) else None)
+            row["IQM overt correct"] = P.stratified_bootstrap(_cells(o), P.iqm_of_strata) if len(o) else None
+            rates.append(row)
+            ov[learner] = o
+        a, b = ov["psl"], ov["knn"]
+        if len(a) and len(b):
+            m = a.merge(b, on=["seed_point", "trial_id"], suffixes=("_psl", "_knn"))
+            mc = P.mcnemar(m["outcome_psl"] == "correct", m["outcome_knn"] == "correct")
+            poi = P.probability_of_improvement(_cells(a), _cells(b))
+            pairs.append({"level": label, "x": x, "pairs": mc.n, "poi": poi, "mcnemar": mc})
+    return pd.DataFrame(rates), pd.DataFrame(pairs)
+
+
+def _ci(r) -> str:
+    if r is None or np.isnan(r.estimate):
+        return "–"
+    return f"{100 * r.estimate:.0f} % [{100 * r.lo:.0f}, {100 * r.hi:.0f}]"
+
+
+def _p(x: float) -> str:
+    return "–" if np.isnan(x) else (f"{x:.2g}" if x >= 1e-4 else "< 0.0001")
+
+
+def rates_table(rates: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
+        "level": rates["level"], "learner": rates["learner"], "seeds": rates["seeds"],
+        "overt trials": rates["overt trials"],
+        "overt correct": rates["correct"].map(_ci), "overt other goal": rates["wrong_goal"].map(_ci),
+        "overt failed": rates["failed"].map(_ci), "covert place correct": rates["covert place correct"].map(_ci),
+        "IQM overt correct (seed × condition)": rates["IQM overt correct"].map(_ci)})
+
+
+def pairs_table(pairs: pd.DataFrame) -> pd.DataFrame:
+    return pd.DataFrame({
+        "level": pairs["level"], "paired overt trials": pairs["pairs"],
+        "P(PSL > kNN)": pairs["poi"].map(lambda r: "–" if np.isnan(r.estimate) else
+                                         f"{r.estimate:.2f} [{r.lo:.2f}, {r.hi:.2f}]"),
+        "PSL only correct": pairs["mcnemar"].map(lambda m: m.a_only),
+        "kNN only correct": pairs["mcnemar"].map(lambda m: m.b_only),
+        "McNemar p (exact)": pairs["mcnemar"].map(lambda m: _p(m.p_exact)),
+        "McNemar p (χ², corrected)": pairs["mcnemar"].map(lambda m: _p(m.p_chi2))})
+
+
+def figure(rates: pd.DataFrame, axis: str, path: Path) -> Path:
+    """Success against the level, a line per learner, the bootstrap intervals as bands."""
+    from psl_repro import atomic
+    from psl_repro.sweep.report import _plt
+
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
+    numeric = rates["x"].notna().all()
+    labels = list(dict.fromkeys(rates["level"]))
+    for ax, (col, title) in zip(axes, (("correct", "overt correct"), ("covert place correct", "covert place correct"))):
+        for learner in LEARNERS:
+            r = rates[rates["learner"] == learner]
+            xs = r["x"].to_numpy(float) if numeric else np.array([labels.index(v) for v in r["level"]], float)
+            est = np.array([np.nan if c is None else c.estimate for c in r[col]])
+            lo = np.array([np.nan if c is None else c.lo for c in r[col]])
+            hi = np.array([np.nan if c is None else c.hi for c in r[col]])
+            o = np.argsort(xs)
+            ax.plot(xs[o], est[o], "-o", color=COLORS[learner], label=learner)
+            ax.fill_between(xs[o], lo[o], hi[o], color=COLORS[learner], alpha=0.2)
+        ax.set_title(f"{title} (95 % stratified bootstrap band)", fontsize=9)
+        ax.set_xlabel(axis)
+        if not numeric:
+            ax.set_xticks(range(len(labels)), labels, fontsize=7)
+        ax.set_ylim(-0.03, 1.03)
+    axes[0].set_ylabel("fraction of trials")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    atomic.save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def section(d, points: pd.DataFrame, trials: pd.DataFrame, keys: list[str], grid: dict, figdir: Path) -> None:
+    """Append the section to report ``d`` (nothing when the grid does not hold both learners)."""
+    if not applies(points) or not len(trials):
+        return
+    d.h(2, "Where PSL and replay differ")
+    d.p("PSL against the nearest-neighbour baseline (docs/baselines.md) under the perturbations of the test trials "
+        "(docs/perturbations.md). Both learners run the same trials: same seeds, same perturbation draws, so the "
+        "overt outcomes pair by seed and trial. Intervals: 95 % percentile, stratified bootstrap "
+        f"({P.N_RESAMPLES} resamples, seed {P.DEFAULT_SEED}) with the nine conditions as strata and every seed's "
+        "repetitions as runs. IQM: the interquartile mean of the per-(seed, condition) overt-correct rates. "
+        "P(PSL > kNN): rliable's probability of improvement on those rates, conditions as tasks. McNemar: PSL "
+        "correct against kNN correct on the paired overt trials (analysis/paired.py).")
+    for axis, axis_keys in axes_of(keys, grid):
+        rates, pairs = level_rows(trials, points, axis_keys)
+        d.h(3, axis)
+        d.table(rates_table(rates))
+        if len(pairs):
+            d.table(pairs_table(pairs))
+        d.img(figure(rates, axis, figdir / f"sweep_differ_{axis.replace(' ', '_')}.png"),
+              f"Success against {axis}: a line per learner, 95 % stratified bootstrap bands.")

@@ -1,0 +1,69 @@
+"""The sweep report's "Where PSL and replay differ" (psl_repro/sweep/differ.py) on made-up trials."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from psl_repro.sweep import differ
+
+CONDS = [f"c{i}" for i in range(9)]
+
+
+def _data():
+    """2 learners x 2 dropout levels x 2 seeds; PSL always correct; kNN correct except at
+    dropout 0.2 in conditions c0-c3 (overt), where it fails."""
+    points, trials = [], []
+    for learner in ("psl", "knn"):
+        for lv in (0.0, 0.2):
+            for seed in (0, 1):
+                pid = f"learner={learner},laser_dropout={lv},seed={seed}"
+                points.append({"point_id": pid, "learner": learner, "laser_dropout": lv, "seed": seed,
+                               "status": "finished"})
+                tid = 0
+                for mode in ("overt", "covert"):
+                    for c in CONDS:
+                        bad = learner == "knn" and lv == 0.2 and mode == "overt" and c in CONDS[:4]
+                        trials.append({"point_id": pid, "trial_id": tid, "mode": mode, "condition": c,
+                                       "seed": 1000 * seed + tid, "outcome": "failed" if bad else "correct",
+                                       "place_outcome": "correct"})
+                        tid += 1
+    return pd.DataFrame(points), pd.DataFrame(trials)
+
+
+def test_rates_and_paired_tests_hand_computed():
+    points, trials = _data()
+    rates, pairs = differ.level_rows(trials, points, ["laser_dropout"])
+    r = rates.set_index(["x", "learner"])
+    assert r.loc[(0.2, "knn"), "correct"].estimate == pytest.approx(5 / 9)
+    assert r.loc[(0.2, "knn"), "failed"].estimate == pytest.approx(4 / 9)
+    assert r.loc[(0.0, "knn"), "correct"].estimate == 1.0 and r.loc[(0.2, "psl"), "correct"].lo == 1.0
+    assert r.loc[(0.2, "psl"), "overt trials"] == 18 and r.loc[(0.2, "psl"), "seeds"] == 2
+    p = pairs.set_index("x")
+    m = p.loc[0.2, "mcnemar"]
+    assert (m.a_only, m.b_only, m.both, m.n) == (8, 0, 10, 18)
+    assert m.p_exact == pytest.approx(2 / 2 ** 8)
+    # P(PSL > kNN): 1 in the 4 conditions kNN fails (both seeds), 1/2 (ties) in the other 5
+    assert p.loc[0.2, "poi"].estimate == pytest.approx((4 * 1 + 5 * 0.5) / 9)
+    assert p.loc[0.0, "poi"].estimate == pytest.approx(0.5) and p.loc[0.0, "mcnemar"].p_exact == 1.0
+
+
+def test_section_renders_a_table_and_a_figure_per_axis(tmp_path):
+    from psl_repro.report import Doc
+
+    points, trials = _data()
+    d = Doc()
+    grid = {"grid": {"learner": ["psl", "knn"], "laser_dropout": [0.0, 0.2], "seed": [0, 1]}}
+    differ.section(d, points, trials, ["learner", "laser_dropout", "seed"], grid, tmp_path)
+    md = d.markdown(tmp_path)
+    assert "Where PSL and replay differ" in md and "### laser_dropout" in md and "56 % [" in md
+    assert (tmp_path / "sweep_differ_laser_dropout.png").is_file()
+    one = Doc()
+    differ.section(one, points[points.learner == "psl"], trials, ["laser_dropout", "seed"], grid, tmp_path)
+    assert "Where PSL" not in one.markdown(tmp_path)  # one learner: no section
+
+
+def test_axes_of_a_combined_grid():
+    grid = {"grid": {"learner": ["psl", "knn"], "laser_dropout": [0.1], "drive_bias": [0.05], "seed": [0]}}
+    assert differ.axes_of(["learner", "laser_dropout", "drive_bias", "seed"], grid) == \
+        [("combined", ["laser_dropout", "drive_bias"])]
