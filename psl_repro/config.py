@@ -76,7 +76,8 @@ class RunConfig:
                                       lo=1, hi=4, cli="--demos-per-behavior", grid="list")
     verify_runs: int | None = setting(None, "the paper's demonstration check: N overt runs per behaviour with PSL "
                                       "trained on that behaviour alone (default: the profile's; 0 skips it)",
-                                      "Section 5", kind=int, lo=0, hi=1000, optional=True, cli="--verify-runs")
+                                      "Section 5", kind=int, lo=0, hi=1000, optional=True, cli="--verify-runs",
+                                      grid="list")
     strict_verify: bool = setting(False, "a behaviour that fails the demonstration check stops the run "
                                   "(default: a warning)", "Section 5", cli="--strict-verify", results=False)
 

@@ -17,12 +17,13 @@ import pandas as pd
 
 from analysis import paired as P
 from analysis.metrics import OUTCOMES
+from psl_repro.learner import LEARNERS as LEARNER_NAMES
 from psl_repro.sweep.grid import format_value
 
 #: grid keys that perturb the test trials or the training set, in the report's order
 AXES = ("start_jitter_xy", "start_jitter_theta", "laser_noise", "laser_dropout", "drive_bias", "drive_noise",
         "move_obstacles", "demos_per_behavior")
-LEARNERS = ("psl", "knn")
+LEARNERS = LEARNER_NAMES  # PSL first: P(PSL > kNN)
 COLORS = {"psl": "tab:blue", "knn": "tab:orange"}
 
 

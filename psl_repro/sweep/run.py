@@ -29,6 +29,13 @@ SQL_TYPES = {"seed": "BIGINT", "epochs": "BIGINT", "repetitions": "BIGINT", "tra
              "laser_width": "DOUBLE", "alpha_hat": "DOUBLE"}
 
 
+def _sql_type(key: str) -> str:
+    """A later grid key's column type, from its setting's kind."""
+    from psl_repro.config import find
+
+    return {int: "BIGINT", float: "DOUBLE"}.get(find(key).kind, "VARCHAR")
+
+
 def point_dir(out: Path, point: Point) -> Path:
     return Path(out) / "points" / point.point_id
 
@@ -61,7 +68,7 @@ def run_point(config, out_dir: str, report: bool) -> dict:
 # ------------------------------------------------------------------ sweep.duckdb
 def _create(con, grid: Grid, points: list[Point]) -> None:
     """The whole plan in one transaction, before any work: a sweep.duckdb holds all of it or none."""
-    cols = ", ".join(f"{k} {SQL_TYPES.get(k, 'VARCHAR')}" for k in grid.keys)
+    cols = ", ".join(f"{k} {SQL_TYPES.get(k) or _sql_type(k)}" for k in grid.keys)
     with _transaction(con):
         con.execute("CREATE TABLE sweep_meta (key VARCHAR, value VARCHAR)")
         con.execute(f"CREATE TABLE sweep_points (point_id VARCHAR, {cols}, status VARCHAR, error VARCHAR, "
