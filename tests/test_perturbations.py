@@ -239,3 +239,31 @@ def test_check_plan_settings():
     perturb.check_plan_settings(plan, TrialSettings(move_obstacles=0.5, moved_obstacles="boxes, desk"))
     with pytest.raises(UsageError, match="'sofa' is not a movable obstacle"):
         perturb.check_plan_settings(plan, TrialSettings(moved_obstacles="sofa"))
+
+
+# ---------------------------------------------------------------- the shipped study
+AXIS_GRIDS = {"start-xy": "start_jitter_xy", "start-theta": "start_jitter_theta", "laser-noise": "laser_noise",
+              "laser-dropout": "laser_dropout", "drive-bias": "drive_bias", "drive-noise": "drive_noise",
+              "furniture": "move_obstacles", "demos": "demos_per_behavior"}
+
+
+def test_shipped_study_grids():
+    from psl_repro.sweep.differ import AXES
+    from psl_repro.sweep.grid import load_grid, point_config
+
+    total = 0
+    for name, key in AXIS_GRIDS.items():
+        g = load_grid(ROOT / "docs" / "sweeps" / f"perturb-{name}.toml")
+        assert set(g.values["learner"]) == {"psl", "knn"} and len(g.values["seed"]) >= 3
+        assert 3 <= len(g.values[key]) <= 4
+        assert [k for k in g.keys if k in AXES] == [key]  # one axis alone
+        default = TrialSettings().__getattribute__(key) if key != "demos_per_behavior" else 4
+        assert default in g.values[key] or (key in ("laser_dropout", "drive_bias", "drive_noise", "move_obstacles")
+                                             and 0.0 in g.values[key])
+        total += len(g.points())
+        for p in g.points():
+            point_config(g, p)
+    g = load_grid(ROOT / "docs" / "sweeps" / "perturb-combined.toml")
+    assert set(k for k in g.keys if k in AXES) == set(AXES) and len(g.points()) == 6
+    total += len(g.points())
+    assert total == 150  # docs/perturbations.md counts its cost from this
