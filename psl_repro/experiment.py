@@ -32,7 +32,7 @@ from psl_repro.learner import Learner
 from psl_repro.learners import fit_learner, load_model, model_id_of, record_model, train_model  # noqa: F401 (re-exported)
 from psl_repro.seeding import train_seed
 from psl_repro.trials.conditions import Profile, TrialSpec, trial_list
-from psl_repro.trials.from_demos import demo_classifier, demo_places
+from psl_repro.trials.from_demos import demo_classifier, demo_places, used_demos  # noqa: F401 (re-exported)
 from psl_repro.trials.goals import SensoryClassifier
 from psl_repro.trials.places import PlaceTable
 from psl_repro.trials.perturb import check_plan_settings
@@ -99,21 +99,6 @@ def ensure_demos(con, plan, seed: int, say) -> list:
     say(f"demonstrations: recorded {len(demos)} in {time.perf_counter() - t0:.1f} s "
         f"({', '.join(f'{d.behavior} {d.duration_s:.1f} s' for d in demos[:3])}, ...)")
     return demos
-
-
-def used_demos(demos, n: int, say) -> list:
-    """The first ``n`` demonstrations of each behaviour (by repetition), in log order."""
-    order = sorted(range(len(demos)), key=lambda i: (demos[i].repetition is None, demos[i].repetition or 0,
-                                                     demos[i].demo_id))
-    counts: dict[str, int] = {}
-    keep = set()
-    for i in order:
-        if counts.setdefault(demos[i].behavior, 0) < n:
-            counts[demos[i].behavior] += 1
-            keep.add(i)
-    if len(keep) < len(demos):
-        say(f"demonstrations: the first {n} per behaviour used ({len(keep)} of {len(demos)})")
-    return [d for i, d in enumerate(demos) if i in keep]
 
 
 def ensure_model(con, run_id: str, demos, profile: Profile, seed: int, out: Path, say, show: bool,

@@ -54,6 +54,11 @@ def context_from_log(db: Path, settings: TrialSettings, model: Path | None = Non
         psl = load_model(model)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    import json
+
+    from psl_repro.trials.from_demos import used_demos
+
+    demos = used_demos(demos, json.loads(meta.get("config_json", "{}")).get("demos_per_behavior", 4))
     return TrialContext(plan, psl, demo_classifier(demos, plan), settings, meta.get("run_id", ""), model_id_of(Path(model)),
                         demo_places(demos))
 

@@ -190,6 +190,29 @@ def test_demos_per_behavior_takes_the_first_n(default_demos):
     assert used_demos(default_demos, 4, lines.append) == default_demos
 
 
+def test_run_all_trains_on_the_first_n_demonstrations(prepared, tmp_path, monkeypatch):
+    from psl_repro import experiment as X
+    from tests.conftest import copy_run
+
+    out = copy_run(prepared(profile="quick", demos_per_behavior=1), tmp_path / "run")
+    (out / X.MODEL_FILE).unlink()  # so run-all trains again, on what it selects
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def fit(config, demos, *a, **k):
+        seen.extend(demos)
+        raise Stop
+
+    monkeypatch.setattr(X, "fit_learner", fit)
+    with pytest.raises(Stop):
+        X.run_all(X.RunConfig(profile="quick", demos_per_behavior=1), out=out, workers=1, say=lambda line: None,
+                  report=False)
+    assert sorted(d.demo_id for d in seen) == [1, 5, 9]  # the first of each behaviour (log demos carry no repetition)
+    assert len({d.behavior for d in seen}) == 3
+
+
 # ---------------------------------------------------------------- bad input: exit 2, one line, nothing written
 @pytest.mark.parametrize("args,needle", [
     (["--laser-dropout", "1.5"], "--laser-dropout"),

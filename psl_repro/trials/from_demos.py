@@ -19,3 +19,18 @@ def demo_classifier(demos, plan) -> SensoryClassifier:
 def demo_places(demos) -> PlaceTable:
     """Training sequence -> demo id and poses, in the order train_model gives them to PSL.fit."""
     return PlaceTable.from_tracks((d.demo_id, d.x, d.y) for d in demos)
+
+
+def used_demos(demos, n: int, say=None) -> list:
+    """The first ``n`` demonstrations of each behaviour (by repetition, else demo id), in log order."""
+    order = sorted(range(len(demos)), key=lambda i: (demos[i].repetition is None, demos[i].repetition or 0,
+                                                     demos[i].demo_id))
+    counts: dict[str, int] = {}
+    keep = set()
+    for i in order:
+        if counts.setdefault(demos[i].behavior, 0) < n:
+            counts[demos[i].behavior] += 1
+            keep.add(i)
+    if say is not None and len(keep) < len(demos):
+        say(f"demonstrations: the first {n} per behaviour used ({len(keep)} of {len(demos)})")
+    return [d for i, d in enumerate(demos) if i in keep]
