@@ -306,7 +306,9 @@ def test_trial_reruns_take_the_settings_the_log_was_written_with(tmp_path):
         con.close()
         return path
 
-    none_given = SimpleNamespace(max_steps=None, overt_history=None, fallback=None, overt_first_event=None)
+    from psl_repro.config import SETTINGS
+
+    none_given = SimpleNamespace(**{s.name: None for s in SETTINGS["trial"] if s.cli})  # every trial option absent
     old = logged_settings(log_with({"max_steps": 400, "overt_history": "sensors"}))  # before the fallback setting
     s = _settings(none_given, old)
     assert (s.max_steps, s.overt_history, s.fallback) == (400, "sensors", "straight")
