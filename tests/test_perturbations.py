@@ -20,7 +20,6 @@ from psl_repro.world.robot import World
 
 ROOT = Path(__file__).resolve().parents[1]
 MOVABLE = ROOT / "psl_repro" / "data" / "apartment-movable.toml"
-EVENT_KEYS_POSE = ("x", "y", "theta")
 
 
 @pytest.fixture(scope="module")
