@@ -288,4 +288,4 @@ def test_shipped_study_grids():
     g = load_grid(ROOT / "docs" / "sweeps" / "perturb-combined.toml")
     assert set(k for k in g.keys if k in AXES) == set(AXES) and len(g.points()) == 6
     total += len(g.points())
-    assert total == 150  # docs/perturbations.md counts its cost from this
+    assert total == 156  # docs/perturbations.md counts its cost from this
