@@ -55,6 +55,24 @@ def test_perturbations_off_give_the_same_trial(ctx, mode):
         np.testing.assert_array_equal(base.signals[k], off.signals[k])
 
 
+def test_the_quick_run_is_the_one_before_the_perturbations(quick_log):
+    """Pinned from `run-all --profile quick` at seed 0 with the code before this change (main at
+    91bf742): every perturbation off, the trials and their events are the same."""
+    import duckdb
+
+    con = duckdb.connect(str(quick_log), read_only=True)
+    try:
+        steps = con.execute("SELECT list(n_steps ORDER BY trial_id) FROM trials").fetchone()[0]
+        n, x, y, th, laser = con.execute("SELECT count(*), sum(x), sum(y), sum(theta), sum(list_sum(laser)) "
+                                         "FROM trial_events").fetchone()
+    finally:
+        con.close()
+    assert steps == [343, 501, 358, 493, 1000, 571, 354, 537, 378, 336, 828, 365, 418, 1000, 1000, 1000, 973, 749]
+    assert n == 11204
+    assert (x, y, th) == pytest.approx((11642.583998321494, 24625.29931409737, -3328.9427658093196), abs=1e-6)
+    assert laser == pytest.approx(545310.6835033, abs=1e-3)
+
+
 def test_world_without_dropout_masks_is_todays_world():
     plan = load_map()
     a, b = World(plan), World(plan)
