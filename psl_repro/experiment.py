@@ -32,9 +32,10 @@ from psl_repro.learner import Learner
 from psl_repro.learners import fit_learner, load_model, model_id_of, record_model, train_model  # noqa: F401 (re-exported)
 from psl_repro.seeding import train_seed
 from psl_repro.trials.conditions import Profile, TrialSpec, trial_list
-from psl_repro.trials.from_demos import demo_classifier, demo_places
+from psl_repro.trials.from_demos import demo_classifier, demo_places, used_demos  # noqa: F401 (re-exported)
 from psl_repro.trials.goals import SensoryClassifier
 from psl_repro.trials.places import PlaceTable
+from psl_repro.trials.perturb import check_plan_settings
 from psl_repro.trials.runner import TrialContext, TrialResult, TrialSettings, run_trial
 
 MODEL_FILE = "model.npz"
@@ -273,6 +274,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
     workers = (os.cpu_count() or 1) if workers is None else check_workers(workers)
     profile = config.resolved_profile()
     plan = load_map(config.map_path)
+    check_plan_settings(plan, config.settings)
     out = default_out(profile.name, config.seed) if out is None else Path(out)
     config_json = config.to_json(plan.map_id)
     state = check_out(out, resume, config_json)
@@ -288,7 +290,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
                                               "value": [run_id, config_json, dt.datetime.now().isoformat()]})
         say(f"run {run_id} -> {out} ({'resuming' if state != 'new' else 'new'}; {workers} worker(s))")
         _phase(con, run_id, "run", "start")
-        demos = ensure_demos(con, plan, config.seed, say)
+        demos = used_demos(ensure_demos(con, plan, config.seed, say), config.demos_per_behavior, say)
         beside = start_verification(con, run_id, plan, demos, profile, config, workers)
         if beside is None:
             ensure_verification(con, run_id, plan, demos, profile, config, say)

@@ -29,6 +29,13 @@ SQL_TYPES = {"seed": "BIGINT", "epochs": "BIGINT", "repetitions": "BIGINT", "tra
              "laser_width": "DOUBLE", "alpha_hat": "DOUBLE"}
 
 
+def _sql_type(key: str) -> str:
+    """A later grid key's column type, from its setting's kind."""
+    from psl_repro.config import find
+
+    return {int: "BIGINT", float: "DOUBLE"}.get(find(key).kind, "VARCHAR")
+
+
 def point_dir(out: Path, point: Point) -> Path:
     return Path(out) / "points" / point.point_id
 
@@ -61,7 +68,7 @@ def run_point(config, out_dir: str, report: bool) -> dict:
 # ------------------------------------------------------------------ sweep.duckdb
 def _create(con, grid: Grid, points: list[Point]) -> None:
     """The whole plan in one transaction, before any work: a sweep.duckdb holds all of it or none."""
-    cols = ", ".join(f"{k} {SQL_TYPES.get(k, 'VARCHAR')}" for k in grid.keys)
+    cols = ", ".join(f"{k} {SQL_TYPES.get(k) or _sql_type(k)}" for k in grid.keys)
     with _transaction(con):
         con.execute("CREATE TABLE sweep_meta (key VARCHAR, value VARCHAR)")
         con.execute(f"CREATE TABLE sweep_points (point_id VARCHAR, {cols}, status VARCHAR, error VARCHAR, "
@@ -194,15 +201,17 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
 
     from psl_repro import paths
     from psl_repro.sweep.executors import make_executor
+    from psl_repro.trials.perturb import check_plan_settings
     from psl_repro.world.floorplan import load_map
 
     grid = load_grid(grid_path)
     out = paths.out_dir(Path(out))
     workers = (os.cpu_count() or 1) if workers is None else check_workers(workers)
-    if map_path is not None:
-        load_map(map_path)  # a bad map is one line now, not a failure at every point
+    plan = load_map(map_path)  # a bad map is one line now, not a failure at every point
     points = grid.points()
     configs = {p.point_id: point_config(grid, p, map_path) for p in points}  # bad values fail here, before writing
+    for c in configs.values():
+        check_plan_settings(plan, c.settings)
     exe = make_executor(executor, workers, scheduler)
     resuming = _check_out(out, grid, resume)
     with ExitStack() as stack:
