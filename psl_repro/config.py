@@ -73,7 +73,7 @@ class RunConfig:
     psl_overrides: tuple = ()  # ((name, value), ...) of PSL_OVERRIDES, sorted by name
     demos_per_behavior: int = setting(4, "demonstrations per behaviour used: the first N of the 4 recorded (training, "
                                       "the check, goal percepts and places follow)", "Section 5; docs/perturbations.md",
-                                      lo=1, hi=4, cli="--demos-per-behavior", grid="list")
+                                      lo=1, hi=4, cli="--demos-per-behavior", grid="list", legacy=4)
     verify_runs: int | None = setting(None, "the paper's demonstration check: N overt runs per behaviour with PSL "
                                       "trained on that behaviour alone (default: the profile's; 0 skips it)",
                                       "Section 5", kind=int, lo=0, hi=1000, optional=True, cli="--verify-runs",

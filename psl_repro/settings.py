@@ -182,17 +182,30 @@ def result_differences(old: dict, new: dict, settings: Iterable[Setting], nested
 
     ``nested`` maps a key holding a dict (``settings``) to the settings inside it, so the
     difference names ``max_steps``, not ``settings``. Keys without a definition (``map_id``)
-    are compared as they are; settings with ``results=False`` (``map_path``) are not.
+    are compared as they are; settings with ``results=False`` (``map_path``) are not. A setting
+    missing from ``old`` (a log from before it existed) counts as its ``legacy`` value, so such
+    a log resumes under the new code when the run asks for what it ran.
     """
+    settings = list(settings)
     skip = {s.name for s in settings if not s.results}
+
+    def value(d: dict, key: str, defs: dict[str, Setting]):
+        # a log from before the setting existed ran its legacy value
+        if key not in d and key in defs and defs[key].has_legacy:
+            return defs[key].legacy
+        return d.get(key)
+
+    top = {s.name: s for s in settings}
     diff = []
     for k in sorted(set(old) | set(new)):
         if k in skip:
             continue
-        a, b = old.get(k), new.get(k)
+        a, b = value(old, k, top), value(new, k, top)
         if k in nested and isinstance(a, dict) and isinstance(b, dict):
-            inner_skip = {s.name for s in nested[k] if not s.results}
-            diff += [j for j in sorted(set(a) | set(b)) if j not in inner_skip and a.get(j) != b.get(j)]
+            inner = {s.name: s for s in nested[k]}
+            inner_skip = {n for n, s in inner.items() if not s.results}
+            diff += [j for j in sorted(set(a) | set(b))
+                     if j not in inner_skip and value(a, j, inner) != value(b, j, inner)]
         elif a != b:
             diff.append(k)
     return diff

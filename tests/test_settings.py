@@ -117,6 +117,17 @@ def test_resume_names_the_setting_and_ignores_how_the_map_was_named():
     assert settings_differences(a, RunConfig(profile="quick", seed=3).to_json("m2")) == ["map_id", "seed"]
 
 
+def test_resume_reads_a_setting_missing_from_an_old_log_as_its_legacy_value():
+    new = RunConfig(profile="quick").to_json("m1")
+    old = json.loads(new)
+    for name in ("laser_dropout", "lambda_mode"):  # added later; their defaults are what old logs ran
+        del old["settings"][name]
+    del old["demos_per_behavior"]
+    assert settings_differences(json.dumps(old), new) == []
+    del old["settings"]["overt_history"]  # an old log ran the events history, today's default is sensors
+    assert settings_differences(json.dumps(old), new) == ["overt_history"]
+
+
 def test_trial_settings_check_every_field():
     from psl_repro.trials.runner import TrialSettings
 

@@ -83,18 +83,19 @@ class TrialSettings:
     # perturbations of the test trials, off by default (trials/perturb.py, docs/perturbations.md)
     laser_dropout: float = setting(0.0, "probability that a laser sector returns no echo in a scan (reads the "
                                    "maximum range)", "docs/perturbations.md", lo=0.0, hi=1.0, grid="list",
-                                   cli="--laser-dropout")
+                                   cli="--laser-dropout", legacy=0.0)
     drive_bias: float = setting(0.0, "wheel bias: one wheel runs this fraction faster, the other slower (side "
                                 "drawn per trial)", "docs/perturbations.md", lo=0.0, hi=0.5, grid="list",
-                                cli="--drive-bias")
+                                cli="--drive-bias", legacy=0.0)
     drive_noise: float = setting(0.0, "command noise: sd of each wheel's speed error per step, as a fraction of "
                                  "its speed", "docs/perturbations.md", lo=0.0, hi=1.0, grid="list",
-                                 cli="--drive-noise")
+                                 cli="--drive-noise", legacy=0.0)
     move_obstacles: float = setting(0.0, "furniture moved: each movable obstacle (the map's movable list) is "
                                     "displaced by up to this many metres per trial", "Section 4.2; docs/world.md",
-                                    lo=0.0, hi=5.0, grid="list", cli="--move-obstacles")
+                                    lo=0.0, hi=5.0, grid="list", cli="--move-obstacles", legacy=0.0)
     moved_obstacles: str = setting("", "comma-separated names of the obstacles move_obstacles moves (default: "
-                                   "all the map's movable ones)", "docs/world.md", cli="--moved-obstacles")
+                                   "all the map's movable ones)", "docs/world.md", cli="--moved-obstacles",
+                                   legacy="")
 
     def __post_init__(self):
         check_fields(self)
