@@ -120,11 +120,12 @@ def pairs_table(pairs: pd.DataFrame) -> pd.DataFrame:
 
 def figure(rates: pd.DataFrame, axis: str, path: Path) -> Path:
     """Success against the level, a line per learner, the bootstrap intervals as bands."""
-    from psl_repro import atomic
-    from psl_repro.sweep.report import _plt
+    from matplotlib.figure import Figure  # no pyplot: nothing global to close
 
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
+    from psl_repro import atomic
+
+    fig = Figure(figsize=(10, 3.6))
+    axes = fig.subplots(1, 2, sharey=True)
     numeric = rates["x"].notna().all()
     labels = list(dict.fromkeys(rates["level"]))
     for ax, (col, title) in zip(axes, (("correct", "overt correct"), ("covert place correct", "covert place correct"))):
@@ -146,7 +147,6 @@ def figure(rates: pd.DataFrame, axis: str, path: Path) -> Path:
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     atomic.save_figure(fig, path, dpi=110)
-    plt.close(fig)
     return path
 
 
