@@ -162,7 +162,9 @@ def classifier_agreement(trials: pd.DataFrame, seed: int = DEFAULT_SEED) -> pd.D
 def outcome_crosstab(trials: pd.DataFrame, mode: str) -> pd.DataFrame:
     """Path-based outcome (rows) against sensory outcome (columns) for one mode, all outcomes shown."""
     g = trials[trials["mode"] == mode]
-    tab = pd.crosstab(pd.Categorical(g["outcome"], OUTCOMES), pd.Categorical(g["sensory_outcome"], OUTCOMES),
+    seen = set(g["outcome"].dropna()) | set(g["sensory_outcome"].dropna())
+    cats = list(OUTCOMES) + sorted(seen - set(OUTCOMES))  # goal-free logs judge 'reached' (docs/recognition.md)
+    tab = pd.crosstab(pd.Categorical(g["outcome"], cats), pd.Categorical(g["sensory_outcome"], cats),
                       dropna=False)
     tab.index.name, tab.columns.name = "path", "sensory"
     return tab
