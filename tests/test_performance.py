@@ -106,3 +106,11 @@ def test_profile_parts_subtract_what_runs_inside_them():
     assert parts["laser cast"] == 2.0 and parts["pymunk step and speed controller"] == 3.0
     assert parts["PSL prediction for control"] == 3.0 and parts["per-context predictions (eq. 14)"] == 1.0
     assert parts["the runner's loop and the rest"] == 12.0 - 9.0
+
+
+def test_profile_is_a_flag_of_the_trial_bench_only():
+    from tests.conftest import cli
+
+    bad = cli("bench", "psl", "--profile", check=False)
+    assert bad.returncode == 2 and bad.stderr.strip() == \
+        "error: --profile: only bench trial has a profile, not 'psl'" and "bench:" not in bad.stdout

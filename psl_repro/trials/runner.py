@@ -213,6 +213,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     uni = Unicycle(*pose) if covert else None
     n_max = s.max_steps
     log = _Log(n_max, contexts)
+    log.lam[:] = lam  # constant unless λ follows γ (below)
     hist = np.empty((n_max + 1, E.D))
     hist[0] = E.make_event(0.0, 0.0, y)
     if not first_event_has_motor(spec.mode, s.overt_first_event):
@@ -239,7 +240,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
             log.gamma[t] = gamma.update(d)
             if follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)
                 lam_map = dict(zip(contexts, log.gamma[t].tolist()))
-        log.lam[t] = [lam_map[c] for c in contexts]
+                log.lam[t] = log.gamma[t]
         pred, cpreds = psl.predict_with_contexts(hist[max(0, t + 1 - window) : t + 1], lam_map, psl_rng)
         prev_cpreds = cpreds
         log.n_matching[t] = pred.n_matching
