@@ -48,6 +48,22 @@ def test_rates_and_paired_tests_hand_computed():
     assert p.loc[0.0, "poi"].estimate == pytest.approx(0.5) and p.loc[0.0, "mcnemar"].p_exact == 1.0
 
 
+def test_reaching_some_goal_is_paired_apart_from_reaching_the_right_one():
+    """PSL reaching another goal in c0 (both seeds, dropout 0.2), where kNN fails: not correct,
+    but reached; in c4, where kNN is correct, PSL's other goal is a kNN-only correct trial."""
+    points, trials = _data()
+    psl = trials["point_id"].str.startswith("learner=psl,laser_dropout=0.2")
+    other = psl & (trials["mode"] == "overt") & trials["condition"].isin(["c0", "c4"])
+    trials.loc[other, "outcome"] = "wrong_goal"
+    _, pairs = differ.level_rows(trials, points, ["laser_dropout"])
+    p = pairs.set_index("x")
+    m, reached = p.loc[0.2, "mcnemar"], p.loc[0.2, "mcnemar_reached"]
+    assert (m.a_only, m.b_only) == (6, 2)  # c1-c3 only PSL correct; c4 only kNN
+    assert (reached.a_only, reached.b_only, reached.both) == (8, 0, 10)  # c0-c3: only PSL reached a goal
+    table = differ.pairs_table(pairs).set_index("level")
+    assert table.loc["laser_dropout = 0.2", "PSL only reached a goal"] == 8
+
+
 def test_section_renders_a_table_and_a_figure_per_axis(tmp_path):
     from psl_repro.report import Doc
 

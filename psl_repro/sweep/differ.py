@@ -83,8 +83,10 @@ def level_rows(trials: pd.DataFrame, points: pd.DataFrame, axis_keys: list[str])
         if len(a) and len(b):
             m = a.merge(b, on=["seed_point", "trial_id"], suffixes=("_psl", "_knn"))
             mc = P.mcnemar(m["outcome_psl"] == "correct", m["outcome_knn"] == "correct")
+            # reaching some goal (correct or another): the learners differ most in how often they fail outright
+            reached = P.mcnemar(m["outcome_psl"] != "failed", m["outcome_knn"] != "failed")
             poi = P.probability_of_improvement(_cells(a), _cells(b))
-            pairs.append({"level": label, "x": x, "pairs": mc.n, "poi": poi, "mcnemar": mc})
+            pairs.append({"level": label, "x": x, "pairs": mc.n, "poi": poi, "mcnemar": mc, "mcnemar_reached": reached})
     return pd.DataFrame(rates), pd.DataFrame(pairs)
 
 
@@ -115,7 +117,10 @@ def pairs_table(pairs: pd.DataFrame) -> pd.DataFrame:
         "PSL only correct": pairs["mcnemar"].map(lambda m: m.a_only),
         "kNN only correct": pairs["mcnemar"].map(lambda m: m.b_only),
         "McNemar p (exact)": pairs["mcnemar"].map(lambda m: _p(m.p_exact)),
-        "McNemar p (χ², corrected)": pairs["mcnemar"].map(lambda m: _p(m.p_chi2))})
+        "McNemar p (χ², corrected)": pairs["mcnemar"].map(lambda m: _p(m.p_chi2)),
+        "PSL only reached a goal": pairs["mcnemar_reached"].map(lambda m: m.a_only),
+        "kNN only reached a goal": pairs["mcnemar_reached"].map(lambda m: m.b_only),
+        "McNemar p, reached (exact)": pairs["mcnemar_reached"].map(lambda m: _p(m.p_exact))})
 
 
 def figure(rates: pd.DataFrame, axis: str, path: Path) -> Path:
@@ -161,7 +166,8 @@ def section(d, points: pd.DataFrame, trials: pd.DataFrame, keys: list[str], grid
         f"({P.N_RESAMPLES} resamples, seed {P.DEFAULT_SEED}) with the nine conditions as strata and every seed's "
         "repetitions as runs. IQM: the interquartile mean of the per-(seed, condition) overt-correct rates. "
         "P(PSL > kNN): rliable's probability of improvement on those rates, conditions as tasks. McNemar: PSL "
-        "correct against kNN correct on the paired overt trials (analysis/paired.py).")
+        "correct against kNN correct on the paired overt trials, and PSL reaching some goal (correct or another) "
+        "against kNN reaching one (analysis/paired.py).")
     for axis, axis_keys in axes_of(keys, grid):
         rates, pairs = level_rows(trials, points, axis_keys)
         d.h(3, axis)
