@@ -4,6 +4,11 @@ The packaged default (``psl_repro/data/apartment.toml``) and a user's ``--map FI
 through the same code path; ``load_map_from_source`` rebuilds a plan from the TOML text kept
 in a log's ``maps`` table. The file format is documented at the top of the default file.
 
+Novel routes (``[routes.<name>]``, docs/recognition.md) are driven only for ``recognize``. A
+map may name them itself, or they come from a routes file checked against a map
+(:func:`load_routes`); the default apartment's are in ``psl_repro/data/apartment-novel-routes.toml``,
+because the map_id hashes the map's text and every logged run_id holds it.
+
 Every problem raises :class:`psl_repro.errors.MapError` with one line that names the file,
 the key and the problem, e.g. ``map.toml: behaviors.ToTV.start: unknown area 'bedd'``.
 """
@@ -24,6 +29,9 @@ from psl_repro.world import geometry as geo
 from psl_repro.world.kinematics import ROBOT_RADIUS
 
 DEFAULT_MAP = "apartment.toml"
+#: the default apartment's novel routes (docs/recognition.md): a file of its own, so the map's text
+#: and with it map_id and every logged run_id stay as they were
+DEFAULT_ROUTES = "apartment-novel-routes.toml"
 #: bounds on every number of a plan (docs/world.md): coordinates within +-COORD_LIMIT m,
 #: radii in (0, RADIUS_LIMIT] m, headings within +-HEADING_LIMIT degrees
 COORD_LIMIT = 1000.0
@@ -32,12 +40,15 @@ HEADING_LIMIT = 360.0
 #: a route must keep this far from walls and furniture: the robot's radius plus a margin
 ROUTE_CLEARANCE = ROBOT_RADIUS + 0.05
 
-_TOP_KEYS = {"name", "description", "goal_radius", "walls", "furniture", "areas", "behaviors", "rooms", "movable"}
+_TOP_KEYS = {"name", "description", "goal_radius", "walls", "furniture", "areas", "behaviors", "rooms", "movable",
+             "routes"}
 _ROOM_KEYS = {"rect", "polygon"}
 _WALL_KEYS = {"points", "closed"}
 _FURNITURE_KEYS = {"name", "rect", "polygon"}
 _AREA_KEYS = {"x", "y", "heading_deg", "radius", "label"}
 _BEHAVIOR_KEYS = {"context", "start", "goal", "route"}
+_ROUTE_KEYS = {"start", "goal", "route"}
+_ROUTES_FILE_KEYS = {"description", "routes"}
 
 
 @dataclass(frozen=True)
@@ -82,6 +93,14 @@ class Behavior:
 
 
 @dataclass(frozen=True, eq=False)
+class Route(Behavior):
+    """A novel route (``[routes.<name>]``): never demonstrated, only driven by the teleoperator
+    for ``recognize`` (docs/recognition.md). It is driven exactly as a behaviour is, so it is
+    one; its ``context`` is its truth for recognition: the context of the behaviour whose goal
+    area is the route's goal."""
+
+
+@dataclass(frozen=True, eq=False)
 class FloorPlan:
     name: str
     source: str = field(repr=False)
@@ -98,6 +117,7 @@ class FloorPlan:
     description: str = ""
     rooms: dict[str, Room] = field(default_factory=dict, repr=False)  # optional [rooms.<name>]
     movable: tuple[str, ...] = ()  # optional movable = [...]: furniture a trial may displace
+    routes: tuple[Route, ...] = field(default=(), repr=False)  # optional [routes.<name>]: novel routes
 
     def displaced(self, offsets: dict[str, tuple[float, float]]) -> "FloorPlan":
         """This plan with furniture ``name`` shifted by ``offsets[name]`` (m); walls, areas and
@@ -215,6 +235,31 @@ def load_map_from_source(text: str, name: str = "map.toml", path: Path | None = 
     return _Builder(name, text, path).build(doc)
 
 
+def load_routes(path: str | Path, plan: FloorPlan) -> tuple[Route, ...]:
+    """A routes file (only ``[routes.<name>]`` tables, docs/recognition.md) checked against ``plan``."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise MapError(f"{path}: no such routes file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MapError(f"{path}: cannot read routes file ({exc.__class__.__name__}: {exc})") from None
+    return load_routes_from_source(text, plan, str(path))
+
+
+def load_routes_from_source(text: str, plan: FloorPlan, name: str = "routes.toml") -> tuple[Route, ...]:
+    from psl_repro.tomlfile import parse
+
+    return _Builder(name, text, None).build_routes(parse(text, name, MapError), plan)
+
+
+def default_routes(plan: FloorPlan) -> tuple[Route, ...]:
+    """The packaged novel routes when ``plan`` is the default apartment (same map_id), else none."""
+    if plan.map_id != load_map().map_id:
+        return ()
+    text = resources.files("psl_repro").joinpath("data", DEFAULT_ROUTES).read_text(encoding="utf-8")
+    return load_routes_from_source(text, plan, DEFAULT_ROUTES)
+
+
 class _Builder:
     def __init__(self, label: str, source: str, path: Path | None):
         self.label = label
@@ -303,11 +348,24 @@ class _Builder:
         self.check_goal_circles(areas, behaviors)
         rooms = self.rooms(doc.get("rooms", {}))
         movable = self.movable(doc.get("movable", []), furniture)
+        routes = self.routes(doc.get("routes", {}), areas, behaviors)
         map_id = hashlib.sha256(self.source.encode("utf-8")).hexdigest()[:12]
         return FloorPlan(name=name, source=self.source, map_id=map_id, path=self.path, walls=tuple(walls),
                          furniture=tuple(furniture), areas=areas, behaviors=tuple(behaviors),
                          goal_radius=goal_radius, segments=segments, segment_owner=tuple(owners), one_sided=one_sided,
-                         description=description, rooms=rooms, movable=movable)
+                         description=description, rooms=rooms, movable=movable, routes=tuple(routes))
+
+    def build_routes(self, doc: dict, plan: FloorPlan) -> tuple[Route, ...]:
+        """A routes file's ``[routes.<name>]`` tables, checked against ``plan``'s walls, furniture,
+        areas and behaviours."""
+        self.keys(doc, _ROUTES_FILE_KEYS, "", required=("routes",))
+        if "description" in doc:
+            self.string(doc["description"], "description")
+        self._segments, self._owners, self._furniture = plan.segments, list(plan.segment_owner), list(plan.furniture)
+        routes = self.routes(doc["routes"], plan.areas, plan.behaviors, taken=tuple(r.name for r in plan.routes))
+        if not routes:
+            self.fail("routes", "needs at least one route ([routes.<name>] with start, goal and route)")
+        return tuple(routes)
 
     def walls(self, value) -> tuple[list[np.ndarray], np.ndarray]:
         if not isinstance(value, list) or not value:
@@ -455,14 +513,7 @@ class _Builder:
             b = self.table(b, key)
             self.keys(b, _BEHAVIOR_KEYS, key, required=("start", "goal"))
             context = self.string(b.get("context", name), f"{key}.context")
-            ends = {}
-            for end in ("start", "goal"):
-                area = self.string(b[end], f"{key}.{end}")
-                if area not in areas:
-                    self.fail(f"{key}.{end}", f"unknown area {area!r} (known: {', '.join(areas)})")
-                ends[end] = area
-            if ends["start"] == ends["goal"]:
-                self.fail(f"{key}.goal", f"is the same area as the start ({ends['goal']!r})")
+            ends = self.ends(b, key, areas)
             if ends["goal"] in goals:
                 self.fail(f"{key}.goal", f"area {ends['goal']!r} is already the goal of {goals[ends['goal']]!r}; "
                                          "each goal picks one context")
@@ -470,14 +521,55 @@ class _Builder:
             if context in contexts:
                 self.fail(f"{key}.context", f"context {context!r} is already used by {contexts[context]!r}")
             contexts[context] = name
-            waypoints = self.points(b.get("route", []), f"{key}.route", 0)
-            s, g = areas[ends["start"]], areas[ends["goal"]]
-            route = np.vstack([[s.x, s.y], waypoints, [g.x, g.y]])
-            keep = np.concatenate([[True], np.hypot(*np.diff(route, axis=0).T) > 1e-9])
-            route = route[keep]
-            self.check_route(route, f"{key}.route", (xmin, ymin, xmax, ymax))
-            route.flags.writeable = False
+            route = self.route(b, key, areas, ends, (xmin, ymin, xmax, ymax))
             out.append(Behavior(name=name, context=context, start=ends["start"], goal=ends["goal"], route=route))
+        return out
+
+    def ends(self, b: dict, key: str, areas: dict[str, Area]) -> dict[str, str]:
+        """The start and goal area names of a behaviour's or a route's table."""
+        ends = {}
+        for end in ("start", "goal"):
+            area = self.string(b[end], f"{key}.{end}")
+            if area not in areas:
+                self.fail(f"{key}.{end}", f"unknown area {area!r} (known: {', '.join(areas)})")
+            ends[end] = area
+        if ends["start"] == ends["goal"]:
+            self.fail(f"{key}.goal", f"is the same area as the start ({ends['goal']!r})")
+        return ends
+
+    def route(self, b: dict, key: str, areas: dict[str, Area], ends: dict[str, str], bounds) -> np.ndarray:
+        """Start centre, the table's waypoints, goal centre: checked (check_route), read-only."""
+        waypoints = self.points(b.get("route", []), f"{key}.route", 0)
+        s, g = areas[ends["start"]], areas[ends["goal"]]
+        route = np.vstack([[s.x, s.y], waypoints, [g.x, g.y]])
+        keep = np.concatenate([[True], np.hypot(*np.diff(route, axis=0).T) > 1e-9])
+        route = route[keep]
+        self.check_route(route, f"{key}.route", bounds)
+        route.flags.writeable = False
+        return route
+
+    def routes(self, value, areas: dict[str, Area], behaviors, taken: tuple[str, ...] = ()) -> list[Route]:
+        """Novel routes (docs/recognition.md): checked as behaviours' routes are; the truth of
+        each is the context of the behaviour whose goal area is the route's goal."""
+        value = self.table(value, "routes")
+        by_goal = {b.goal: b for b in behaviors}
+        names = {b.name for b in behaviors}
+        out: list[Route] = []
+        for name, r in value.items():
+            key = f"routes.{name}"
+            r = self.table(r, key)
+            self.keys(r, _ROUTE_KEYS, key, required=("start", "goal"))
+            if name in names:
+                self.fail(key, f"{name!r} is already the name of a behavior; a novel route needs its own name")
+            if name in taken:
+                self.fail(key, f"the map already names a route {name!r}")
+            ends = self.ends(r, key, areas)
+            if ends["goal"] not in by_goal:
+                self.fail(f"{key}.goal", f"no behavior ends at area {ends['goal']!r}, so the route has no true context "
+                                         f"(goals of behaviors: {', '.join(by_goal)})")
+            route = self.route(r, key, areas, ends, self._bounds())
+            out.append(Route(name=name, context=by_goal[ends["goal"]].context, start=ends["start"], goal=ends["goal"],
+                             route=route))
         return out
 
     def check_goal_circles(self, areas: dict[str, Area], behaviors: list[Behavior]) -> None:
