@@ -14,6 +14,7 @@ trial_seed           (0x7419, crc32(condition), mode index, repetition)         
 verification_seed    (0x5EF1, crc32(behaviour), 0 for training / 1 + run)          ``u64 >> 1``
 train_seed           (0x7EA1,)                                                     ``u64 >> 1``
 recognition_seed     (0x2EC0, 0 for all demonstrations / 1 + held-out demo_id)     ``u64 >> 1``
+novel_drive_seed     (0x40D7, crc32(route name))                                   ``u64 >> 1``
 perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
 ===================  ==========================================================  ===========
 
@@ -29,7 +30,7 @@ import numpy as np
 
 MODES = ("overt", "covert")  # the order of the mode index in trial seeds
 
-_TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION, _PERTURB = 0x7419, 0x5EF1, 0x7EA1, 0x2EC0, 0x9E27
+_TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION, _PERTURB, _NOVEL_DRIVE = 0x7419, 0x5EF1, 0x7EA1, 0x2EC0, 0x9E27, 0x40D7
 _MASK63 = (1 << 63) - 1
 
 
@@ -73,6 +74,11 @@ def train_seed(run_seed: int) -> int:
 def recognition_seed(run_seed: int, held_out: int | None) -> int:
     """Run seed of one ``recognize`` training: without demonstration ``held_out`` (None: on all)."""
     return _u64_half(derive(run_seed, (_RECOGNITION, 0 if held_out is None else 1 + int(held_out))))
+
+
+def novel_drive_seed(run_seed: int, route: str) -> int:
+    """Seed of ``recognize``'s teleoperated drive along novel route ``route`` (docs/recognition.md)."""
+    return _u64_half(derive(run_seed, (_NOVEL_DRIVE, crc_key(route))))
 
 
 def generators(seed: int, n: int) -> tuple[np.random.Generator, ...]:

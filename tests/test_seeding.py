@@ -32,6 +32,11 @@ def test_train_seeds_are_pinned():
     assert train_seed(2**40) == 3139398815671725698
 
 
+def test_novel_drive_seeds_are_pinned():
+    assert seeding.novel_drive_seed(0, "storage-tv") == 2728459102153533344
+    assert seeding.novel_drive_seed(3, "bed-kitchen") == 6351786108128605742
+
+
 def test_generators_are_pinned():
     assert [int(g.integers(1 << 62)) for g in trial_generators(123)] == [
         893056844781106894, 2550219403540390218, 3557464098168876856]
@@ -41,6 +46,7 @@ def test_generators_are_pinned():
 def test_every_derivation_is_63_bits_and_depends_on_its_identity():
     seeds = {seeding.trial_seed(1, "a-b", "overt", 0), seeding.trial_seed(1, "a-b", "covert", 0),
              seeding.demo_seed(1, "B", 0), seeding.verification_seed(1, "B", None),
-             seeding.verification_seed(1, "B", 0), seeding.train_seed(1)}
-    assert len(seeds) == 6 and all(0 <= s < 2**63 for s in seeds)
+             seeding.verification_seed(1, "B", 0), seeding.train_seed(1), seeding.recognition_seed(1, None),
+             seeding.novel_drive_seed(1, "B"), seeding.novel_drive_seed(1, "a-b")}
+    assert len(seeds) == 9 and all(0 <= s < 2**63 for s in seeds)
     assert all(isinstance(g, np.random.Generator) for g in seeding.generators(5, 4))

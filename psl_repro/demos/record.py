@@ -120,8 +120,10 @@ def drive(plan: FloorPlan, behavior: Behavior, seed: int, laser_noise: float = 0
 
 
 def verify(plan: FloorPlan, behavior: Behavior, cols: dict, collisions: int = 0,
-           first_collision=None, finished: bool = True) -> list[str]:
-    """Problems with a recorded demonstration (empty list: verified)."""
+           first_collision=None, finished: bool = True,
+           durations: tuple[float, float] | None = DURATION_RANGE) -> list[str]:
+    """Problems with a recorded demonstration (empty list: verified). ``durations=None`` leaves
+    out the paper's 15-35 s window (a novel drive: it must only reach its goal and stand still)."""
     problems = []
     gx, gy, gr = plan.goal_circle(behavior.goal)
     x, y, t = cols["x"], cols["y"], cols["t"]
@@ -142,9 +144,10 @@ def verify(plan: FloorPlan, behavior: Behavior, cols: dict, collisions: int = 0,
         if (len(x) < n_still or not inside[tail].all()
                 or np.hypot(np.ptp(x[tail]), np.ptp(y[tail])) > 0.01):
             problems.append(f"did not stand still in the goal circle for {STILL_AT_END:.1f} s at the end")
-    lo, hi = DURATION_RANGE
-    if not (lo <= t[-1] <= hi):
-        problems.append(f"lasted {t[-1]:.1f} s, outside {lo:g}-{hi:g} s")
+    if durations is not None:
+        lo, hi = durations
+        if not (lo <= t[-1] <= hi):
+            problems.append(f"lasted {t[-1]:.1f} s, outside {lo:g}-{hi:g} s")
     return problems
 
 
@@ -159,16 +162,33 @@ def record_demonstration(plan: FloorPlan, behavior: Behavior | str, repetition: 
     seed_d = demo_seed(seed, b.name, repetition)
     if demo_id is None:
         demo_id = 1 + plan.behavior_names.index(b.name) * PER_BEHAVIOR + int(repetition)
-    out = drive(plan, b, seed_d, laser_noise=laser_noise)
-    cols = out["columns"]
-    problems = verify(plan, b, cols, out["collisions"], out["first_collision"], out["finished"])
+    d, problems = _record(plan, b, seed_d, int(demo_id), laser_noise, DURATION_RANGE, "simulated", int(repetition))
     if problems and check:
         raise DemoError(f"demonstration {demo_id} ({b.name}, repetition {repetition}, seed {seed_d}) "
                         f"failed verification: {'; '.join(problems)}")
-    return Demo(demo_id=int(demo_id), behavior=b.name, context=b.context, seed=seed_d, verified=not problems,
+    return d
+
+
+def drive_route(plan: FloorPlan, route: Behavior, seed: int, laser_noise: float = 0.01) -> tuple[Demo, list[str]]:
+    """The teleoperator's drive along a novel route (floorplan.Route, docs/recognition.md), recorded
+    as a demonstration is (``drive``; seed ``seeding.novel_drive_seed(seed, route.name)``, ``seed``
+    the run seed) and checked as one (``verify``) but without the 15-35 s window: the problems
+    (empty: it reached its goal). The Demo is not logged (demo_id 0, origin "novel_teleop")."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise DemoError(f"seed must be a non-negative integer, got {seed!r}")
+    return _record(plan, route, seeding.novel_drive_seed(seed, route.name), 0, laser_noise, None, "novel_teleop", None)
+
+
+def _record(plan: FloorPlan, b: Behavior, seed: int, demo_id: int, laser_noise: float, durations,
+            origin: str, repetition: int | None) -> tuple[Demo, list[str]]:
+    """One drive of ``b`` from its own ``seed``, as a Demo, and its verification problems."""
+    out = drive(plan, b, seed, laser_noise=laser_noise)
+    cols = out["columns"]
+    problems = verify(plan, b, cols, out["collisions"], out["first_collision"], out["finished"], durations=durations)
+    return Demo(demo_id=demo_id, behavior=b.name, context=b.context, seed=seed, verified=not problems,
                 duration_s=float(cols["t"][-1]), step=cols["step"], t=cols["t"], x=cols["x"], y=cols["y"],
                 theta=cols["theta"], u_lin=cols["u_lin"], u_ang=cols["u_ang"], laser=cols["laser"],
-                map_id=plan.map_id, origin="simulated", repetition=int(repetition), collisions=out["collisions"])
+                map_id=plan.map_id, origin=origin, repetition=repetition, collisions=out["collisions"]), problems
 
 
 def record_demonstrations(plan: FloorPlan, seed: int = 0, per_behavior: int = PER_BEHAVIOR,
