@@ -153,6 +153,20 @@ def confusion_table(st: pd.DataFrame, recognition_id: str, sigma: float, kind: s
     return df
 
 
+def route_table(st: pd.DataFrame, recognition_id: str, sigma: float, kind: str = "novel_teleop") -> pd.DataFrame:
+    """Per stream of ``kind`` at one σ (the drives along novel routes: one per route): its route
+    (``condition``), truth, final guess, steps right and time to recognition (s; share)."""
+    g = st[(st["recognition_id"] == recognition_id) & np.isclose(st["sigma"], sigma) & (st["kind"] == kind)]
+    rows = [{"route": r["condition"], "truth": r["truth"], "duration (s)": round(float(r["duration_s"]), 2),
+             "final guess": r["final_guess"] if isinstance(r["final_guess"], str) else "tie",
+             "final right": bool(r["final_correct"]), "steps right": float(r["fraction_right"]),
+             "time to recognition (s)": float(r["recognition_s"]) if pd.notna(r["recognition_s"]) else np.nan,
+             "time to recognition": float(r["recognition_fraction"]) if pd.notna(r["recognition_fraction"]) else np.nan}
+            for _, r in g.sort_values("stream_id").iterrows()]
+    return pd.DataFrame(rows, columns=["route", "truth", "duration (s)", "final guess", "final right", "steps right",
+                                       "time to recognition (s)", "time to recognition"])
+
+
 def sigmas_of(run) -> list[float]:
     return [float(x) for x in json.loads(run["sigmas_json"])]
 

@@ -670,16 +670,22 @@ def _add_recognize(sub) -> None:
     p = _add_parser(sub, "recognize", "recognise each demonstration while it is shown (leave-one-out), over σ",
                     "For each demonstration of a log, train on the others, feed the held-out events in order and "
                     "follow the context confidence γ (eq. 15) at every σ; also the overt trials of the novel "
-                    "conditions. Results go to the log's recognition tables (docs/recognition.md).")
+                    "conditions and the teleoperator's drives along novel routes. Results go to the log's "
+                    "recognition tables (docs/recognition.md).")
     p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (run-all or demonstrate)")
     option(p, "holdout", default="leave-one-out")
     option(p, "sigmas", nargs="+", metavar="SIGMA")
     option(p, "learner", help="psl or knn (default: the log's run's learner, else psl)")
     option(p, "knn_k", help="with knn: neighbours per context (default: the log's, else 1)")
     option(p, "epochs", default=8, help="training epochs of each held-out model (psl)")
-    option(p, "seed", default=0, help="seed of the held-out trainings (seeding.recognition_seed)")
+    option(p, "seed", default=0, help="seed of the held-out trainings (seeding.recognition_seed) and of the drives "
+                                      "along novel routes (seeding.novel_drive_seed)")
     option(p, "workers", help="worker processes, one held-out model each (default: all CPUs, as run-all)")
-    p.add_argument("--no-novel", action="store_true", help="only the held-out demonstrations, not the novel overt trials")
+    p.add_argument("--routes", type=Path, metavar="FILE",
+                   help="novel routes to drive ([routes.<name>] tables, checked against the log's map; default: "
+                        "the map's own, and for the default apartment psl_repro/data/apartment-novel-routes.toml)")
+    p.add_argument("--no-novel", action="store_true",
+                   help="only the held-out demonstrations: no novel overt trials, no drives along novel routes")
 
     def run(args) -> int:
         from psl_repro.config import RECOGNITION_SIGMAS, RecognitionSettings, check_workers
@@ -690,7 +696,7 @@ def _add_recognize(sub) -> None:
         workers = (os.cpu_count() or 1) if args.workers is None else check_workers(args.workers)
         with heartbeat("recognize"):
             recognize(args.db, settings, learner=args.learner, knn_k=args.knn_k, epochs=args.epochs, seed=args.seed,
-                      workers=workers, novel=not args.no_novel)
+                      workers=workers, novel=not args.no_novel, routes=args.routes)
         return 0
 
     p.set_defaults(func=run)

@@ -7,7 +7,9 @@ model trained on the others (leave-one-out) predicts every event of the held-out
 predecessors, each context by itself (``Learner.predict_with_contexts``); the prediction error δ
 (eq. 14) of each context is computed once, and γ for every σ from it. The overt trials of the
 novel conditions (routes never demonstrated) are streams too, recognised by a model on all
-demonstrations and scored against the goal's context that drove them.
+demonstrations and scored against the goal's context that drove them; so are the
+teleoperator's drives along novel routes (``[routes.<name>]``, kind "novel_teleop"), scored
+against the context of the behaviour ending at the route's goal.
 
 The metrics are small pure functions (:func:`stream_metrics`, :func:`time_to_recognition`,
 :func:`confusion`, :func:`summarize`). Results go to the tables ``recognitions``,
@@ -129,12 +131,13 @@ def best_sigma(by_sigma: dict[float, Summary]) -> float:
 @dataclass
 class Stream:
     stream_id: int
-    kind: str  # "holdout" (a demonstration) or "novel_overt" (an overt trial of a novel condition)
-    truth: str  # the true behaviour's context (novel_overt: the goal's context that drove the run)
+    kind: str  # "holdout" (a demonstration), "novel_overt" (an overt trial of a novel condition) or
+    # "novel_teleop" (the teleoperator's drive along a novel route)
+    truth: str  # the true behaviour's context (novel: the context of the behaviour ending at the goal)
     events: np.ndarray  # (T, D), e_t = (u_{t-1}, y_t)
     demo_id: int | None = None
     trial_id: int | None = None
-    condition: str | None = None
+    condition: str | None = None  # novel_overt: the trial's condition; novel_teleop: the route's name
 
 
 def stream_deltas(model, events: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -191,6 +194,29 @@ def trial_streams(con, plan, first_id: int) -> list[Stream]:
     return out
 
 
+def novel_routes(plan, routes_file: Path | None = None) -> tuple:
+    """The novel routes to drive (docs/recognition.md): those the map names, and those of
+    ``routes_file`` (default: the packaged ones when the map is the default apartment)."""
+    from psl_repro.world.floorplan import default_routes, load_routes
+
+    return plan.routes + (load_routes(routes_file, plan) if routes_file is not None else default_routes(plan))
+
+
+def teleop_streams(plan, routes, seed: int, first_id: int, say=print) -> list[Stream]:
+    """The teleoperator's drive along each novel route (``record.drive_route``: seed
+    ``seeding.novel_drive_seed(seed, name)``); a drive that misses its goal is left out, in one line."""
+    from psl_repro.demos.record import drive_route
+
+    out = []
+    for r in routes:
+        d, problems = drive_route(plan, r, seed)
+        if problems:
+            say(f"recognize: novel route {r.name} ({r.start} -> {r.goal}, seed {d.seed}) left out: {'; '.join(problems)}")
+            continue
+        out.append(Stream(first_id + len(out), "novel_teleop", r.context, d.events, condition=r.name))
+    return out
+
+
 def _run_config(con, learner: str | None, knn_k: int | None):
     """The learner as the log's run configured it (its PSL overrides), or the defaults."""
     from psl_repro.config import RunConfig
@@ -212,9 +238,10 @@ def _plan(con):
 
 
 def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None = None, epochs: int = 8,
-              seed: int = 0, workers: int = 1, novel: bool = True, say=print) -> str:
-    """Leave-one-out recognition of a log's demonstrations (and its novel overt trials) at every σ
-    of ``settings`` (config.RecognitionSettings); writes the recognition tables; returns the id."""
+              seed: int = 0, workers: int = 1, novel: bool = True, routes: Path | None = None, say=print) -> str:
+    """Leave-one-out recognition of a log's demonstrations (and its novel streams: overt trials,
+    drives along novel routes, ``routes`` a routes file) at every σ of ``settings``
+    (config.RecognitionSettings); writes the recognition tables; returns the id."""
     from psl_repro.demos.record import load_demos
     from psl_repro.progress import Lines
     from psl_repro.seeding import recognition_seed
@@ -233,14 +260,23 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
         extra = trial_streams(con, plan, len(demos)) if plan is not None else []
     finally:
         con.close()
+    if routes is not None and plan is None:
+        raise UsageError(f"--routes {routes}: " + ("given with --no-novel" if not novel else
+                                                    f"{db} holds no map to check the routes against"))
+    to_drive = novel_routes(plan, routes) if plan is not None else ()  # a bad routes file: one line, before the work
     eventlog.open_log(db).close()  # refuses a locked or unwritable log before the work
+    if to_drive:
+        extra += teleop_streams(plan, to_drive, seed, len(demos) + len(extra), say)
     holdouts = [Stream(i, "holdout", d.context, d.events, demo_id=d.demo_id) for i, d in enumerate(demos)]
     jobs = [([d for d in demos if d.demo_id != h.demo_id], recognition_seed(seed, h.demo_id), [h]) for h in holdouts]
     if extra:
         jobs.append((demos, recognition_seed(seed, None), extra))
     how = f"{config.learner}, {epochs} epochs each" if config.learner == "psl" else f"{config.learner}, k = {config.knn_k}"
+    n_kind = {k: sum(st.kind == k for st in extra) for k in NOVEL_KINDS}
     say(f"recognize: {len(holdouts)} held-out demonstrations ({how})"
-        + (f", {len(extra)} overt runs of novel conditions" if extra else "") + f"; σ = {list(settings.sigmas)}")
+        + (f", {n_kind['novel_overt']} overt runs of novel conditions" if n_kind["novel_overt"] else "")
+        + (f", {n_kind['novel_teleop']} drives along novel routes" if n_kind["novel_teleop"] else "")
+        + f"; σ = {list(settings.sigmas)}")
     deltas: dict[int, np.ndarray] = {}
     contexts: tuple = ()
     train_s = 0.0
@@ -280,7 +316,7 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
     streams = holdouts + extra
     rec_id = f"r-{dt.datetime.now().strftime('%Y%m%dT%H%M%S')}-{config.learner}-seed{seed}"
     tables, by_sigma = results_tables(rec_id, streams, deltas, contexts, settings.sigmas)
-    best = best_sigma(by_sigma)
+    best = best_sigma(by_sigma["holdout"])
     seconds = time.perf_counter() - t_start
     run = {"recognition_id": [rec_id], "created_at": [dt.datetime.now()], "learner": [config.learner],
            "holdout": [settings.holdout], "epochs": [epochs if config.learner == "psl" else None], "seed": [seed],
@@ -296,12 +332,37 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
             eventlog.append(con, "recognition_signals", tables["signals"])
     finally:
         con.close()
-    for sigma, sm in by_sigma.items():
+    for sigma, sm in by_sigma["holdout"].items():
         say(f"  σ = {sigma:g}: final {sm.n_final_correct} of {sm.n} held-out demonstrations right, "
             f"{sm.mean_fraction_right:.0%} of steps right, median time to recognition "
             f"{sm.median_recognition_fraction:.1%} of the demonstration{'  <- best' if sigma == best else ''}")
+    for kind, what in NOVEL_KINDS.items():
+        for sigma, sm in by_sigma.get(kind, {}).items():
+            say(f"  {kind} σ = {sigma:g}: final {sm.n_final_correct} of {sm.n} {what} on the goal's context, "
+                f"{sm.mean_fraction_right:.0%} of steps, median time to recognition "
+                f"{sm.median_recognition_fraction:.1%}{'  <- best' if sigma == best else ''}")
+    for row in route_lines(tables["streams"], best):
+        say(row)
     say(f"recognize: {rec_id} written to {db} in {seconds:.1f} s")
     return rec_id
+
+
+#: the kinds of novel streams and what the printed summary calls them (docs/recognition.md)
+NOVEL_KINDS = {"novel_overt": "overt runs of novel conditions", "novel_teleop": "drives along novel routes"}
+
+
+def route_lines(rows: dict, sigma: float) -> list[str]:
+    """One printed line per drive along a novel route at ``sigma`` (recognition_streams rows)."""
+    out = []
+    for i, kind in enumerate(rows["kind"]):
+        if kind != "novel_teleop" or rows["sigma"][i] != sigma:
+            continue
+        k, frac = rows["recognition_s"][i], rows["recognition_fraction"][i]
+        out.append(f"    route {rows['condition'][i]} (truth {rows['truth'][i]}, {rows['duration_s'][i]:.1f} s): final "
+                   f"{rows['final_guess'][i] or 'a tie'}{' (right)' if rows['final_correct'][i] else ''}, "
+                   f"{rows['fraction_right'][i]:.0%} of steps right, "
+                   + ("never recognised" if k is None else f"recognised after {k:.2f} s ({frac:.1%})"))
+    return out
 
 
 def _bar(total: int):
@@ -317,22 +378,23 @@ def _bar(total: int):
 def results_tables(rec_id: str, streams: list[Stream], deltas: dict[int, np.ndarray], contexts: tuple,
                    sigmas) -> tuple[dict, dict[float, Summary]]:
     """The rows of recognition_streams (stream × σ) and recognition_signals (held-out stream × σ ×
-    step × context), and the held-out summary per σ."""
+    step × context), and the summary per kind of stream and σ (``by_sigma[kind][σ]``; holdout always)."""
     rows: dict[str, list] = {k: [] for k in ("recognition_id", "stream_id", "kind", "demo_id", "trial_id", "condition",
                                              "truth", "sigma", "n_steps", "duration_s", "final_guess", "final_correct",
                                              "fraction_right", "recognition_step", "recognition_s",
                                              "recognition_fraction")}
     sig: dict[str, list] = {k: [] for k in ("stream_id", "sigma", "step", "context", "delta", "gamma")}
-    by_sigma: dict[float, Summary] = {}
+    kinds = dict.fromkeys(["holdout"] + [st.kind for st in streams])
+    by_sigma: dict[str, dict[float, Summary]] = {k: {} for k in kinds}
     C = len(contexts)
     for sigma in map(float, sigmas):
-        held = []
+        metrics: dict[str, list[StreamMetrics]] = {k: [] for k in kinds}
         for st in streams:
             d = deltas[st.stream_id]
             g = gamma_track(d, contexts, sigma)
             m = stream_metrics(g, contexts, st.truth)
+            metrics[st.kind].append(m)
             if st.kind == "holdout":
-                held.append(m)
                 n = len(d)
                 sig["stream_id"].append(np.full(n * C, st.stream_id, dtype=np.int32))
                 sig["sigma"].append(np.full(n * C, sigma))
@@ -349,7 +411,8 @@ def results_tables(rec_id: str, streams: list[Stream], deltas: dict[int, np.ndar
                          ("recognition_s", None if m.recognition_step is None else m.recognition_step * DT),
                          ("recognition_fraction", m.recognition_fraction)):
                 rows[k].append(v)
-        by_sigma[sigma] = summarize(held)
+        for k in kinds:
+            by_sigma[k][sigma] = summarize(metrics[k])
     signals = {k: np.concatenate(v) if v else np.array([]) for k, v in sig.items()}
     n = len(signals["step"])
     signals = {"recognition_id": np.full(n, rec_id, dtype=object), **signals}

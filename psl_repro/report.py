@@ -625,6 +625,18 @@ def section_recognition(d: Doc, r, plan, figures, timing) -> None:
                 f"{R_pct(n['steps right'])} of steps; these routes recombine parts of two behaviours, so a switch of "
                 "the largest γ along the way is expected, not an error.")
             d.table(AR.confusion_table(st, run["recognition_id"], best, kind="novel_overt"), index=True)
+        tele = AR.sigma_table(runs[runs["recognition_id"] == run["recognition_id"]], st, kind="novel_teleop")
+        if len(tele):
+            n = tele[np.isclose(tele["σ"], best)].iloc[0]
+            d.p(f"The teleoperator's drives along the novel routes ({n['streams']} drives, one per route, the model on "
+                f"all demonstrations, scored against the context of the behaviour ending at the route's goal): final "
+                f"{n['final right']} of {n['streams']}, {R_pct(n['steps right'])} of steps, median time to recognition "
+                f"{R_pct(n['median time to recognition'])} ({n['median time to recognition (s)']:.1f} s); per route "
+                f"at σ = {best:g} (never recognised: –):")
+            per = AR.route_table(st, run["recognition_id"], best)
+            d.table(per.assign(**{"steps right": per["steps right"].map(R_pct),
+                                  "time to recognition": per["time to recognition"].map(R_pct),
+                                  "final right": per["final right"].map({True: "yes", False: "no"})}))
 
 
 def section_goalless_title(d: Doc, r, plan, figures, timing) -> None:
