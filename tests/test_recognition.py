@@ -102,16 +102,18 @@ def test_a_log_without_demonstrations_is_refused(tmp_path):
 
 
 def test_recognize_end_to_end_with_knn(log_copy):
-    """The real command on a real quick-profile log: held-out demonstrations and novel overt trials."""
+    """The real command on a real quick-profile log: held-out demonstrations, novel overt trials and
+    the drives along the default apartment's novel routes (tests/test_novel_routes.py)."""
     r = cli("recognize", "--db", log_copy, "--learner", "knn", "--sigma", "0.05", "0.1", "0.2")
     assert "12 held-out demonstrations (knn, k = 1)" in r.stdout and "6 overt runs of novel conditions" in r.stdout
+    assert "6 drives along novel routes" in r.stdout
     con = duckdb.connect(str(log_copy), read_only=True)
     try:
         (rid, learner, best, n_hold, n_novel), = con.execute(
             "SELECT recognition_id, learner, best_sigma, n_holdout, n_novel FROM recognitions").fetchall()
-        assert (learner, n_hold, n_novel) == ("knn", 12, 6) and best in (0.05, 0.1, 0.2)
+        assert (learner, n_hold, n_novel) == ("knn", 12, 12) and best in (0.05, 0.1, 0.2)
         kinds = dict(con.execute("SELECT kind, count(*) FROM recognition_streams GROUP BY kind").fetchall())
-        assert kinds == {"holdout": 36, "novel_overt": 18}
+        assert kinds == {"holdout": 36, "novel_overt": 18, "novel_teleop": 18}
         # every held-out stream is as long as its demonstration and its signals have every step x context
         bad = con.execute("""SELECT count(*) FROM recognition_streams s JOIN demos d USING (demo_id)
                              WHERE s.kind = 'holdout' AND s.n_steps <> d.n_steps""").fetchone()[0]
