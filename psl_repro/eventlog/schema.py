@@ -164,7 +164,9 @@ TABLES: dict[str, str] = {
         seconds DOUBLE,
         config_json VARCHAR
     """,
-    # stream x sigma: a held-out demonstration (kind holdout) or an overt trial of a novel condition (novel_overt)
+    # stream x sigma: a held-out demonstration (kind holdout), an overt trial of a novel condition (novel_overt)
+    # or the teleoperator's drive along a novel route (novel_teleop; condition: the route's name). No new
+    # column, so SCHEMA_VERSION stays.
     "recognition_streams": """
         recognition_id VARCHAR,
         stream_id INTEGER,
