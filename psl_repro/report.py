@@ -636,6 +636,8 @@ def section_recognition(d: Doc, r, plan, figures, timing) -> None:
             per = AR.route_table(st, run["recognition_id"], best)
             d.table(per.assign(**{"steps right": per["steps right"].map(R_pct),
                                   "time to recognition": per["time to recognition"].map(R_pct),
+                                  "time to recognition (s)": per["time to recognition (s)"].map(
+                                      lambda v: "–" if v != v else f"{v:.2f}"),
                                   "final right": per["final right"].map({True: "yes", False: "no"})}))
 
 
