@@ -54,15 +54,16 @@ def train_model(demos, epochs: int, seed: int, params=None, show: bool = False):
     return psl, records, time.perf_counter() - t0
 
 
-def fit_knn(demos, widths, k: int = 1, selection: str = "max"):
-    """A kNN baseline on ``demos``' events; returns (model, records, seconds) like train_model."""
+def fit_knn(demos, widths, k: int = 1, selection: str = "max", skip: int = 0):
+    """A kNN baseline on ``demos``' events (``skip``: as PSL's training skip); returns (model,
+    records, seconds) like train_model."""
     from psl_repro.baselines.knn import KNN, KNNParams
     from psl_repro.demos.record import demo_training_set
 
     training = demo_training_set(demos)
     knn = KNN(KNNParams(widths=tuple(widths), k=k, selection=selection), tuple(dict.fromkeys(c for c, _ in training)))
     t0 = time.perf_counter()
-    records = knn.fit(training)
+    records = knn.fit(training, skip=skip)
     return knn, records, time.perf_counter() - t0
 
 
@@ -73,7 +74,7 @@ def fit_learner(config, demos, epochs: int, seed: int, show: bool = False):
     params = run_psl_params(config)
     if config.learner == "knn":
         return fit_knn(demos, params.widths, k=config.knn_k,
-                       selection=dict(config.psl_overrides).get("selection", "max"))
+                       selection=dict(config.psl_overrides).get("selection", "max"), skip=params.train_skip)
     return train_model(demos, epochs, seed, params=params, show=show)
 
 

@@ -135,3 +135,26 @@ def test_runner_gives_identical_logs_for_one_and_two_workers(tmp_path, default_p
     assert tr[0] == len(specs) and tr[1] > tr[2]  # the baseline drove most steps itself
     for c in logs:
         c.close()
+
+
+def test_the_training_skip_leaves_out_the_same_targets_as_psl():
+    """skip = 1: the successor e_1 (0-based) is not a target, as PSL's fit(skip=1) does not teach it;
+    the key e_1 -> e_2 stays (e_1 still forms the history)."""
+    from psl_repro.psl import PSL, PSLParams
+
+    seq = np.array([[0.0], [5.0], [10.0], [15.0]])
+    knn = KNN(KNNParams(widths=(1.0,)), ["A"])
+    knn.fit([("A", seq)], skip=1)
+    assert len(knn) == 2
+    pred, _ = knn.predict_with_contexts(np.array([[0.2]]), {"A": 1.0}, RNG)
+    assert pred.event is None  # the pair 0 -> 5 is gone
+    pred, _ = knn.predict_with_contexts(np.array([[5.1]]), {"A": 1.0}, RNG)
+    np.testing.assert_array_equal(pred.event, [10.0])
+    assert pred.source == (0, 2)  # provenance: the target's index, as PSL's
+    psl = PSL(PSLParams(widths=(1.0,)), ["A"])
+    psl.fit([("A", seq)], epochs=1, rng=np.random.default_rng(0), skip=1)
+    assert sorted(int(s[1]) for s in psl.sources()) == [2, 3]  # PSL's targets: e_2 and e_3 too
+    knn.fit([("A", seq)], skip=5)
+    assert len(knn) == 0
+    with pytest.raises(ValueError, match="skip"):
+        knn.fit([("A", seq)], skip=-1)

@@ -95,16 +95,23 @@ class KNN:
         return int(self._keys.shape[0])
 
     # ------------------------------------------------------------------ training
-    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = 1, rng=None, progress=None) -> list:
+    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = 1, rng=None, progress=None,
+            skip: int = 0) -> list:
         """Store every (event, successor) pair of ``demos`` = [(context, events (T, D)), ...].
 
-        ``epochs`` and ``rng`` are accepted for PSL's signature and unused (one pass, no draws).
+        ``skip`` leaves out the pairs whose successor is one of the first ``skip`` events after
+        e_1, exactly the targets PSL's ``fit(skip=...)`` does not teach (the authors' trainer
+        skipped 20, docs/psl.md "Paper versus reference", row 5), so both learners are trained on
+        the same targets. ``epochs`` and ``rng`` are accepted for PSL's signature and unused (one
+        pass, no draws).
         Returns one EpochRecord whose correct fraction is the share of steps for which the
         learner, asked at the step's own event under its own context, predicts the stored
         successor within every width (below 1 where equal keys have different successors).
         """
         from psl_repro.psl import EpochRecord
 
+        if isinstance(skip, bool) or not isinstance(skip, (int, np.integer)) or skip < 0:
+            raise ValueError(f"skip: must be an integer >= 0, got {skip!r}")
         t0 = time.perf_counter()
         idx = {c: i for i, c in enumerate(self.contexts)}
         keys, values, ctx, seq, step = [], [], [], [], []
@@ -114,12 +121,13 @@ class KNN:
             ev = np.asarray(ev, dtype=float)
             if ev.ndim != 2 or ev.shape[1] != self._w.size or ev.shape[0] < 2 or not np.isfinite(ev).all():
                 raise ValueError(f"demos[{i}]: events must be finite with shape (T >= 2, {self._w.size}), got {ev.shape}")
-            n = ev.shape[0] - 1
-            keys.append(ev[:-1])
-            values.append(ev[1:])
+            first = 1 + int(skip)  # the first successor kept: e_{first} (0-based), as PSL's first target
+            n = max(0, ev.shape[0] - first)
+            keys.append(ev[first - 1:-1])
+            values.append(ev[first:])
             ctx.append(np.full(n, idx[c]))
             seq.append(np.full(n, i))
-            step.append(np.arange(1, n + 1))
+            step.append(np.arange(first, first + n))
         self._set(np.concatenate(keys), np.concatenate(values), np.concatenate(ctx), np.concatenate(seq),
                   np.concatenate(step))
         correct = self._self_consistency()
