@@ -38,7 +38,8 @@ class PSLOverrides:
                                       kind=float, lo=0.0, hi=1.0, lo_open=True, optional=True, grid="list")
     train_skip: int | None = setting(None, "events after e_1 of each demonstration not taught as targets: 20 as the "
                                      "authors' trainer did (the default), 0 teaches every event as the paper's text "
-                                     "has it", "docs/psl.md, Paper versus reference, row 5", kind=int, lo=0,
+                                     "has it; the kNN baseline leaves out the same targets",
+                                     "docs/psl.md, Paper versus reference, row 5; docs/baselines.md", kind=int, lo=0,
                                      hi=MAX_COUNT, optional=True, cli="--train-skip", grid="list")
     train_order: str | None = setting(None, "demonstrations in an epoch: rounds, one of every behaviour per round as "
                                       "the authors' trainer did (the default), or shuffled, all in random order as "
