@@ -306,9 +306,14 @@ def corrupt_log(request, quick_log, tmp_path_factory) -> Path:
     the file, or only when a query reads the damaged data blocks."""
     d = tmp_path_factory.mktemp("corrupt")
     if request.param == "catalog":
-        log = _corrupted(quick_log, d / "log.duckdb", 1 / 3, quick_log.stat().st_size // 3 // 256 * 256)
-        assert not _opens(log)
-        return log
+        # where the catalog lies depends on what the session wrote into the file before (other
+        # tests' views): the first third of the file, from there on, that DuckDB refuses to open
+        size = quick_log.stat().st_size // 3 // 256 * 256
+        for at in (1 / 3, 1 / 6, 1 / 2, 0.0, 2 / 3):
+            log = _corrupted(quick_log, d / "log.duckdb", at, size)
+            if not _opens(log):
+                return log
+        pytest.fail("found no place whose damage DuckDB notices when it opens the quick log")
     for i in range(1, 40):  # the first place whose damage shows only when the data are read
         log = _corrupted(quick_log, d / "log.duckdb", i / 40, 65536)
         if _opens(log):
