@@ -164,13 +164,21 @@ class RootIndex:
         self._R = len(ids)
         self._offsets = np.arange(D) * self._R
 
-    def candidates(self, q: np.ndarray, q_present: np.ndarray | None, node_event: np.ndarray) -> np.ndarray:
+    def candidates(self, q: np.ndarray, q_present: np.ndarray | None, node_event: np.ndarray,
+                   kernels=None) -> np.ndarray:
+        """A superset of the roots that match ``q``; ``kernels`` (psl_repro/kernels) computes the
+        same set compiled, in another order."""
         n = self.ids.n
         if _rebuild_due(n - self._n_idx, self._n_idx, 64):
             self.rebuild(node_event)
         if not self._usable:
             return self.ids.a
         tail = self.ids.buf[self._n_idx : n]
+        if kernels is not None:
+            if self._mark.shape[0] < node_event.shape[0]:
+                self._mark = np.zeros(2 * node_event.shape[0], dtype=bool)
+            return kernels.root_candidates(q, self._w, self._lo, self._hi, self._base, self._tol, self._flat,
+                                           self._sorted_ids, self._mark, tail, self.ids.a)
         qlo = np.clip(q - self._w, self._lo, self._hi) + self._base - self._tol
         qhi = np.clip(q + self._w, self._lo, self._hi) + self._base + self._tol
         D = q.shape[0]
@@ -236,6 +244,11 @@ class FrozenForest:
         self.parent_pos = np.where(par >= 0, self.pos_of_node[np.maximum(par, 0)], -1)
         self.cols = np.ascontiguousarray(node_cols[:, order])
         self._slot = np.zeros(n, dtype=np.int64)
+        # for the compiled matching (psl_repro/kernels): the same events row-major, and scratch
+        self.rows = np.ascontiguousarray(self.cols.T)
+        self.scratch_nodes = np.empty(n, dtype=np.int64)
+        self.scratch_alpha = np.empty(n)
+        self.scratch_stack = np.empty(int(self.depth.max()) if n else 1)
 
     def descendants_alpha(self, roots: np.ndarray, root_alpha: np.ndarray, Q: np.ndarray, K: int, present):
         """Matched non-root nodes (ids) and their alpha, given matched roots and their alpha.

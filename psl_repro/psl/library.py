@@ -23,6 +23,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from psl_repro import kernels
 from psl_repro.psl._storage import Adjacency, Columns, FrozenForest, Grow, RootIndex
 from psl_repro.psl.membership import alpha_columns
 from psl_repro.psl.npzfile import load_npz, save_npz
@@ -64,7 +65,7 @@ class Match:
     ids: np.ndarray  # hypothesis ids, ascending
     alpha: np.ndarray  # alpha_t(h) > 0
     length: np.ndarray  # |h|
-    root_ids: np.ndarray  # matched root nodes and their alpha, for learning
+    root_ids: np.ndarray  # matched root nodes and their alpha, for learning (in no particular order)
     root_alpha: np.ndarray
 
     @property
@@ -127,6 +128,7 @@ class PSL:
         # LHS nodes (events also kept width-scaled and column-major for matching)
         self._node_event = Grow((D,), float)
         self._node_cols = Columns(D)
+        self._node_rows = Grow((D,), float)  # the same width-scaled events, row-major (compiled matching)
         self._node_parent = Grow((), np.int64)
         self._node_depth = Grow((), np.int64)
         # hypotheses
@@ -138,7 +140,18 @@ class PSL:
         self._misses = Grow((C,), float)
         self._hyp_len = Grow((), np.int64)
         self._hyp_source = Grow((2,), np.int64)
+        self._kernels = kernels.load()  # None: the numpy path (psl_repro/kernels)
         self._init_indexes()
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_kernels"] = None if self._kernels is None else kernels.active()
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        name = state.pop("_kernels")
+        self.__dict__.update(state)
+        self._kernels = kernels.load(name or "numpy")
 
     def _init_indexes(self) -> None:
         self._roots = RootIndex(self._w)
@@ -152,6 +165,8 @@ class PSL:
         self._lam_key: tuple | None = None
         self._lam_val: np.ndarray | None = None
         self._frozen: FrozenForest | None = None
+        self._hyp_mark = np.zeros(0, dtype=bool)  # scratch of the compiled matching, a slot per hypothesis
+        self._hyp_alpha = np.zeros(0)
 
     def freeze(self) -> None:
         """Build the read-only matching indexes (done by :meth:`fit` and :meth:`load`).
@@ -180,7 +195,9 @@ class PSL:
     def _add_node(self, event: np.ndarray, parent: int) -> int:
         depth = 1 if parent < 0 else int(self._node_depth.buf[parent]) + 1
         nid = self._node_event.append(event)
-        self._node_cols.append(event * self._invw)
+        scaled = event * self._invw
+        self._node_cols.append(scaled)
+        self._node_rows.append(scaled)
         self._node_parent.append(parent)
         self._node_depth.append(depth)
         self._children.reserve(nid + 1)
@@ -332,6 +349,23 @@ class PSL:
 
         q0 = hist[-1]
         present = ~np.isnan(q0) if nan and nan[0] else None
+        kern = self._kernels
+        if kern is not None:  # the same matching, compiled (psl_repro/kernels); roots in another order
+            cand = self._roots.candidates(q0, present, self._node_event.a, kern)
+            n_h = self._hyp_node.n
+            if self._hyp_mark.shape[0] < n_h:
+                self._hyp_mark, self._hyp_alpha = np.zeros(2 * n_h, dtype=bool), np.empty(2 * n_h)
+            mark, alpha_of = self._hyp_mark[:n_h], self._hyp_alpha[:n_h]
+            Qr = recent[::-1] * self._invw
+            fz = self._frozen
+            if fz is not None and fz.node.shape[0] == self._node_event.n:
+                H, aH, roots, ra = kern.match_frozen(cand, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, Qr,
+                                                     self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha,
+                                                     fz.scratch_stack, mark, alpha_of)
+            else:
+                H, aH, roots, ra = kern.match(cand, self._node_rows.buf, Qr, self._children._mat, self._hyps_of._mat,
+                                              mark, alpha_of)
+            return Match(H, aH, self._hyp_len.buf[H], roots, ra)
         cand = self._roots.candidates(q0, present, self._node_event.a)
         a = alpha_columns(cols.take(cand, axis=1), Q[:, 0:1], present, sn)
         keep = a > 0
@@ -483,7 +517,29 @@ class PSL:
         hist = self._check_history(history)
         lv = self._lam(lam)
         m = self._match(hist)
-        return self._predict(m, lv, self._rng(rng)), self._context_predictions(m)
+        rng = self._rng(rng)
+        if self._kernels is not None and m.n_matching and self.params.selection == "roulette":
+            return self._predict_compiled(m, lv, rng)
+        return self._predict(m, lv, rng), self._context_predictions(m)
+
+    def _predict_compiled(self, m: Match, lv: np.ndarray, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
+        """``_predict`` and ``_context_predictions`` with the powers from one compiled pass
+        (psl_repro/kernels); the draw is the same ``rng.random()``, taken only when some power
+        is positive."""
+        n = m.n_matching
+        p, cs = np.empty(n), np.empty(n)
+        best = np.empty(len(self.contexts), dtype=np.int64)
+        self._kernels.powers(m.alpha, m.length, m.ids, self._combined(lv), self._all_confidence(), p, cs, best)
+        targets = self._hyp_target.buf
+        cpreds = {c: (None if b < 0 else targets[m.ids[b]].copy()) for c, b in zip(self.contexts, best.tolist())}
+        total = cs[-1]
+        if total <= 0:
+            return Prediction(None, n, -1, 0, 0.0, 0.0), cpreds
+        j = min(int(np.searchsorted(cs, rng.random() * total, side="right")), n - 1)
+        h = int(m.ids[j])
+        s0, s1 = self._hyp_source.buf[h].tolist()
+        return (Prediction(targets[h].copy(), n, h, int(m.length[j]), float(m.alpha[j]), float(p[j]),
+                           None if s0 < 0 else (s0, s1)), cpreds)
 
     def context_predictions(self, history) -> dict[str, np.ndarray | None]:
         """Per context C, the target of the max-power hypothesis under C's own confidence
@@ -745,7 +801,8 @@ class PSL:
         for i, p in enumerate(npar):  # parents always precede their children
             depth[i] = 1 if p < 0 else depth[p] + 1
         self._node_event = Grow.from_array(ne.astype(float))
-        self._node_cols = Columns.from_rows(self._node_event.a * self._invw)
+        self._node_rows = Grow.from_array(self._node_event.a * self._invw)
+        self._node_cols = Columns.from_rows(self._node_rows.a)
         self._target_cols = Columns.from_rows(data["hyp_target"].astype(float) * self._invw)
         self._node_parent = Grow.from_array(npar.astype(np.int64))
         self._node_depth = Grow.from_array(depth)

@@ -29,6 +29,7 @@ _SECTOR_COUNT = np.bincount(BEAM_SECTOR, minlength=N_SECTORS).astype(float)
 
 _TWO_PI = 2.0 * math.pi
 _SPAN_EPS = 1e-9  # beam units: a beam this close outside a span still tests the segment
+_NO_SIDES = np.zeros(0, dtype=bool)
 
 
 def sector_means(ranges: np.ndarray) -> np.ndarray:
@@ -58,7 +59,7 @@ def cast_rays_dense(segments: np.ndarray, origin, angles: np.ndarray, max_range:
 
 
 def cast_rays(segments: np.ndarray, origin, angles: np.ndarray, max_range: float = LASER_RANGE,
-              one_sided: np.ndarray | None = None) -> np.ndarray:
+              one_sided: np.ndarray | None = None, kernels=None) -> np.ndarray:
     """Ranges along the world-frame beam ``angles`` from ``origin``.
 
     ``angles`` must be ascending and evenly spaced, with a whole number of steps in a turn
@@ -86,6 +87,12 @@ def cast_rays(segments: np.ndarray, origin, angles: np.ndarray, max_range: float
     a0 = float(ang[0])
     ox, oy = float(origin[0]), float(origin[1])
     rel = seg - np.array((ox, oy, ox, oy))
+    back = a0 - 0.5 * (_TWO_PI - step * (B - 1))
+    if kernels is not None:  # the same cast, compiled after the arctangents (psl_repro/kernels)
+        th = a0 + step * np.arange(period)
+        sides = _NO_SIDES if one_sided is None else np.asarray(one_sided, dtype=bool)
+        return kernels.cast_spans(rel, np.arctan2(rel[:, 1::2], rel[:, 0::2]), sides, np.cos(th), np.sin(th),
+                                  period, B, step, a0, back, float(max_range), _SPAN_EPS)
     edge = np.empty((len(rel), 3))  # ex, ey, cross(p - o, e)
     np.subtract(rel[:, 2], rel[:, 0], out=edge[:, 0])
     np.subtract(rel[:, 3], rel[:, 1], out=edge[:, 1])
@@ -94,8 +101,7 @@ def cast_rays(segments: np.ndarray, origin, angles: np.ndarray, max_range: float
         keep = ~np.asarray(one_sided, dtype=bool) | (edge[:, 2] < 0)
         rel, edge = rel[keep], edge[keep]
     # Endpoint angles in beam units: beam i sits at i, one turn is ``period`` units, and the
-    # wrap-around is put in the middle of the blind spot behind the scanner.
-    back = a0 - 0.5 * (_TWO_PI - step * (B - 1))
+    # wrap-around is put in the middle of the blind spot behind the scanner (``back``).
     pos = np.arctan2(rel[:, 1::2], rel[:, 0::2])
     pos -= back
     pos %= _TWO_PI
@@ -129,22 +135,24 @@ class Laser:
     """A 271-beam, 270° laser with Gaussian range noise, over a static segment array."""
 
     def __init__(self, segments: np.ndarray, noise_sigma: float = 0.01, max_range: float = LASER_RANGE,
-                 one_sided: np.ndarray | None = None):
+                 one_sided: np.ndarray | None = None, kernels=None):
         if noise_sigma < 0:
             raise ValueError(f"noise_sigma must be >= 0, got {noise_sigma}")
         self.segments = np.ascontiguousarray(np.asarray(segments, dtype=float).reshape(-1, 4))
         self.one_sided = None if one_sided is None else np.asarray(one_sided, dtype=bool).copy()
         self.noise_sigma = float(noise_sigma)
         self.max_range = float(max_range)
+        self.kernels = kernels  # psl_repro/kernels; None: numpy
 
     def ranges(self, pose) -> np.ndarray:
         """Noise-free ranges of the 271 beams at ``pose`` = (x, y, theta)."""
-        return cast_rays(self.segments, pose[:2], BEAM_ANGLES + float(pose[2]), self.max_range, self.one_sided)
+        return cast_rays(self.segments, pose[:2], BEAM_ANGLES + float(pose[2]), self.max_range, self.one_sided,
+                         self.kernels)
 
     @classmethod
-    def for_plan(cls, plan, noise_sigma: float = 0.01, max_range: float = LASER_RANGE) -> "Laser":
+    def for_plan(cls, plan, noise_sigma: float = 0.01, max_range: float = LASER_RANGE, kernels=None) -> "Laser":
         """A laser over a floor plan's walls and furniture (furniture edges one-sided)."""
-        return cls(plan.segments, noise_sigma, max_range, one_sided=plan.one_sided)
+        return cls(plan.segments, noise_sigma, max_range, one_sided=plan.one_sided, kernels=kernels)
 
     def scan(self, pose, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """(ranges (271,), sectors (20,)) at ``pose``.

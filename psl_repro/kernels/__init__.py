@@ -1,0 +1,59 @@
+"""Compiled kernels for the per-step hot loops, with the pure-numpy code as the reference
+(docs/performance.md, "Compiled kernels").
+
+Matching (eq. 6) and the laser cast run about thirty small numpy calls per step, whose fixed
+cost is most of a step. With numba installed (``pip install -e ".[fast]"``), each becomes one
+compiled loop that does the same IEEE operations in the same order, so results are identical
+to the last bit (``tests/test_kernels.py`` checks both paths against each other, and the
+pinned digests of ``tests/test_performance.py`` hold with either). Sines, cosines and
+arctangents stay in numpy, whose implementations a compiled loop need not match.
+
+``PSL_REPRO_KERNELS`` picks the backend: ``numba`` (the default when numba imports) or
+``numpy``. It is read when a PSL library or a world is made, not per step.
+"""
+
+from __future__ import annotations
+
+import os
+
+from psl_repro.errors import UsageError
+
+BACKENDS = ("numba", "numpy")
+ENV = "PSL_REPRO_KERNELS"
+
+
+def _numba_module():
+    try:
+        from psl_repro.kernels import _numba
+    except ImportError:  # numba not installed: the numpy path
+        return None
+    return _numba
+
+
+def requested() -> str | None:
+    """The backend ``PSL_REPRO_KERNELS`` asks for, or None when it is unset or empty."""
+    v = os.environ.get(ENV, "").strip()
+    if not v:
+        return None
+    if v not in BACKENDS:
+        raise UsageError(f"{ENV}={v!r}: expected one of {', '.join(BACKENDS)}")
+    return v
+
+
+def load(name: str | None = None):
+    """The compiled kernels module for backend ``name`` (default: the environment's choice),
+    or None for the numpy path. Asking for numba without numba installed is an error."""
+    name = requested() if name is None else name
+    if name is not None and name not in BACKENDS:
+        raise UsageError(f"kernel backend {name!r}: expected one of {', '.join(BACKENDS)}")
+    if name == "numpy":
+        return None
+    mod = _numba_module()
+    if mod is None and name == "numba":
+        raise UsageError(f"{ENV}=numba, but numba is not installed (pip install -e \".[fast]\")")
+    return mod
+
+
+def active(name: str | None = None) -> str:
+    """The name of the backend ``load(name)`` gives."""
+    return "numpy" if load(name) is None else "numba"
