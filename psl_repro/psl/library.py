@@ -145,13 +145,13 @@ class PSL:
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
-        state["_kernels"] = None if self._kernels is None else kernels.active()
+        state["_kernels"] = "numpy" if self._kernels is None else "numba"
         return state
 
     def __setstate__(self, state: dict) -> None:
         name = state.pop("_kernels")
         self.__dict__.update(state)
-        self._kernels = kernels.load(name or "numpy")
+        self._kernels = kernels.load(name)
 
     def _init_indexes(self) -> None:
         self._roots = RootIndex(self._w)

@@ -1,0 +1,165 @@
+"""The compiled kernels give what the numpy code gives, to the last bit (psl_repro/kernels;
+docs/performance.md): matching, training, the powers and draws, the laser, and whole trials."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from psl_repro import kernels
+from psl_repro.errors import UsageError
+from psl_repro.psl import PSL, PSLParams
+
+numba_kernels = pytest.importorskip("psl_repro.kernels._numba", reason="numba is not installed")
+
+
+def _with_backend(obj, name: str):
+    obj._kernels = kernels.load(name)
+    return obj
+
+
+def _sequences(rng, n_seq=4, D=3):
+    """One random walk, shifted and repeated with a little noise: the sequences revisit each
+    other's stretches, so hypotheses grow long and branch."""
+    pattern = np.cumsum(rng.normal(0.0, 0.6, (20, D)), axis=0)
+    out = []
+    for i in range(n_seq):
+        walk = np.concatenate([np.roll(pattern, 5 * i, axis=0)] * 3)
+        out.append((("A", "B")[i % 2], np.round(walk + rng.normal(0.0, 0.05, walk.shape), 1)))
+    return out
+
+
+def _train(name: str, seed: int, skip: int = 0):
+    rng = np.random.default_rng(seed)
+    demos = _sequences(rng)
+    psl = _with_backend(PSL(PSLParams(widths=(1.0, 0.8, 1.2), train_skip=skip), ["A", "B"]), name)
+    psl.fit(demos, epochs=3, rng=np.random.default_rng(seed + 1))
+    return psl, demos
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_training_builds_the_same_library_with_either_backend(seed):
+    a, _ = _train("numba", seed)
+    b, _ = _train("numpy", seed)
+    assert len(a) > 200 and a.history_length > 3  # a forest with depth, not a trivial one
+    for key, arr in a._arrays().items():
+        np.testing.assert_array_equal(arr, b._arrays()[key], err_msg=key)
+
+
+def _same_prediction(p, q) -> bool:
+    same_event = (p.event is None and q.event is None) or (
+        p.event is not None and q.event is not None and np.array_equal(p.event, q.event))
+    return same_event and (p.n_matching, p.hypothesis_id, p.length, p.alpha, p.power, p.source) == (
+        q.n_matching, q.hypothesis_id, q.length, q.alpha, q.power, q.source)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_matching_and_predictions_agree_with_nan_dimensions_and_lambda(seed):
+    psl, demos = _train("numba", seed)
+    rng = np.random.default_rng(seed + 7)
+    ra, rb = np.random.default_rng(11), np.random.default_rng(11)
+    lam = {"A": 1.0, "B": 0.1}
+    checked = 0
+    for _ctx, ev in demos:
+        for t in range(1, ev.shape[0], 3):
+            h = ev[max(0, t - 6) : t + 1] + rng.normal(0.0, 0.3, (min(t, 6) + 1, 3))
+            if t % 2:
+                h[:, 0] = np.nan  # a dimension missing in every event (the laser-only history)
+            if t % 5 == 0:
+                h[-1, 1] = np.nan  # and one missing in the newest event only
+            ma = _with_backend(psl, "numba")._match(h)
+            mb = _with_backend(psl, "numpy")._match(h)
+            np.testing.assert_array_equal(ma.ids, mb.ids)
+            np.testing.assert_array_equal(ma.alpha, mb.alpha)
+            np.testing.assert_array_equal(ma.length, mb.length)
+            oa, ob = np.argsort(ma.root_ids), np.argsort(mb.root_ids)  # roots: in no particular order
+            np.testing.assert_array_equal(ma.root_ids[oa], mb.root_ids[ob])
+            np.testing.assert_array_equal(ma.root_alpha[oa], mb.root_alpha[ob])
+            pa, ca = _with_backend(psl, "numba").predict_with_contexts(h, lam, ra)
+            pb, cb = _with_backend(psl, "numpy").predict_with_contexts(h, lam, rb)
+            assert _same_prediction(pa, pb)
+            for c in ca:
+                assert (ca[c] is None) == (cb[c] is None)
+                if ca[c] is not None:
+                    np.testing.assert_array_equal(ca[c], cb[c])
+            checked += ma.n_matching > 0
+    assert checked > 20
+    assert ra.random() == rb.random()  # the same number of draws
+
+
+def test_the_laser_reads_the_same_ranges(default_plan):
+    from psl_repro.world.laser import Laser
+
+    a = Laser.for_plan(default_plan, kernels=kernels.load("numpy"))
+    b = Laser.for_plan(default_plan, kernels=kernels.load("numba"))
+    rng = np.random.default_rng(4)
+    x0, y0, x1, y1 = default_plan.bounds
+    poses = 0
+    while poses < 400:
+        p = (rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-7.0, 7.0))
+        if default_plan.inside_furniture(np.array([p[:2]]))[0]:
+            continue  # the one-sided cast needs the origin outside furniture
+        np.testing.assert_array_equal(a.ranges(p), b.ranges(p))
+        poses += 1
+
+
+def test_whole_trials_log_the_same_columns(default_plan, default_demos, monkeypatch):
+    from psl_repro.experiment import demo_classifier, demo_places
+    from psl_repro.learners import train_model
+    from psl_repro.trials.conditions import Profile, trial_list
+    from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
+
+    specs = trial_list(default_plan, Profile("k", 1, repetitions=1), 0)
+    chosen = [s for s in specs if s.mode == "overt"][:2] + [s for s in specs if s.mode == "covert"][:2]
+    logs = {}
+    for name in ("numba", "numpy"):
+        monkeypatch.setenv(kernels.ENV, name)
+        psl, _recs, _secs = train_model(default_demos, 1, 0)
+        assert kernels.active() == name and (psl._kernels is None) == (name == "numpy")
+        ctx = TrialContext(default_plan, psl, demo_classifier(default_demos, default_plan),
+                           TrialSettings(max_steps=120), "r", "m", demo_places(default_demos))
+        logs[name] = [run_trial(s, ctx) for s in chosen]
+    for a, b in zip(logs["numba"], logs["numpy"]):
+        assert {k: v for k, v in a.row.items() if k != "wall_seconds"} == {
+            k: v for k, v in b.row.items() if k != "wall_seconds"}
+        for part in ("events", "signals"):
+            for col, va in getattr(a, part).items():
+                vb = getattr(b, part)[col]
+                if np.ma.isMaskedArray(va):
+                    np.testing.assert_array_equal(np.ma.getmaskarray(va), np.ma.getmaskarray(vb), err_msg=col)
+                    va, vb = va.filled(-1), vb.filled(-1)
+                np.testing.assert_array_equal(va, vb, err_msg=col)
+
+
+def test_the_backend_is_chosen_by_the_environment(monkeypatch):
+    monkeypatch.setenv(kernels.ENV, "numpy")
+    assert kernels.active() == "numpy" and kernels.load() is None
+    assert PSL(PSLParams(widths=(1.0,)), ["A"])._kernels is None
+    monkeypatch.setenv(kernels.ENV, "numba")
+    assert kernels.active() == "numba"
+    monkeypatch.delenv(kernels.ENV)
+    assert kernels.active() == "numba"  # the default when numba imports
+    monkeypatch.setenv(kernels.ENV, "fortran")
+    with pytest.raises(UsageError, match="'fortran'"):
+        kernels.load()
+    with pytest.raises(UsageError, match="'cuda'"):
+        kernels.load("cuda")
+
+
+def test_asking_for_numba_without_numba_is_one_clear_error(monkeypatch):
+    monkeypatch.setattr(kernels, "_numba_module", lambda: None)
+    monkeypatch.delenv(kernels.ENV, raising=False)
+    assert kernels.active() == "numpy"  # not installed: the numpy path, silently
+    monkeypatch.setenv(kernels.ENV, "numba")
+    with pytest.raises(UsageError, match="numba is not installed"):
+        kernels.load()
+
+
+def test_a_pickled_library_keeps_its_backend():
+    import pickle
+
+    psl, _ = _train("numba", 0)
+    back = pickle.loads(pickle.dumps(psl))
+    assert back._kernels is numba_kernels
+    np.testing.assert_array_equal(back._arrays()["hits"], psl._arrays()["hits"])
+    assert pickle.loads(pickle.dumps(_with_backend(psl, "numpy")))._kernels is None
