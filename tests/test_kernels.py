@@ -163,3 +163,18 @@ def test_a_pickled_library_keeps_its_backend():
     assert back._kernels is numba_kernels
     np.testing.assert_array_equal(back._arrays()["hits"], psl._arrays()["hits"])
     assert pickle.loads(pickle.dumps(_with_backend(psl, "numpy")))._kernels is None
+
+
+def test_the_sensory_classifier_finds_the_same_best_prototypes():
+    from psl_repro.trials.goals import best_membership
+
+    rng = np.random.default_rng(2)
+    for trial in range(40):
+        Q = np.round(rng.uniform(0.0, 6.0, (int(rng.integers(0, 60)), 20)), 1)  # rounded: ties happen
+        P = np.round(rng.uniform(0.0, 6.0, (int(rng.integers(1, 200)), 20)), 1)
+        if len(Q) and trial % 3 == 0:
+            P[: len(P) // 2] = Q[rng.integers(0, len(Q), len(P) // 2)]  # exact matches, membership 1
+        a = best_membership(P, Q, dtype=np.float64, kernels=numba_kernels)
+        b = best_membership(P, Q, dtype=np.float64, chunk=37)
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])

@@ -38,3 +38,26 @@ def test_gamma_moves_towards_the_context_that_predicts_well():
 def test_gamma_validation():
     with pytest.raises(ValueError, match="sigma"):
         ContextConfidence(["a"], sigma=0.0)
+
+
+def test_prediction_errors_of_all_contexts_equal_the_one_by_one_errors_bit_for_bit():
+    from psl_repro.psl import prediction_errors
+
+    rng = np.random.default_rng(0)
+    widths = np.r_[0.15, 0.2, np.full(20, 1.6)]
+    for trial in range(6000):
+        e = rng.uniform(0.0, 5.0, 22) * rng.choice([1.0, 1e-3, 1e3])
+        if trial % 2:
+            e[:2] = np.nan  # the laser-only overt history
+        preds = [None if rng.random() < 0.2 else e + rng.normal(0.0, rng.choice([0.01, 1.0, 10.0]), 22)
+                 for _ in range(rng.integers(0, 5))]
+        if preds and trial % 7 == 0 and preds[0] is not None:
+            preds[0][5] = np.nan  # missing dimensions that differ between rows
+        if trial % 11 == 0:
+            e[:] = np.nan
+            e[0] = 1.0
+            if preds and preds[-1] is not None:
+                preds[-1][0] = np.nan  # nothing present in both: error 1
+        got = prediction_errors(e, preds, widths)
+        want = np.array([prediction_error(e, p, widths) for p in preds])
+        np.testing.assert_array_equal(got, want)

@@ -313,3 +313,34 @@ def powers(alpha, length, ids, combined, confidence, p, cs, best):
                 bi = i
                 bp = pc
         best[c] = bi if bp > 0 else -1
+
+
+@numba.njit(**_JIT)
+def best_membership(P, Q, width):
+    """``trials.goals.best_membership`` in float64: for each percept ``P[i]`` the prototype
+    ``Q[j]`` with the smallest ``max_s |P[i, s] - Q[j, s]|`` (ties: the first) and its
+    membership ``max(0, 1 - d / width)``. A prototype stops being compared once its distance
+    cannot be the smallest; the inputs hold no NaN (the caller checks)."""
+    T, S = P.shape
+    n = Q.shape[0]
+    best = np.zeros(T)
+    arg = np.full(T, -1, dtype=np.int64)
+    if n == 0:
+        return best, arg
+    for i in range(T):
+        bd = np.inf
+        bj = -1
+        for j in range(n):
+            m = abs(P[i, 0] - Q[j, 0])
+            for s in range(1, S):
+                v = abs(P[i, s] - Q[j, s])
+                if v > m:
+                    m = v
+                if m >= bd:
+                    break
+            if m < bd or bj < 0:
+                bd = m
+                bj = j
+        arg[i] = bj
+        best[i] = max(0.0, 1.0 - bd / width)
+    return best, arg

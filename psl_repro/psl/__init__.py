@@ -2,7 +2,8 @@
 
 A library of fuzzy rules ("hypotheses") that map a short history of sensory-motor events
 to the next event, learned under named contexts and driven by a responsibility signal
-lambda. Depends on numpy only: use it on your own (T, D) event arrays.
+lambda. Depends on numpy only (numba, when installed, compiles its matching: psl_repro/kernels);
+use it on your own (T, D) event arrays.
 
     from psl_repro.psl import PSL, PSLParams
     psl = PSL(PSLParams(widths=[0.15, 0.2] + [1.6] * 20), contexts=["A", "B"])
@@ -17,7 +18,7 @@ implementation rather than the paper's text.
 from psl_repro.psl.library import PSL, EpochRecord, Match, Prediction, Simulation
 from psl_repro.psl.membership import alpha_columns, dim_membership, membership
 from psl_repro.psl.params import PSLParams
-from psl_repro.psl.signals import ContextConfidence, prediction_error
+from psl_repro.psl.signals import ContextConfidence, prediction_error, prediction_errors
 
 __all__ = [
     "PSL",
@@ -30,5 +31,6 @@ __all__ = [
     "dim_membership",
     "alpha_columns",
     "prediction_error",
+    "prediction_errors",
     "ContextConfidence",
 ]

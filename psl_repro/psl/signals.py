@@ -26,6 +26,28 @@ def prediction_error(event, predicted, widths) -> float:
     return float(1.0 - mu[present].mean())
 
 
+def prediction_errors(event, predicted, widths) -> np.ndarray:
+    """``prediction_error`` for each of ``predicted`` (a list of events or None), in one pass.
+
+    Means over the rows of a C-contiguous array equal the one-row means bit for bit (numpy
+    sums each contiguous row pairwise, as it sums one row; over a strided axis it would not;
+    tests/test_psl_signals.py). Rows whose missing dimensions differ are done one by one.
+    """
+    out = np.ones(len(predicted))
+    rows = [i for i, p in enumerate(predicted) if p is not None]
+    if not rows:
+        return out
+    mu = dim_membership(event, np.stack([predicted[i] for i in rows]), widths)
+    present = ~np.isnan(mu)
+    if (present == present[0]).all():
+        if present[0].any():
+            out[rows] = 1.0 - np.ascontiguousarray(mu[:, present[0]]).mean(axis=1)
+        return out
+    for k, i in enumerate(rows):
+        out[i] = 1.0 - mu[k, present[k]].mean() if present[k].any() else 1.0
+    return out
+
+
 class ContextConfidence:
     """``gamma_t(C) = gamma_{t-1}(C) * exp(-delta_t(C)^2 / (2 sigma^2))`` (eq. 15, with the decay
     sign the paper's print omits), normalised over contexts, floored at ``floor`` and

@@ -10,6 +10,7 @@ from typing import Mapping
 
 import numpy as np
 
+from psl_repro import kernels as _kernels
 from psl_repro.events import WIDTH_LASER
 
 #: After a goal is first reached, the trial runs this many more steps (2 s).
@@ -99,7 +100,9 @@ class SensoryClassifier:
     def resemblance(self, laser: np.ndarray) -> dict[str, np.ndarray]:
         """Per goal, the best membership of each step's percept to that goal's percepts."""
         laser = np.asarray(laser, float)
-        return {g: best_membership(laser, P, self.width, dtype=np.float64)[0] for g, P in self.prototypes.items()}
+        kern = _kernels.load()
+        return {g: best_membership(laser, P, self.width, dtype=np.float64, kernels=kern)[0]
+                for g, P in self.prototypes.items()}
 
     def classify(self, laser: np.ndarray) -> tuple[str | None, int | None]:
         """The sensory goal and the step at which its dwell began, or (None, None)."""
@@ -112,7 +115,7 @@ class SensoryClassifier:
 
 
 def best_membership(percepts, prototypes, width: float = WIDTH_LASER, chunk: int = 1024,
-                    dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
+                    dtype=np.float32, kernels=None) -> tuple[np.ndarray, np.ndarray]:
     """For each percept (T, 20): its largest event membership to any prototype (n, 20), and
     the index of that prototype (-1 when there are none).
 
@@ -121,7 +124,10 @@ def best_membership(percepts, prototypes, width: float = WIDTH_LASER, chunk: int
     the first prototype. The classifier computes in float64, the analysis in float32 (less memory).
     """
     P = np.asarray(percepts, dtype=dtype)
-    QT = np.ascontiguousarray(np.asarray(prototypes, dtype=dtype).reshape(-1, P.shape[1] if P.ndim == 2 else 20).T)
+    Q = np.asarray(prototypes, dtype=dtype).reshape(-1, P.shape[1] if P.ndim == 2 else 20)
+    if kernels is not None and dtype == np.float64 and P.ndim == 2 and np.isfinite(P).all() and np.isfinite(Q).all():
+        return kernels.best_membership(np.ascontiguousarray(P), np.ascontiguousarray(Q), float(width))
+    QT = np.ascontiguousarray(Q.T)
     best = np.zeros(len(P))
     arg = np.full(len(P), -1, dtype=np.int64)
     if QT.shape[1] == 0 or len(P) == 0:

@@ -22,7 +22,7 @@ import numpy as np
 
 from psl_repro import events as E
 from psl_repro.learner import Learner
-from psl_repro.psl import ContextConfidence, prediction_error
+from psl_repro.psl import ContextConfidence, prediction_errors
 from psl_repro.settings import check_fields, setting
 from psl_repro.trials import perturb
 from psl_repro.trials.conditions import TrialSpec, trial_generators
@@ -235,7 +235,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
         if prev_cpreds is None:
             log.gamma[t] = gamma.gamma
         else:  # δ_t of the predictions made at t-1 (eq. 14), then γ_t (eq. 15)
-            d = np.array([prediction_error(e_t, prev_cpreds[c], widths) for c in contexts])
+            d = prediction_errors(e_t, [prev_cpreds[c] for c in contexts], widths)
             log.delta[t] = d
             log.gamma[t] = gamma.update(d)
             if follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)

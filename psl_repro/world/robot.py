@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk import lib as _cp
 
 from psl_repro import kernels
 from psl_repro.world.floorplan import FloorPlan
@@ -141,33 +142,43 @@ class World:
         if self._space is None:
             raise RuntimeError("call reset() before step()")
         u_lin, u_ang = clip_command(command[0], command[1])
-        body, control, space = self._body, self._control, self._space
+        body, space = self._body, self._space
+        # pymunk's own C calls, without its Python property wrappers (they cost more than the
+        # physics); the same calls with the same values (docs/performance.md)
+        b, c = body._body, self._control._body
+        set_vel, set_w, get_angle = _cp.cpBodySetVelocity, _cp.cpBodySetAngularVelocity, _cp.cpBodyGetAngle
         h = self.dt / self.substeps
         dv, dw = self.a_lin * h, self.a_ang * h
         v0, w0 = self.v, self.w
         k = 0
         collided = False
+        contact = self._contact
         for _ in range(self.substeps):
             k += 1
-            if self._contact:  # restart the ramp from the measured speeds
-                th = body.angle
-                v0 = body.velocity.x * math.cos(th) + body.velocity.y * math.sin(th)
-                w0 = body.angular_velocity
+            if contact:  # restart the ramp from the measured speeds
+                th = get_angle(b)
+                bv = _cp.cpBodyGetVelocity(b)
+                v0 = bv.x * math.cos(th) + bv.y * math.sin(th)
+                w0 = _cp.cpBodyGetAngularVelocity(b)
                 k = 1
             ev, ew = u_lin - v0, u_ang - w0
             kv, kw = k * dv, k * dw
             v = v0 + (kv if ev > kv else (-kv if ev < -kv else ev))  # = kinematics.ramp
             w = w0 + (kw if ew > kw else (-kw if ew < -kw else ew))
-            th = body.angle
+            th = get_angle(b)
             vel = (v * math.cos(th), v * math.sin(th))
-            control.velocity = vel
-            control.angular_velocity = w
-            if not self._contact:
-                body.velocity = vel
-                body.angular_velocity = w
-            space.step(h)
-            self._contact = self._touching()
-            collided |= self._contact
+            set_vel(c, vel)
+            set_w(c, w)
+            if not contact:
+                set_vel(b, vel)
+                set_w(b, w)
+            if space._bodies_to_check or space._add_later or space._remove_later or space._post_step_callbacks:
+                space.step(h)
+            else:  # what Space.step does when it has nothing queued
+                _cp.cpSpaceStep(space._space, h)
+            contact = self._touching()
+            collided |= contact
+        self._contact = contact
         self.v, self.w = v, w
         self.step_count += 1
         pose = self.pose
