@@ -29,18 +29,19 @@ def _sequences(rng, n_seq=4, D=3):
     return out
 
 
-def _train(name: str, seed: int, skip: int = 0):
+def _train(name: str, seed: int, skip: int = 0, confidence: str = "linear"):
     rng = np.random.default_rng(seed)
     demos = _sequences(rng)
-    psl = _with_backend(PSL(PSLParams(widths=(1.0, 0.8, 1.2), train_skip=skip), ["A", "B"]), name)
+    params = PSLParams(widths=(1.0, 0.8, 1.2), train_skip=skip, confidence=confidence)
+    psl = _with_backend(PSL(params, ["A", "B"]), name)
     psl.fit(demos, epochs=3, rng=np.random.default_rng(seed + 1))
     return psl, demos
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_training_builds_the_same_library_with_either_backend(seed):
-    a, _ = _train("numba", seed)
-    b, _ = _train("numpy", seed)
+@pytest.mark.parametrize("seed,confidence,skip", [(0, "linear", 0), (1, "squared", 0), (2, "linear", 3)])
+def test_training_builds_the_same_library_with_either_backend(seed, confidence, skip):
+    a, _ = _train("numba", seed, skip, confidence)
+    b, _ = _train("numpy", seed, skip, confidence)
     assert len(a) > 200 and a.history_length > 3  # a forest with depth, not a trivial one
     for key, arr in a._arrays().items():
         np.testing.assert_array_equal(arr, b._arrays()[key], err_msg=key)

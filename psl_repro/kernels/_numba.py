@@ -344,3 +344,50 @@ def best_membership(P, Q, width):
         arg[i] = bj
         best[i] = max(0.0, 1.0 - bd / width)
     return best, arg
+
+
+@numba.njit(**_JIT)
+def teach_records(H, alpha, length, c, hits, misses, hyp_parent, squared, target_rows, q, p, cs, mu):
+    """The record part of one teach step (Section 4.1; ``PSL._teach``): the power ``p`` of each
+    matching hypothesis under context ``c``'s confidence (its own record, else its parent's,
+    else 0) and the running sum ``cs``; then ``mu`` = membership of the true next event ``q``
+    (width-scaled) to each target, floored at 0, and the fuzzy hit and miss added to the
+    records, ``alpha^2 mu`` and ``alpha^2 (1 - mu)``."""
+    n = H.shape[0]
+    acc = 0.0
+    for i in range(n):
+        h = H[i]
+        tot = hits[h, c] + misses[h, c]
+        if tot > 0:
+            r = hits[h, c] / tot
+        else:
+            r = 0.0
+            ph = hyp_parent[h]
+            if ph >= 0:
+                ptot = hits[ph, c] + misses[ph, c]
+                if ptot > 0:
+                    r = hits[ph, c] / ptot
+        if squared:
+            r = r * r
+        p[i] = alpha[i] * alpha[i] * length[i] * r
+        acc = p[i] if i == 0 else acc + p[i]
+        cs[i] = acc
+    for i in range(n):
+        h = H[i]
+        m = 0.0
+        seen = False
+        for d in range(q.shape[0]):
+            x = target_rows[h, d]
+            if q[d] != q[d] or x != x:
+                continue
+            v = abs(x - q[d])
+            if not seen or v > m:
+                m = v
+                seen = True
+        u = 1.0 - m if seen else 0.0
+        mu[i] = u if u > 0.0 else 0.0
+    for i in range(n):
+        h = H[i]
+        a2 = alpha[i] * alpha[i]
+        hits[h, c] += a2 * mu[i]
+        misses[h, c] += a2 * (1.0 - mu[i])

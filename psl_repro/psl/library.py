@@ -135,6 +135,7 @@ class PSL:
         self._hyp_node = Grow((), np.int64)
         self._hyp_target = Grow((D,), float)
         self._target_cols = Columns(D)
+        self._target_rows = Grow((D,), float)  # the same, row-major (compiled teach step)
         self._hyp_parent = Grow((), np.int64)
         self._hits = Grow((C,), float)
         self._misses = Grow((C,), float)
@@ -215,7 +216,9 @@ class PSL:
         hid = self._hyp_node.append(node)
         self._hyp_source.append(source)
         self._hyp_target.append(target)
-        self._target_cols.append(target * self._invw)
+        scaled = target * self._invw
+        self._target_cols.append(scaled)
+        self._target_rows.append(scaled)
         self._hyp_parent.append(parent)
         rec = np.zeros(len(self.contexts))
         rec[context] = 1.0  # a prior hit in the active context (the reference's rule, docs/psl.md)
@@ -619,7 +622,19 @@ class PSL:
         ahat = self.params.alpha_hat
         m = self._match(hist)
         M = m.n_matching
-        if M:
+        if M and self._kernels is not None and self.params.selection == "roulette":
+            H = m.ids
+            p, cs, mu = np.empty(M), np.empty(M), np.empty(M)
+            self._kernels.teach_records(H, m.alpha, m.length, c, self._hits.buf, self._misses.buf,
+                                        self._hyp_parent.buf, self._squared, self._target_rows.buf,
+                                        tgt * self._invw, p, cs, mu)
+            self._version += 1
+            total = cs[-1]
+            j = min(int(np.searchsorted(cs, rng.random() * total, side="right")), M - 1) if total > 0 else -1
+            if j >= 0 and mu[j] > ahat:  # step 3
+                return True
+            cand = np.flatnonzero((m.alpha >= ahat) & (mu >= ahat))
+        elif M:
             H = m.ids
             own_c, has_c = self._ratio(self._hits.buf[H, c], self._misses.buf[H, c])
             if has_c.all():
@@ -803,7 +818,8 @@ class PSL:
         self._node_event = Grow.from_array(ne.astype(float))
         self._node_rows = Grow.from_array(self._node_event.a * self._invw)
         self._node_cols = Columns.from_rows(self._node_rows.a)
-        self._target_cols = Columns.from_rows(data["hyp_target"].astype(float) * self._invw)
+        self._target_rows = Grow.from_array(data["hyp_target"].astype(float) * self._invw)
+        self._target_cols = Columns.from_rows(self._target_rows.a)
         self._node_parent = Grow.from_array(npar.astype(np.int64))
         self._node_depth = Grow.from_array(depth)
         self._hyp_node = Grow.from_array(data["hyp_node"].astype(np.int64))
