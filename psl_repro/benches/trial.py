@@ -13,6 +13,7 @@ import time
 import duckdb
 import numpy as np
 
+from psl_repro import kernels
 
 from psl_repro.benches import describe_us, in_units, target
 
@@ -79,6 +80,29 @@ def profile_table(ctx, chosen, unprofiled_us: float) -> str:
     return "\n".join(lines)
 
 
+def numpy_step_times(ctx, chosen) -> np.ndarray:
+    """Step times (µs) of ``chosen`` trials run on the numpy path (psl_repro/kernels): the
+    baseline of the compiled kernels' ratio, measured in the same process."""
+    import os
+
+    from psl_repro.trials.runner import run_trial
+
+    psl, saved, env = ctx.psl, ctx.psl._kernels, os.environ.get(kernels.ENV)
+    steps: list[float] = []
+    try:
+        os.environ[kernels.ENV] = "numpy"  # the worlds the trials build read it
+        psl._kernels = None
+        for spec in chosen:
+            run_trial(spec, ctx, step_times=steps)
+    finally:
+        psl._kernels = saved
+        if env is None:
+            os.environ.pop(kernels.ENV, None)
+        else:
+            os.environ[kernels.ENV] = env
+    return np.array(steps) * 1e6
+
+
 def run(seed: int = 0, quick: bool = True, part=print, profile: bool = False, unit_us: float | None = None) -> None:
     from psl_repro import eventlog
     from psl_repro.demos.record import record_demonstrations
@@ -124,6 +148,13 @@ def run(seed: int = 0, quick: bool = True, part=print, profile: bool = False, un
         print(f"  whole trials: {trial_secs / len(chosen):.2f} s per trial on average "
               f"({trial_secs / n_steps * 1e6:.0f} µs per step including per-trial work); "
               f"log write {np.median(writes) * 1e3:.1f} ms per trial (median)")
+        if kernels.active() == "numba":
+            part(f"the {len(chosen)} {mode} trials again with the numpy kernels")
+            ref = numpy_step_times(ctx, chosen)
+            print(f"  {mode} step with the numpy kernels: median {np.median(ref):.1f} µs; the compiled kernels are "
+                  f"{np.median(ref) / np.median(st):.2f}x as fast (median), {ref.mean() / st.mean():.2f}x (mean)")
+        else:
+            print(f"  kernels: numpy ({kernels.ENV}=numpy, or numba not installed: pip install -e \".[fast]\")")
         if profile:
             part(f"profiling the {len(chosen)} {mode} trials again")
             print(f"{mode} step, where the time goes (cProfile):")
