@@ -41,8 +41,10 @@ def test_gamma_validation():
 
 
 def test_prediction_errors_of_all_contexts_equal_the_one_by_one_errors_bit_for_bit():
+    from psl_repro import kernels
     from psl_repro.psl import prediction_errors
 
+    compiled = kernels.load() if kernels.active() == "numba" else None  # and the compiled errors
     rng = np.random.default_rng(0)
     widths = np.r_[0.15, 0.2, np.full(20, 1.6)]
     for trial in range(6000):
@@ -53,11 +55,14 @@ def test_prediction_errors_of_all_contexts_equal_the_one_by_one_errors_bit_for_b
                  for _ in range(rng.integers(0, 5))]
         if preds and trial % 7 == 0 and preds[0] is not None:
             preds[0][5] = np.nan  # missing dimensions that differ between rows
+        if trial % 5 == 0:
+            e[rng.choice(22, int(rng.integers(1, 22)), replace=False)] = np.nan  # every count of dimensions
         if trial % 11 == 0:
             e[:] = np.nan
             e[0] = 1.0
             if preds and preds[-1] is not None:
                 preds[-1][0] = np.nan  # nothing present in both: error 1
-        got = prediction_errors(e, preds, widths)
         want = np.array([prediction_error(e, p, widths) for p in preds])
-        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(prediction_errors(e, preds, widths), want)
+        if compiled is not None:
+            np.testing.assert_array_equal(prediction_errors(e, preds, widths, compiled), want)

@@ -26,10 +26,11 @@ TRAIN_TARGET_S = 10.0  # 8 epochs on the 12 demonstrations
 PARTS = (
     ("laser cast", [("world/laser.py", "scan")], ()),
     ("pymunk step and speed controller", [("world/robot.py", "step")], ("laser cast",)),
+    # with the compiled kernels the per-context predictions come out of the control prediction's pass
     ("PSL prediction for control", [("psl/library.py", "predict_with_contexts")],
      ("per-context predictions (eq. 14)",)),
     ("per-context predictions (eq. 14)", [("psl/library.py", "_context_predictions")], ()),
-    ("delta and gamma (eqs. 14-15)", [("psl/signals.py", "prediction_error"), ("psl/signals.py", "update")], ()),
+    ("delta and gamma (eqs. 14-15)", [("psl/signals.py", "prediction_errors"), ("psl/signals.py", "update")], ()),
     ("provenance lookup", [("trials/places.py", "lookup")], ()),
     ("buffering (trial columns)", [("trials/runner.py", "columns")], ("provenance lookup",)),
     ("DuckDB insert", [("eventlog/__init__.py", "write_trial")], ()),

@@ -391,3 +391,49 @@ def teach_records(H, alpha, length, c, hits, misses, hyp_parent, squared, target
         a2 = alpha[i] * alpha[i]
         hits[h, c] += a2 * mu[i]
         misses[h, c] += a2 * (1.0 - mu[i])
+
+
+@numba.njit(inline="always")
+def _pairwise_sum(a, n):
+    """numpy's sum of a contiguous float64 array of n <= 128 elements, in numpy's order: a
+    plain loop under 8 elements, else 8 running sums combined as a tree, then the rest."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@numba.njit(**_JIT)
+def prediction_errors(event, predicted, widths, out):
+    """``psl.signals.prediction_errors`` for the rows of ``predicted`` (k, D <= 128): the mean
+    over dimensions present in both of ``1 - max(0, 1 - |e_d - p_d| / w_d)``, summed in
+    numpy's order; 1 when no dimension is present."""
+    D = event.shape[0]
+    buf = np.empty(D)
+    for k in range(predicted.shape[0]):
+        n = 0
+        for d in range(D):
+            v = 1.0 - abs(event[d] - predicted[k, d]) / widths[d]
+            if v != v:
+                continue
+            buf[n] = v if v > 0.0 else 0.0
+            n += 1
+        out[k] = 1.0 - _pairwise_sum(buf, n) / n if n > 0 else 1.0

@@ -26,16 +26,23 @@ def prediction_error(event, predicted, widths) -> float:
     return float(1.0 - mu[present].mean())
 
 
-def prediction_errors(event, predicted, widths) -> np.ndarray:
+def prediction_errors(event, predicted, widths, kernels=None) -> np.ndarray:
     """``prediction_error`` for each of ``predicted`` (a list of events or None), in one pass.
 
     Means over the rows of a C-contiguous array equal the one-row means bit for bit (numpy
     sums each contiguous row pairwise, as it sums one row; over a strided axis it would not;
     tests/test_psl_signals.py). Rows whose missing dimensions differ are done one by one.
+    ``kernels`` (psl_repro/kernels) computes the same compiled.
     """
     out = np.ones(len(predicted))
     rows = [i for i, p in enumerate(predicted) if p is not None]
     if not rows:
+        return out
+    if kernels is not None and len(event) <= 128:  # compiled, numpy's summation order (psl_repro/kernels)
+        errs = np.empty(len(rows))
+        kernels.prediction_errors(np.asarray(event, dtype=float), np.stack([predicted[i] for i in rows]).astype(float),
+                                  np.asarray(widths, dtype=float), errs)
+        out[rows] = errs
         return out
     mu = dim_membership(event, np.stack([predicted[i] for i in rows]), widths)
     present = ~np.isnan(mu)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from psl_repro import events as E
+from psl_repro import kernels
 from psl_repro.learner import Learner
 from psl_repro.psl import ContextConfidence, prediction_errors
 from psl_repro.settings import check_fields, setting
@@ -218,7 +219,8 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     hist[0] = E.make_event(0.0, 0.0, y)
     if not first_event_has_motor(spec.mode, s.overt_first_event):
         hist[0, E.MOTOR] = np.nan  # e_1 = (∅, y_1), Section 4.3: no command before the first event
-    widths = np.asarray(psl.params.widths)
+    widths = np.asarray(psl.params.widths, dtype=float)
+    kern = kernels.load()
     gamma = ContextConfidence(contexts, sigma=s.sigma)
     watch = GoalWatch(ctx.goals)
     window = psl.history_length
@@ -235,7 +237,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
         if prev_cpreds is None:
             log.gamma[t] = gamma.gamma
         else:  # δ_t of the predictions made at t-1 (eq. 14), then γ_t (eq. 15)
-            d = prediction_errors(e_t, [prev_cpreds[c] for c in contexts], widths)
+            d = prediction_errors(e_t, [prev_cpreds[c] for c in contexts], widths, kern)
             log.delta[t] = d
             log.gamma[t] = gamma.update(d)
             if follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)
