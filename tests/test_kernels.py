@@ -88,7 +88,7 @@ def test_matching_and_predictions_agree_with_nan_dimensions_and_lambda(seed):
     assert ra.random() == rb.random()  # the same number of draws
 
 
-def test_the_laser_reads_the_same_ranges(default_plan):
+def test_the_laser_reads_the_same_ranges_and_sectors(default_plan):
     from psl_repro.world.laser import Laser
 
     a = Laser.for_plan(default_plan, kernels=kernels.load("numpy"))
@@ -101,6 +101,10 @@ def test_the_laser_reads_the_same_ranges(default_plan):
         if default_plan.inside_furniture(np.array([p[:2]]))[0]:
             continue  # the one-sided cast needs the origin outside furniture
         np.testing.assert_array_equal(a.ranges(p), b.ranges(p))
+        ra, sa = a.scan(p, np.random.default_rng(poses))  # the noise, its clipping and the sector sums
+        rb, sb = b.scan(p, np.random.default_rng(poses))
+        np.testing.assert_array_equal(ra, rb)
+        np.testing.assert_array_equal(sa, sb)
         poses += 1
 
 

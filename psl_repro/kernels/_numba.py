@@ -437,3 +437,22 @@ def prediction_errors(event, predicted, widths, out):
             buf[n] = v if v > 0.0 else 0.0
             n += 1
         out[k] = 1.0 - _pairwise_sum(buf, n) / n if n > 0 else 1.0
+
+
+@numba.njit(**_JIT)
+def noisy_sectors(r, noise, max_range, starts, counts, sectors):
+    """``laser.Laser.scan`` after the cast and the noise draw: ``noise`` added to the beams that
+    hit something (clipped to [0, max_range]; ``r`` is overwritten), then the sector means,
+    each summed as ``np.add.reduceat`` sums: its first beam plus numpy's pairwise sum of the
+    rest."""
+    if noise.shape[0]:
+        for i in range(r.shape[0]):
+            if r[i] < max_range:
+                v = r[i] + noise[i]
+                r[i] = min(max(v, 0.0), max_range)
+    B = r.shape[0]
+    S = starts.shape[0]
+    for s in range(S):
+        a = starts[s]
+        b = starts[s + 1] if s + 1 < S else B
+        sectors[s] = (r[a] + _pairwise_sum(r[a + 1 : b], b - a - 1)) / counts[s]

@@ -30,6 +30,7 @@ _SECTOR_COUNT = np.bincount(BEAM_SECTOR, minlength=N_SECTORS).astype(float)
 _TWO_PI = 2.0 * math.pi
 _SPAN_EPS = 1e-9  # beam units: a beam this close outside a span still tests the segment
 _NO_SIDES = np.zeros(0, dtype=bool)
+_NO_NOISE = np.zeros(0)
 
 
 def sector_means(ranges: np.ndarray) -> np.ndarray:
@@ -146,8 +147,28 @@ class Laser:
 
     def ranges(self, pose) -> np.ndarray:
         """Noise-free ranges of the 271 beams at ``pose`` = (x, y, theta)."""
+        if self.kernels is not None:
+            return self._ranges_compiled(pose)
         return cast_rays(self.segments, pose[:2], BEAM_ANGLES + float(pose[2]), self.max_range, self.one_sided,
                          self.kernels)
+
+    def _ranges_compiled(self, pose) -> np.ndarray:
+        """``cast_rays`` for the laser's own beams, its angle arithmetic done on the three angles
+        it uses (each as ``BEAM_ANGLES + theta`` would hold it), then the kernel."""
+        th = float(pose[2])
+        a0, a1 = float(BEAM_ANGLES[0]) + th, float(BEAM_ANGLES[1]) + th
+        step = a1 - a0
+        period = int(round(_TWO_PI / step))
+        if (period < N_BEAMS or abs(period * step - _TWO_PI) > 1e-9
+                or abs((float(BEAM_ANGLES[-1]) + th - a0) - step * (N_BEAMS - 1)) > 1e-9):
+            return cast_rays(self.segments, pose[:2], BEAM_ANGLES + th, self.max_range, self.one_sided, self.kernels)
+        ox, oy = float(pose[0]), float(pose[1])
+        rel = self.segments - np.array((ox, oy, ox, oy))
+        back = a0 - 0.5 * (_TWO_PI - step * (N_BEAMS - 1))
+        ang = a0 + step * np.arange(period)
+        sides = _NO_SIDES if self.one_sided is None else self.one_sided
+        return self.kernels.cast_spans(rel, np.arctan2(rel[:, 1::2], rel[:, 0::2]), sides, np.cos(ang), np.sin(ang),
+                                       period, N_BEAMS, step, a0, back, self.max_range, _SPAN_EPS)
 
     @classmethod
     def for_plan(cls, plan, noise_sigma: float = 0.01, max_range: float = LASER_RANGE, kernels=None) -> "Laser":
@@ -162,6 +183,11 @@ class Laser:
         a return reads exactly max_range. Ranges are clipped to [0, max_range].
         """
         r = self.ranges(pose)
+        if self.kernels is not None:  # the same noise draw and sums, compiled (psl_repro/kernels)
+            noise = rng.normal(0.0, self.noise_sigma, N_BEAMS) if self.noise_sigma > 0 else _NO_NOISE
+            sectors = np.empty(N_SECTORS)
+            self.kernels.noisy_sectors(r, noise, self.max_range, _SECTOR_START, _SECTOR_COUNT, sectors)
+            return r, sectors
         if self.noise_sigma > 0:
             noise = rng.normal(0.0, self.noise_sigma, N_BEAMS)
             r = np.where(r < self.max_range, np.clip(r + noise, 0.0, self.max_range), r)
