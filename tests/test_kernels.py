@@ -183,3 +183,18 @@ def test_the_sensory_classifier_finds_the_same_best_prototypes():
         b = best_membership(P, Q, dtype=np.float64, chunk=37)
         np.testing.assert_array_equal(a[0], b[0])
         np.testing.assert_array_equal(a[1], b[1])
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_both_backends_refuse_the_same_histories(backend):
+    psl, demos = _train(backend, 0)
+    h = demos[0][1][:6].copy()
+    h[-2] = np.nan
+    with pytest.raises(ValueError, match="every dimension NaN"):
+        psl.match(h)
+    h[1, 2] = -np.inf  # an infinite value is named first, wherever it is
+    with pytest.raises(ValueError, match="infinite"):
+        psl.match(h)
+    h = demos[0][1][:6].copy()
+    h[:, 0] = np.nan  # a dimension missing everywhere is allowed
+    assert psl.match(h).n_matching >= 0

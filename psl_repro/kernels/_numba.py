@@ -456,3 +456,20 @@ def noisy_sectors(r, noise, max_range, starts, counts, sectors):
         a = starts[s]
         b = starts[s + 1] if s + 1 < S else B
         sectors[s] = (r[a] + _pairwise_sum(r[a + 1 : b], b - a - 1)) / counts[s]
+
+
+@numba.njit(**_JIT)
+def history_problem(h):
+    """What ``PSL._check_history`` refuses in the events it uses: 1 for an infinite value, 2
+    for an event with every dimension NaN (an inf anywhere comes first), 0 for neither."""
+    all_nan = False
+    for i in range(h.shape[0]):
+        row_nan = True
+        for d in range(h.shape[1]):
+            v = h[i, d]
+            if v == v:
+                row_nan = False
+                if v - v != 0.0:
+                    return 1
+        all_nan = all_nan or row_nan
+    return 2 if all_nan else 0

@@ -283,7 +283,13 @@ class PSL:
         if h.ndim != 2 or h.shape[0] == 0 or h.shape[1] != self.n_dims:
             raise ValueError(f"{name}: expected shape (t >= 1, {self.n_dims}), got {h.shape}")
         used = h[-(self._max_depth + 1) :]
-        if not np.isfinite(used).all():
+        if self._kernels is not None:
+            bad = self._kernels.history_problem(used)  # 0: fine, 1: an inf, 2: an event all NaN
+            if bad == 1:
+                raise ValueError(f"{name}: infinite values are not allowed")
+            if bad == 2:
+                raise ValueError(f"{name}: an event with every dimension NaN")
+        elif not np.isfinite(used).all():
             if np.isinf(used).any():
                 raise ValueError(f"{name}: infinite values are not allowed")
             if np.isnan(used).all(axis=1).any():
@@ -346,15 +352,9 @@ class PSL:
             return Match(e_i, e_f, e_i, e_i, e_f)
         K = min(hist.shape[0], self._max_depth)
         recent = hist[hist.shape[0] - K :]
-        Q = (recent[::-1] * self._invw).T  # column k-1: e_{t-k+1}, width-scaled
-        nan = np.isnan(recent[::-1]).any(axis=1).tolist() if np.isnan(recent).any() else None
-        cols, sn = self._node_cols.buf, self._stored_nan
-
-        q0 = hist[-1]
-        present = ~np.isnan(q0) if nan and nan[0] else None
         kern = self._kernels
         if kern is not None:  # the same matching, compiled (psl_repro/kernels); roots in another order
-            cand = self._roots.candidates(q0, present, self._node_event.a, kern)
+            cand = self._roots.candidates(hist[-1], None, self._node_event.a, kern)  # the kernel skips NaN
             n_h = self._hyp_node.n
             if self._hyp_mark.shape[0] < n_h:
                 self._hyp_mark, self._hyp_alpha = np.zeros(2 * n_h, dtype=bool), np.empty(2 * n_h)
@@ -369,6 +369,12 @@ class PSL:
                 H, aH, roots, ra = kern.match(cand, self._node_rows.buf, Qr, self._children._mat, self._hyps_of._mat,
                                               mark, alpha_of)
             return Match(H, aH, self._hyp_len.buf[H], roots, ra)
+        Q = (recent[::-1] * self._invw).T  # column k-1: e_{t-k+1}, width-scaled
+        nan = np.isnan(recent[::-1]).any(axis=1).tolist() if np.isnan(recent).any() else None
+        cols, sn = self._node_cols.buf, self._stored_nan
+
+        q0 = hist[-1]
+        present = ~np.isnan(q0) if nan and nan[0] else None
         cand = self._roots.candidates(q0, present, self._node_event.a)
         a = alpha_columns(cols.take(cand, axis=1), Q[:, 0:1], present, sn)
         keep = a > 0
