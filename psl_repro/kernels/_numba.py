@@ -2,9 +2,9 @@
 
 Each mirrors a numpy reference line for line in its arithmetic: the same subtractions,
 absolute values, maxima, products and quotients, in the same order, with no fast-math and
-numpy's error model (a division by zero gives inf or NaN, as numpy does), so the results
-are bit-identical. The references are ``PSL._match`` (psl/library.py) and
-``laser.cast_rays`` (world/laser.py).
+numpy's error model (a division by zero gives inf or NaN, as numpy does), and sums in
+numpy's order, so the results are bit-identical. Each docstring names its numpy reference;
+docs/performance.md lists them, and tests/test_kernels.py compares each with it.
 """
 
 from __future__ import annotations
