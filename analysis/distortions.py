@@ -107,14 +107,42 @@ def route_progress(demo_df: pd.DataFrame, behavior: str, goal_xyr) -> np.ndarray
     if not ref_xy:
         return np.full(len(demo_df), np.nan)
     ref_xy, ref_rem = np.vstack(ref_xy), np.concatenate(ref_rem)
-    xy = demo_df[["x", "y"]].to_numpy()
+    xy = demo_df[["x", "y"]].to_numpy(dtype=float)
     out = np.full(len(xy), np.nan)
-    for i in range(0, len(xy), 512):
-        d = np.hypot(*(xy[i:i + 512, None, :] - ref_xy[None]).transpose(2, 0, 1))
-        j = d.argmin(axis=1)
-        ok = d[np.arange(len(j)), j] <= NEAR_ROUTE_M
-        out[i:i + 512][ok] = ref_rem[j[ok]]
+    if not np.isfinite(ref_xy).all():  # a NaN is every row's argmin, whose distance fails the test
+        return out
+    q = np.flatnonzero(np.isfinite(xy).all(axis=1))
+    j, d = _nearest_within(xy[q], ref_xy, NEAR_ROUTE_M)
+    ok = d <= NEAR_ROUTE_M
+    out[q[ok]] = ref_rem[j[ok]]
     return out
+
+
+def _nearest_within(xy: np.ndarray, ref_xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per point: the first (lowest-index) nearest of ``ref_xy`` by ``np.hypot`` and its distance,
+    for points with a neighbour within ``radius`` (others: index 0, distance inf). The same index
+    and distance as an argmin over all of ``ref_xy``; a k-d tree picks the few candidates to measure
+    (docs/performance.md, Report)."""
+    from scipy.spatial import cKDTree
+
+    j, d = np.zeros(len(xy), dtype=np.int64), np.full(len(xy), np.inf)
+    if not len(xy) or not len(ref_xy):
+        return j, d
+    tree = cKDTree(ref_xy)
+    near, _ = tree.query(xy, distance_upper_bound=radius + 1e-9)
+    has = np.flatnonzero(np.isfinite(near))
+    if not len(has):
+        return j, d
+    # every point as near as the nearest (a margin far above rounding), so hypot's ties are all there
+    cand = tree.query_ball_point(xy[has], r=near[has] + 1e-9)
+    n = np.fromiter((len(c) for c in cand), dtype=np.int64, count=len(cand))
+    qi = np.repeat(has, n)
+    k = np.concatenate([np.asarray(c, dtype=np.int64) for c in cand if len(c)])
+    dist = np.hypot(xy[qi, 0] - ref_xy[k, 0], xy[qi, 1] - ref_xy[k, 1])  # the full loop's arithmetic
+    order = np.lexsort((k, dist, qi))  # per point: the smallest distance, ties the lowest index
+    first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
+    j[qi[first]], d[qi[first]] = k[first], dist[first]
+    return j, d
 
 
 def find_skip(progress: np.ndarray, skip_m: float = SKIP_M, dwell: int = DWELL) -> int | None:
@@ -180,8 +208,7 @@ def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1],
             row.update(onset_s=float(st["t"][onset]), onset_x=float(st["x"][onset]), onset_y=float(st["y"][onset]),
                        onset_goal_dist=float(np.hypot(st["x"][onset] - gx, st["y"][onset] - gy)))
         if localise and len(L):
-            best, j = metrics.best_membership(L, dlaser[loc_idx], WIDTH)
-            src = loc_idx[j]
+            ok = np.zeros(len(L), dtype=bool)
             if st["source_demo_id"].notna().any():  # exact: row t's source is the percept of step t + 1
                 k_src = pd.MultiIndex.from_arrays([st["source_demo_id"].fillna(-1).astype(int),
                                                    st["source_step"].fillna(-1).astype(int)])
@@ -189,8 +216,13 @@ def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1],
                 shifted = np.full(len(st), np.nan)
                 shifted[1:] = exact[:-1]
                 ok = np.isfinite(shifted)
-                src = np.where(ok, np.nan_to_num(shifted, nan=0).astype(int), src)
-                best = np.where(ok, 1.0, best)
+            # the nearest recorded percept only where no source is logged (each row on its own, so
+            # the same as over every row; docs/performance.md, Report)
+            near, j = metrics.best_membership(L[~ok], dlaser[loc_idx], WIDTH)
+            src, best = np.zeros(len(L), dtype=np.int64), np.ones(len(L))
+            src[~ok], best[~ok] = loc_idx[j], near
+            if ok.any():
+                src[ok] = shifted[ok].astype(int)
             s["src_x"], s["src_y"] = ddf["x"].to_numpy()[src], ddf["y"].to_numpy()[src]
             s["src_behavior"], s["src_membership"] = ddf["behavior"].to_numpy()[src], best
             s["progress"] = prog[src]
