@@ -309,27 +309,40 @@ def place_diagnostics(con) -> dict:
             continue
         remaining[goal] = pd.Series(route_progress(ddf, beh.name, plan.goal_circle(goal)), index=key)
     st = st.merge(tr[["trial_id", "mode", "condition", "goal_area"]], on="trial_id")
-    rows, parts = [], []
-    for tid, g in st.groupby("trial_id", sort=True):
-        goal = g["goal_area"].iloc[0]
-        src = pd.MultiIndex.from_arrays([g["source_demo_id"].fillna(-1).astype(int), g["source_step"].fillna(-1).astype(int)])
-        rem = remaining[goal].reindex(src).to_numpy() if goal in remaining else np.full(len(g), np.nan)
-        j = place_jumps(g["place_x"], g["place_y"], rem)
-        gap = place_gap(g["x"], g["y"], g["place_x"], g["place_y"])
+    st = st.sort_values("trial_id", kind="stable", ignore_index=True)  # each run's rows in a block, in step order
+    # the remaining route length of every row's source at once; then per run, slices of plain arrays
+    # (the same numbers as per-run frames, a tenth of the time: docs/performance.md, Report)
+    src = pd.MultiIndex.from_arrays([st["source_demo_id"].fillna(-1).astype(int), st["source_step"].fillna(-1).astype(int)])
+    rem_all = np.full(len(st), np.nan)
+    goals = st["goal_area"].to_numpy()
+    for goal, rem_goal in remaining.items():
+        m = goals == goal
+        rem_all[m] = rem_goal.reindex(src[m]).to_numpy()
+    tid_all = st["trial_id"].to_numpy()
+    x, y, px, py, t_all = (st[c].to_numpy() for c in ("x", "y", "place_x", "place_y", "t"))
+    modes, conds, n_matching = st["mode"], st["condition"], st["n_matching"]
+    starts = np.flatnonzero(np.r_[True, tid_all[1:] != tid_all[:-1]]) if len(st) else np.zeros(0, dtype=int)
+    rows, jumps, gaps = [], [], []
+    for a, b in zip(starts, np.r_[starts[1:], len(st)]):
+        j = place_jumps(px[a:b], py[a:b], rem_all[a:b])
+        gap = place_gap(x[a:b], y[a:b], px[a:b], py[a:b])
         k = part_ways_index(gap)
-        t = g["t"].to_numpy()
-        dur = max(len(g) * 0.05, 0.05)
-        rows.append({"trial_id": tid, "mode": g["mode"].iloc[0], "condition": g["condition"].iloc[0],
-                     "n_steps": len(g), "forward_jumps": int((j == 1).sum()), "back_jumps": int((j == -1).sum()),
+        t = t_all[a:b]
+        n = b - a
+        dur = max(n * 0.05, 0.05)
+        rows.append({"trial_id": int(tid_all[a]), "mode": modes.iloc[a], "condition": conds.iloc[a],
+                     "n_steps": n, "forward_jumps": int((j == 1).sum()), "back_jumps": int((j == -1).sum()),
                      "other_jumps": int((j == 0).sum()), "back_jumps_per_s": float((j == -1).sum() / dur),
-                     "mean_n_matching": float(g["n_matching"].mean()),
+                     "mean_n_matching": float(n_matching.iloc[a:b].mean()),
                      "gap_median": float(np.nanmedian(gap)) if np.isfinite(gap).any() else np.nan,
                      "gap_end": float(gap[np.isfinite(gap)][-1]) if np.isfinite(gap).any() else np.nan,
                      "part_ways_s": float(t[k]) if k is not None else np.nan})
-        parts.append(pd.DataFrame({"trial_id": tid, "mode": g["mode"].iloc[0], "t": t, "jump": j, "gap": gap,
-                                   "n_matching": g["n_matching"].to_numpy()}))
+        jumps.append(j)
+        gaps.append(gap)
     runs = pd.DataFrame(rows)
-    steps = pd.concat(parts, ignore_index=True)
+    steps = pd.DataFrame({"trial_id": tid_all.astype(np.int64), "mode": modes.to_numpy(), "t": t_all,
+                          "jump": np.concatenate(jumps) if jumps else np.zeros(0),
+                          "gap": np.concatenate(gaps) if gaps else np.zeros(0), "n_matching": n_matching.to_numpy()})
     pooled = []
     for (mode,), g in metrics._ordered_groups(steps, ("mode",)):
         r = runs[runs["mode"] == mode]

@@ -66,12 +66,20 @@ def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
     } for (m,), g in metrics._ordered_groups(tr, ("mode",))])
     storage = distortions.storage_room(con)
     abbreviation = distortions.abbreviation(con)
+    judged = metrics.judged_rates(tr, ("mode",), seed=seed) if len(tr) else {}
+    judged_condition = metrics.judged_rates(tr, by_cond, seed=seed) if len(tr) else {}
+
+    def rates(by, judgement: str) -> pd.DataFrame:  # judged_rates' frame: the same call, bootstrapped once
+        done = judged if by == ("mode",) else judged_condition
+        return done[judgement].copy() if done else metrics.goal_rates(tr, by, outcome=metrics.JUDGEMENTS[judgement][0],
+                                                                      seed=seed)
+
     return Results(
         trials=tr,
-        rates_mode=metrics.goal_rates(tr, ("mode",), seed=seed),
-        rates_mode_sensory=metrics.goal_rates(tr, ("mode",), outcome="sensory_outcome", seed=seed),
-        rates_condition=metrics.goal_rates(tr, by_cond, seed=seed),
-        rates_condition_sensory=metrics.goal_rates(tr, by_cond, outcome="sensory_outcome", seed=seed),
+        rates_mode=rates(("mode",), "path"),
+        rates_mode_sensory=rates(("mode",), "sensory"),
+        rates_condition=rates(by_cond, "path"),
+        rates_condition_sensory=rates(by_cond, "sensory"),
         times_condition=metrics.execution_times(tr, by_cond),
         times_mode=metrics.execution_times(tr, ("mode",)),
         time_test=metrics.time_tests(tr),
@@ -87,8 +95,8 @@ def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
         model=data.model_facts(con),
         run=data.run_facts(con),
         seed=seed,
-        judged=metrics.judged_rates(tr, ("mode",), seed=seed) if len(tr) else {},
-        judged_condition=metrics.judged_rates(tr, by_cond, seed=seed) if len(tr) else {},
+        judged=judged,
+        judged_condition=judged_condition,
         time_tests_judged={j: {"reached": metrics.time_tests(tr, judgement=j),
                                "correct": metrics.time_tests(tr, ("correct",), judgement=j)}
                            for j in metrics.JUDGEMENTS} if len(tr) else {},
