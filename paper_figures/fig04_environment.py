@@ -58,17 +58,20 @@ def _furniture_label(ax, f) -> None:
 
 def _label_spot(plan: FloorPlan, area, avoid: np.ndarray) -> tuple[float, float]:
     """A spot just outside the area's circle, away from walls, furniture and the paths."""
+    d = np.array([[np.cos(ang), np.sin(ang)] for ang in np.deg2rad(np.arange(135, 135 + 360, 45))])
+    p = np.array([area.x, area.y]) + (area.radius + 0.3) * d
+    pts = np.stack([p, p + np.array([0.0, -0.45])], axis=1)  # per angle: the badge, then the name below it
+    # every candidate at once; each point's tests are its own, so the costs are those of one angle at a time
+    flat = pts.reshape(-1, 2)
+    tight = (plan.clearance(flat) < 0.3).reshape(len(p), 2)
+    inside = plan.inside_furniture(flat).reshape(len(p), 2)
     best, best_cost = None, np.inf
-    for ang in np.deg2rad(np.arange(135, 135 + 360, 45)):
-        d = np.array([np.cos(ang), np.sin(ang)])
-        p = np.array([area.x, area.y]) + (area.radius + 0.3) * d
-        q = p + np.array([0.0, -0.45])  # where the name goes, below the badge
-        pts = np.vstack([p, q])
-        cost = 10.0 * np.sum(plan.clearance(pts) < 0.3) + 10.0 * np.sum(plan.inside_furniture(pts))
+    for k in range(len(p)):
+        cost = 10.0 * np.sum(tight[k]) + 10.0 * np.sum(inside[k])
         if len(avoid):
-            cost += np.sum(np.hypot(*(avoid[:, None, :] - pts[None]).transpose(2, 0, 1)) < 0.45) / 20.0
+            cost += np.sum(np.hypot(*(avoid[:, None, :] - pts[k][None]).transpose(2, 0, 1)) < 0.45) / 20.0
         if cost < best_cost - 1e-9:
-            best, best_cost = p, cost
+            best, best_cost = p[k], cost
     return float(best[0]), float(best[1])
 
 
