@@ -8,7 +8,6 @@ import warnings
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from psl_repro.trials.goals import best_membership, first_dwell  # noqa: F401 (the classifier's rules, shared)
 
@@ -26,6 +25,7 @@ def proportion_ci(x, seed: int = DEFAULT_SEED, level: float = LEVEL, n_resamples
     Fewer than two observations give (nan, nan); constant data give the constant twice (every
     resample is the same).
     """
+    from scipy import stats  # here, not at the top: figure workers never load scipy
     x = np.asarray(x, dtype=float)
     if len(x) < 2:
         return float("nan"), float("nan")
@@ -92,6 +92,7 @@ def ttests(a, b) -> dict:
     Returns n, mean and sd of each sample and t, df, p of both tests (nan when a sample has
     fewer than two values).
     """
+    from scipy import stats  # here, not at the top: figure workers never load scipy
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     a, b = a[np.isfinite(a)], b[np.isfinite(b)]
     out = {"n_a": len(a), "n_b": len(b), "mean_a": a.mean() if len(a) else np.nan,
@@ -189,6 +190,7 @@ def room_error_tests(steps: pd.DataFrame) -> pd.DataFrame:
     independent, so its p is optimistic), and a paired t-test over runs of each run's mean δ
     in the room against its mean δ elsewhere (runs with steps on both sides only).
     """
+    from scipy import stats  # here, not at the top: figure workers never load scipy
     rows = []
     for (mode,), g in _ordered_groups(steps.dropna(subset=["delta"]), ("mode",)):
         ins, outs = g.loc[g["in_room"], "delta"].to_numpy(float), g.loc[~g["in_room"], "delta"].to_numpy(float)
@@ -223,6 +225,7 @@ def difference_ci(a, b=None, statistic: str = "median", seed: int = DEFAULT_SEED
     (the samples resampled independently); with b None, the statistic of a alone.
 
     NaNs are dropped; fewer than two values on a side give (estimate or nan, nan, nan)."""
+    from scipy import stats  # here, not at the top: figure workers never load scipy
     f = np.median if statistic == "median" else np.mean
     a = np.asarray(a, dtype=float)
     a = a[np.isfinite(a)]
@@ -250,6 +253,7 @@ def difference_ci(a, b=None, statistic: str = "median", seed: int = DEFAULT_SEED
 def paired_test(a, b) -> dict:
     """Two-tailed paired t-test of a against b (pairs with a NaN dropped): mean difference a - b,
     n, t, p (nan with fewer than two pairs)."""
+    from scipy import stats  # here, not at the top: figure workers never load scipy
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     ok = np.isfinite(a) & np.isfinite(b)
     a, b = a[ok], b[ok]
