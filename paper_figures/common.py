@@ -1,4 +1,10 @@
-"""Helpers shared by the figure scripts: connections, the script entry point, rays, notes."""
+"""Helpers shared by the figure scripts: connections, what several figures read from a log, the
+script entry point, rays, notes.
+
+Each figure module has ``frames(log)``, which reads what the figure shows from the log, and
+``render(frames, out_dir)``, which draws it from those frames alone (so the report can draw in
+worker processes while it holds the log: docs/performance.md, Report); ``draw`` does both.
+"""
 
 from __future__ import annotations
 
@@ -29,6 +35,64 @@ def connection(con_or_db_path):
             con.close()
     else:
         yield con_or_db_path
+
+
+class Log:
+    """A log's connection and what several figures read from it, each read or computed once per
+    instance (nothing outlives it). With the report's ``results`` (analysis.results.compute on the
+    same log), the frames they hold are used instead of being computed again."""
+
+    def __init__(self, con, results=None):
+        self.con = con
+        self.results = results
+        self._memo: dict = {}
+
+    def add(self, **frames) -> None:
+        """Frames computed elsewhere from this log (the report's analysis.results.figure_parts)."""
+        self._memo.update(frames)
+
+    def _once(self, key: str, compute):
+        if key not in self._memo:
+            self._memo[key] = compute()
+        return self._memo[key]
+
+    def plan(self):
+        """The floor plan of the log's demonstrations (analysis.data.plan_from_log)."""
+        from analysis import data
+
+        return self._once("plan", lambda: data.plan_from_log(self.con))
+
+    def trials(self):
+        """The trials table (a copy each time: figures may add columns)."""
+        if self.results is not None:
+            return self.results.trials.copy()
+        from analysis import data
+
+        return self._once("trials", lambda: data.trials(self.con)).copy()
+
+    def storage(self) -> dict:
+        """analysis.distortions.storage_room (Figure 10)."""
+        if self.results is not None:
+            return self.results.storage
+        from analysis import distortions
+
+        return self._once("storage", lambda: distortions.storage_room(self.con))
+
+    def abbreviation(self) -> dict:
+        """analysis.distortions.abbreviation (Figure 11)."""
+        if self.results is not None:
+            return self.results.abbreviation
+        from analysis import distortions
+
+        return self._once("abbreviation", lambda: distortions.abbreviation(self.con))
+
+    def losses(self):
+        """analysis.lost_match.from_log: the first loss of each overt run (the diagnostic)."""
+        if self.results is not None:
+            return self.results.losses
+        from analysis import lost_match
+
+        return self._once("losses", lambda: lost_match.from_log(self.con))
 
 
 def main(draw, doc: str, argv=None) -> int:

@@ -19,7 +19,6 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from paper_figures import style  # noqa: E402
-from psl_repro.demos.record import load_demos  # noqa: E402
 from psl_repro.errors import UsageError  # noqa: E402
 from psl_repro.eventlog import open_log  # noqa: E402
 from psl_repro.world.floorplan import FloorPlan, load_map_from_source  # noqa: E402
@@ -107,9 +106,20 @@ def draw(con_or_db_path, out_dir: str | Path) -> Path:
             return draw(con, out_dir)
         finally:
             con.close()
-    con = con_or_db_path
-    plan = plan_from_log(con)
-    demos = [d for d in load_demos(con) if np.isfinite(d.x).any()]
+    from paper_figures.common import Log
+
+    return render(frames(Log(con_or_db_path)), out_dir)
+
+
+def frames(log) -> dict:
+    """What Figure 4 shows, read from the log (``log``: paper_figures.common.Log)."""
+    from psl_repro.demos.record import load_demos  # here: the process that draws needs only the frames
+    return {"plan": log.plan(), "demos": [d for d in load_demos(log.con) if np.isfinite(d.x).any()]}
+
+
+def render(f: dict, out_dir: str | Path) -> Path:
+    """Figure 4 from ``frames``' result alone."""
+    plan, demos = f["plan"], f["demos"]
     with style.context():
         xmin, ymin, xmax, ymax = plan.bounds
         width = 7.0

@@ -37,15 +37,13 @@ def choose(trials, mode: str):
     return row, how
 
 
-def panel(ax, con, plan, row, how: str, mode: str) -> None:
+def panel(ax, plan, row, how: str, mode: str, st, las) -> None:
     draw_plan(ax, plan, area_names=False)
     common.map_axes(ax, plan)
     if row is None:
         common.note(ax, f"no {mode} {CONDITION} run in this log")
         ax.set_title(f"{mode}: no run")
         return
-    st = data.steps(con, [row["trial_id"]])
-    las = data.laser(con, row["trial_id"])
     k = max(1, int(round(EVERY_S / 0.05)))
     idx = np.arange(0, len(st), k)
     segs = np.concatenate([common.rays(st["x"][i], st["y"][i], st["theta"][i], las[i]) for i in idx]) if len(idx) else []
@@ -66,17 +64,32 @@ def panel(ax, con, plan, row, how: str, mode: str) -> None:
 
 def draw(con_or_db_path, out_dir) -> Path:
     with common.connection(con_or_db_path) as con:
-        plan = data.plan_from_log(con)
-        tr = data.trials(con)
-        with style.context():
-            fig = style.figure(11.5, 6.2)
-            axes = fig.subplots(1, 2, sharex=True, sharey=True)
-            for ax, mode in zip(axes, ("overt", "covert")):
-                row, how = choose(tr, mode)
-                panel(ax, con, plan, row, how, mode)
-            fig.suptitle(f"Figure 5: {CONDITION.replace('-', ' → ')}, one scan (20 sectors) per {EVERY_S:g} s "
-                         "drawn from the pose\n(overt: true poses, real scans; covert: reconstructed poses, generated scans)")
-            return style.save(fig, Path(out_dir) / FILENAME)
+        return render(frames(common.Log(con)), out_dir)
+
+
+def frames(log) -> dict:
+    """What Figure 5 shows, read from the log: per mode the example run, its steps and scans."""
+    tr = log.trials()
+    panels = []
+    for mode in ("overt", "covert"):
+        row, how = choose(tr, mode)
+        st, las = (None, None) if row is None else (data.steps(log.con, [row["trial_id"]]),
+                                                     data.laser(log.con, row["trial_id"]))
+        panels.append((mode, row, how, st, las))
+    return {"plan": log.plan(), "panels": panels}
+
+
+def render(f: dict, out_dir) -> Path:
+    """Figure 5 from ``frames``' result alone."""
+    plan = f["plan"]
+    with style.context():
+        fig = style.figure(11.5, 6.2)
+        axes = fig.subplots(1, 2, sharex=True, sharey=True)
+        for ax, (mode, row, how, st, las) in zip(axes, f["panels"]):
+            panel(ax, plan, row, how, mode, st, las)
+        fig.suptitle(f"Figure 5: {CONDITION.replace('-', ' → ')}, one scan (20 sectors) per {EVERY_S:g} s "
+                     "drawn from the pose\n(overt: true poses, real scans; covert: reconstructed poses, generated scans)")
+        return style.save(fig, Path(out_dir) / FILENAME)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from paper_figures.fig04_environment import draw_plan  # noqa: E402
 FILENAME = "fig08_covert_failures.png"
 PER_PANEL = 4
 LINESTYLES = ("-", "--", "-.", ":")
+OUTCOMES = ("failed", "wrong_goal")  # the two panels
 
 
 BY = "place_outcome"
@@ -39,36 +40,51 @@ def examples(trials, outcome: str, n: int = PER_PANEL, by: str = BY):
 
 def draw(con_or_db_path, out_dir) -> Path:
     with common.connection(con_or_db_path) as con:
-        plan = data.plan_from_log(con)
-        tr = data.trials(con)
-        with style.context():
-            fig = style.figure(11.5, 6.4)
-            axes = fig.subplots(1, 2, sharex=True, sharey=True)
-            for ax, outcome in zip(axes, ("failed", "wrong_goal")):
-                draw_plan(ax, plan, area_names=False)
-                common.map_axes(ax, plan, pad=1.5)
-                ex = examples(tr, outcome)
-                n_all = int(((tr["mode"] == "covert") & (tr[BY] == outcome)).sum())
-                title = "failed (no goal reached)" if outcome == "failed" else "wrong goal reached"
-                ax.set_title(f"covert, {title}: {len(ex)} of {n_all} runs")
-                if not len(ex):
-                    common.note(ax, f"no covert run in this log has place outcome '{outcome}'")
-                    continue
-                st = data.steps(con, ex["trial_id"].tolist())
-                for k, (_, r) in enumerate(ex.iterrows()):
-                    g = st[st["trial_id"] == r["trial_id"]]
-                    c = style.context_color(r["context"], plan.contexts)
-                    end = r["end_reason"] if outcome == "failed" else f"place reached {r['place_goal']} at {r['place_time_s']:.1f} s"
-                    path = r["reached_goal"] if isinstance(r["reached_goal"], str) else "none"
-                    ax.plot(g["x"], g["y"], color=c, ls=LINESTYLES[k % 4], lw=1.4, zorder=7,
-                            label=f"{r['trial_id']}: {r['condition']} ({end}; path goal: {path})")
-                    common.place_track(ax, g, c, zorder=6, ms=1.8, alpha=0.45)
-                    ax.plot(g["x"].iloc[:1], g["y"].iloc[:1], "o", color=c, ms=4, zorder=8)
-                    ax.plot(g["x"].iloc[-1:], g["y"].iloc[-1:], "x", color=c, ms=7, mew=1.8, zorder=8)
-                ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.08), frameon=False, fontsize=style.SMALL_SIZE)
-            fig.suptitle("Figure 8: covert runs that failed or reached another goal by the imagined place\ncolour: the "
-                         "goal's context; line: dead-reckoned path (o start, × end); dots: imagined places")
-            return style.save(fig, Path(out_dir) / FILENAME)
+        return render(frames(common.Log(con)), out_dir)
+
+
+def frames(log) -> dict:
+    """What Figure 8 shows, read from the log: the trials and the example runs' steps per outcome."""
+    tr = log.trials()
+    steps = {}
+    for outcome in OUTCOMES:
+        ex = examples(tr, outcome)
+        if len(ex):
+            steps[outcome] = data.steps(log.con, ex["trial_id"].tolist())
+    return {"plan": log.plan(), "trials": tr, "steps": steps}
+
+
+def render(f: dict, out_dir) -> Path:
+    """Figure 8 from ``frames``' result alone."""
+    plan, tr = f["plan"], f["trials"]
+    with style.context():
+        fig = style.figure(11.5, 6.4)
+        axes = fig.subplots(1, 2, sharex=True, sharey=True)
+        for ax, outcome in zip(axes, OUTCOMES):
+            draw_plan(ax, plan, area_names=False)
+            common.map_axes(ax, plan, pad=1.5)
+            ex = examples(tr, outcome)
+            n_all = int(((tr["mode"] == "covert") & (tr[BY] == outcome)).sum())
+            title = "failed (no goal reached)" if outcome == "failed" else "wrong goal reached"
+            ax.set_title(f"covert, {title}: {len(ex)} of {n_all} runs")
+            if not len(ex):
+                common.note(ax, f"no covert run in this log has place outcome '{outcome}'")
+                continue
+            st = f["steps"][outcome]
+            for k, (_, r) in enumerate(ex.iterrows()):
+                g = st[st["trial_id"] == r["trial_id"]]
+                c = style.context_color(r["context"], plan.contexts)
+                end = r["end_reason"] if outcome == "failed" else f"place reached {r['place_goal']} at {r['place_time_s']:.1f} s"
+                path = r["reached_goal"] if isinstance(r["reached_goal"], str) else "none"
+                ax.plot(g["x"], g["y"], color=c, ls=LINESTYLES[k % 4], lw=1.4, zorder=7,
+                        label=f"{r['trial_id']}: {r['condition']} ({end}; path goal: {path})")
+                common.place_track(ax, g, c, zorder=6, ms=1.8, alpha=0.45)
+                ax.plot(g["x"].iloc[:1], g["y"].iloc[:1], "o", color=c, ms=4, zorder=8)
+                ax.plot(g["x"].iloc[-1:], g["y"].iloc[-1:], "x", color=c, ms=7, mew=1.8, zorder=8)
+            ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.08), frameon=False, fontsize=style.SMALL_SIZE)
+        fig.suptitle("Figure 8: covert runs that failed or reached another goal by the imagined place\ncolour: the "
+                     "goal's context; line: dead-reckoned path (o start, × end); dots: imagined places")
+        return style.save(fig, Path(out_dir) / FILENAME)
 
 
 if __name__ == "__main__":

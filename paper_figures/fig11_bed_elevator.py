@@ -41,86 +41,95 @@ def skip_counts(runs) -> str:
                      for m in ("covert", "overt"))
 
 
-def draw(con_or_db_path, out_dir, result: dict | None = None) -> Path:
+def draw(con_or_db_path, out_dir) -> Path:
     with common.connection(con_or_db_path) as con:
-        res = result if result is not None else distortions.abbreviation(con)
-        plan, _ = data.rooms_plan(data.plan_from_log(con))
-        with style.context():
-            fig = style.figure(12.0, 7.6)
-            gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1.0], height_ratios=[1.5, 1.0])
-            am, az, ar = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[0, 1]), fig.add_subplot(gs[1, 1])
-            for ax in (am, az):
-                draw_plan(ax, plan, area_names=False)
-            common.map_axes(am, plan, pad=1.0)
-            xmin, ymin, xmax, ymax = plan.bounds
-            am.set_ylim(ymin - 5.0, ymax + 0.5)  # room for the legend below the plan
-            fig.suptitle(f"Figure 11: {res.get('condition', '').replace('-', ' → ')}: paths, imagined places and a "
-                         "jump ahead" + (f"\n(runs with a jump: {skip_counts(res['runs'])})" if res.get("available") else ""))
-            if not res.get("available"):
-                for ax in (am, az, ar):
-                    common.note(ax, f"not available: {res.get('note')}")
-                return style.save(fig, Path(out_dir) / FILENAME)
-            runs, series = res["runs"], res["series"]
-            ap = res["approach"]
-            for ax in (am, az):
-                ax.plot(ap["x"], ap["y"], ".", color=style.context_color(res["behavior"], plan.contexts), ms=1.5,
-                        alpha=0.5, zorder=4)
-            for _, r in runs.iterrows():
-                s = series[int(r["trial_id"])]
-                am.plot(s["x"], s["y"], color=MODE_COLOR[r["mode"]], ls=style.MODE_STYLES[r["mode"]], lw=0.6, alpha=0.5, zorder=5)
-            ex = example(runs)
-            handles = [Line2D([], [], color=MODE_COLOR[m], ls=style.MODE_STYLES[m], label=f"{m} paths ({(runs['mode'] == m).sum()} runs)")
-                       for m in ("overt", "covert")]
-            handles.append(Line2D([], [], ls="none", marker=".", color=style.context_color(res["behavior"], plan.contexts),
-                                  label=f"elevator-approach percepts ({res['behavior']} demos, last {distortions.APPROACH_M:g} m)"))
-            if ex is not None and "src_x" in series[int(ex["trial_id"])]:
-                s = series[int(ex["trial_id"])]
-                am.plot(s["x"], s["y"], color=MODE_COLOR["covert"], lw=1.6, zorder=7)
-                am.plot(s["src_x"], s["src_y"], color=SRC_COLOR, ls="none", zorder=8, marker=".", ms=2.5)
-                # magnified: the imagined places alone, as points coloured by time (a line would draw every jump)
-                sc = az.scatter(s["src_x"], s["src_y"], c=s["t"], cmap="viridis", s=7, zorder=8, lw=0)
-                fig.colorbar(sc, ax=az, shrink=0.8, pad=0.02).set_label("time [s]")
-                handles += [Line2D([], [], color=MODE_COLOR["covert"], lw=1.6, label=f"covert trial {ex['trial_id']}: dead-reckoned path"),
-                            Line2D([], [], color=SRC_COLOR, marker=".", ls="none",
-                                   label=f"trial {ex['trial_id']}: imagined places (where its percepts were recorded)")]
-                if np.isfinite(ex["skip_s"]):
-                    fx, fy, tx, ty = ex["skip_from_x"], ex["skip_from_y"], ex["skip_to_x"], ex["skip_to_y"]
-                    for ax in (am, az):
-                        ax.annotate("", xy=(tx, ty), xytext=(fx, fy), zorder=9,
-                                    arrowprops=dict(arrowstyle="->", color="#9b1c1c", lw=1.6))
-                        ax.plot([fx], [fy], "o", mfc="none", mec="#9b1c1c", ms=9, mew=1.5, zorder=9)
-                    pad = 1.5
-                    az.set_xlim(min(fx, tx) - pad, max(fx, tx) + pad)
-                    az.set_ylim(min(fy, ty) - pad, max(fy, ty) + pad)
-                    az.set_title(f"magnified: jump ahead at {ex['skip_s']:.1f} s (median-time run)\n"
-                                 f"from ({fx:.1f}, {fy:.1f}) ({ex['skip_from_room'] or 'no room'}), "
-                                 f"{ex['skip_m']:.1f} m along the route")
-                    x0, x1 = az.get_xlim()
-                    y0, y1 = az.get_ylim()
-                    am.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="#9b1c1c", lw=0.8, ls="--", zorder=9))
-                    for t in az.texts:
-                        t.set_clip_on(True)
-                else:
-                    common.note(az, f"covert trial {ex['trial_id']}: its percepts never skip ahead by more than "
-                                    f"{distortions.SKIP_M:g} m")
-                az.set_aspect("equal")
-                az.set_xlabel("x [m]")
-                az.set_ylabel("y [m]")
-            else:
-                common.note(az, "no covert run to magnify")
-            am.legend(handles=handles, loc="lower left", frameon=True, framealpha=0.9, fontsize=style.SMALL_SIZE)
-            am.set_title("paths (all runs)")
-            # resemblance over time
-            for _, r in runs.iterrows():
-                s = series[int(r["trial_id"])]
-                lw = 1.4 if ex is not None and r["trial_id"] == ex["trial_id"] else 0.5
-                ar.plot(s["t"], s["resemblance"], color=MODE_COLOR[r["mode"]], ls=style.MODE_STYLES[r["mode"]], lw=lw, alpha=0.7)
-            ar.axhline(distortions.THRESHOLD, color="#9b1c1c", lw=0.8, ls=":")
-            ar.set_ylim(-0.02, 1.05)
-            ar.set_xlabel("time [s]")
-            ar.set_ylabel("membership [0–1]")
-            ar.set_title(f"resemblance to the elevator-approach percepts (ε = {distortions.WIDTH} m; dotted: {distortions.THRESHOLD})")
+        return render(frames(common.Log(con)), out_dir)
+
+
+def frames(log) -> dict:
+    """What Figure 11 shows: analysis.distortions.abbreviation and the floor plan with its rooms."""
+    return {"result": log.abbreviation(), "plan": data.rooms_plan(log.plan())[0]}
+
+
+def render(f: dict, out_dir) -> Path:
+    """Figure 11 from ``frames``' result alone."""
+    res, plan = f["result"], f["plan"]
+    with style.context():
+        fig = style.figure(12.0, 7.6)
+        gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1.0], height_ratios=[1.5, 1.0])
+        am, az, ar = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[0, 1]), fig.add_subplot(gs[1, 1])
+        for ax in (am, az):
+            draw_plan(ax, plan, area_names=False)
+        common.map_axes(am, plan, pad=1.0)
+        xmin, ymin, xmax, ymax = plan.bounds
+        am.set_ylim(ymin - 5.0, ymax + 0.5)  # room for the legend below the plan
+        fig.suptitle(f"Figure 11: {res.get('condition', '').replace('-', ' → ')}: paths, imagined places and a "
+                     "jump ahead" + (f"\n(runs with a jump: {skip_counts(res['runs'])})" if res.get("available") else ""))
+        if not res.get("available"):
+            for ax in (am, az, ar):
+                common.note(ax, f"not available: {res.get('note')}")
             return style.save(fig, Path(out_dir) / FILENAME)
+        runs, series = res["runs"], res["series"]
+        ap = res["approach"]
+        for ax in (am, az):
+            ax.plot(ap["x"], ap["y"], ".", color=style.context_color(res["behavior"], plan.contexts), ms=1.5,
+                    alpha=0.5, zorder=4)
+        for _, r in runs.iterrows():
+            s = series[int(r["trial_id"])]
+            am.plot(s["x"], s["y"], color=MODE_COLOR[r["mode"]], ls=style.MODE_STYLES[r["mode"]], lw=0.6, alpha=0.5, zorder=5)
+        ex = example(runs)
+        handles = [Line2D([], [], color=MODE_COLOR[m], ls=style.MODE_STYLES[m], label=f"{m} paths ({(runs['mode'] == m).sum()} runs)")
+                   for m in ("overt", "covert")]
+        handles.append(Line2D([], [], ls="none", marker=".", color=style.context_color(res["behavior"], plan.contexts),
+                              label=f"elevator-approach percepts ({res['behavior']} demos, last {distortions.APPROACH_M:g} m)"))
+        if ex is not None and "src_x" in series[int(ex["trial_id"])]:
+            s = series[int(ex["trial_id"])]
+            am.plot(s["x"], s["y"], color=MODE_COLOR["covert"], lw=1.6, zorder=7)
+            am.plot(s["src_x"], s["src_y"], color=SRC_COLOR, ls="none", zorder=8, marker=".", ms=2.5)
+            # magnified: the imagined places alone, as points coloured by time (a line would draw every jump)
+            sc = az.scatter(s["src_x"], s["src_y"], c=s["t"], cmap="viridis", s=7, zorder=8, lw=0)
+            fig.colorbar(sc, ax=az, shrink=0.8, pad=0.02).set_label("time [s]")
+            handles += [Line2D([], [], color=MODE_COLOR["covert"], lw=1.6, label=f"covert trial {ex['trial_id']}: dead-reckoned path"),
+                        Line2D([], [], color=SRC_COLOR, marker=".", ls="none",
+                               label=f"trial {ex['trial_id']}: imagined places (where its percepts were recorded)")]
+            if np.isfinite(ex["skip_s"]):
+                fx, fy, tx, ty = ex["skip_from_x"], ex["skip_from_y"], ex["skip_to_x"], ex["skip_to_y"]
+                for ax in (am, az):
+                    ax.annotate("", xy=(tx, ty), xytext=(fx, fy), zorder=9,
+                                arrowprops=dict(arrowstyle="->", color="#9b1c1c", lw=1.6))
+                    ax.plot([fx], [fy], "o", mfc="none", mec="#9b1c1c", ms=9, mew=1.5, zorder=9)
+                pad = 1.5
+                az.set_xlim(min(fx, tx) - pad, max(fx, tx) + pad)
+                az.set_ylim(min(fy, ty) - pad, max(fy, ty) + pad)
+                az.set_title(f"magnified: jump ahead at {ex['skip_s']:.1f} s (median-time run)\n"
+                             f"from ({fx:.1f}, {fy:.1f}) ({ex['skip_from_room'] or 'no room'}), "
+                             f"{ex['skip_m']:.1f} m along the route")
+                x0, x1 = az.get_xlim()
+                y0, y1 = az.get_ylim()
+                am.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="#9b1c1c", lw=0.8, ls="--", zorder=9))
+                for t in az.texts:
+                    t.set_clip_on(True)
+            else:
+                common.note(az, f"covert trial {ex['trial_id']}: its percepts never skip ahead by more than "
+                                f"{distortions.SKIP_M:g} m")
+            az.set_aspect("equal")
+            az.set_xlabel("x [m]")
+            az.set_ylabel("y [m]")
+        else:
+            common.note(az, "no covert run to magnify")
+        am.legend(handles=handles, loc="lower left", frameon=True, framealpha=0.9, fontsize=style.SMALL_SIZE)
+        am.set_title("paths (all runs)")
+        # resemblance over time
+        for _, r in runs.iterrows():
+            s = series[int(r["trial_id"])]
+            lw = 1.4 if ex is not None and r["trial_id"] == ex["trial_id"] else 0.5
+            ar.plot(s["t"], s["resemblance"], color=MODE_COLOR[r["mode"]], ls=style.MODE_STYLES[r["mode"]], lw=lw, alpha=0.7)
+        ar.axhline(distortions.THRESHOLD, color="#9b1c1c", lw=0.8, ls=":")
+        ar.set_ylim(-0.02, 1.05)
+        ar.set_xlabel("time [s]")
+        ar.set_ylabel("membership [0–1]")
+        ar.set_title(f"resemblance to the elevator-approach percepts (ε = {distortions.WIDTH} m; dotted: {distortions.THRESHOLD})")
+        return style.save(fig, Path(out_dir) / FILENAME)
 
 
 if __name__ == "__main__":

@@ -65,20 +65,17 @@ def figure_names(con) -> tuple[str, ...]:
 
 
 def draw_figures(con, out_dir: Path, results=None) -> dict[str, tuple[Path | None, str]]:
-    """Every figure into ``out_dir``; a figure that fails is reported, not fatal."""
+    """Every figure into ``out_dir``; a figure that fails is reported, not fatal. The figures read
+    the log through one paper_figures.common.Log, so what several show is read once, and with
+    ``results`` taken from the analysis (docs/performance.md, Report)."""
+    from paper_figures.common import Log
+
     out = {}
+    log = Log(con, results)
     for name in figure_names(con):
         mod = importlib.import_module(f"paper_figures.{name}")
         try:
-            if results is not None and name == "diag_lost_matches":
-                path = mod.draw(con, out_dir, losses=results.losses)
-            elif results is not None and name == "fig10_storage_room":
-                path = mod.draw(con, out_dir, result=results.storage)
-            elif results is not None and name == "fig11_bed_elevator":
-                path = mod.draw(con, out_dir, result=results.abbreviation)
-            else:
-                path = mod.draw(con, out_dir)
-            out[name] = (Path(path), "")
+            out[name] = (Path(mod.render(mod.frames(log), out_dir)), "")
         except Exception as exc:  # a broken figure must not lose the report
             if crash.disk_full(exc):  # but a full disk stops the report: one line (docs/failure.md)
                 raise
