@@ -46,7 +46,19 @@ class Results:
         return len(self.trials) > 0
 
 
-def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
+def figure_parts(con, tr: pd.DataFrame | None = None) -> dict:
+    """The parts of :func:`compute` that figures draw (storage room, abbreviation, first losses),
+    on their own: the report computes them first and draws those figures while the rest is
+    computed, then hands them to compute (docs/performance.md, Report)."""
+    from analysis import lost_match
+
+    tr = data.trials(con) if tr is None else tr
+    return {"storage": distortions.storage_room(con), "abbreviation": distortions.abbreviation(con),
+            "losses": lost_match.from_log(con) if len(tr) else pd.DataFrame()}
+
+
+def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) -> Results:
+    """Every statistic of the report; ``parts``: figure_parts of the same log, if already computed."""
     from analysis import claims, install_views  # claims needs verdicts, which needs this module
 
     data.check_log(con)
@@ -64,8 +76,8 @@ def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
         "no_prediction_at_start": int(((g["end_reason"] == "no_prediction") & (g["n_steps"] <= 1)).sum()),
         "no_prediction_first_two": int(((g["end_reason"] == "no_prediction") & (g["n_steps"] <= 2)).sum()),
     } for (m,), g in metrics._ordered_groups(tr, ("mode",))])
-    storage = distortions.storage_room(con)
-    abbreviation = distortions.abbreviation(con)
+    parts = figure_parts(con, tr) if parts is None else parts
+    storage, abbreviation = parts["storage"], parts["abbreviation"]
     judged = metrics.judged_rates(tr, ("mode",), seed=seed) if len(tr) else {}
     judged_condition = metrics.judged_rates(tr, by_cond, seed=seed) if len(tr) else {}
 
@@ -101,15 +113,14 @@ def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
                                "correct": metrics.time_tests(tr, ("correct",), judgement=j)}
                            for j in metrics.JUDGEMENTS} if len(tr) else {},
         places=distortions.place_diagnostics(con),
-        **_control(con, tr),
+        **_control(con, tr, parts["losses"]),
     )
 
 
-def _control(con, tr) -> dict:
+def _control(con, tr, losses: pd.DataFrame) -> dict:
     """Overt control facts (docs/world.md): first losses, per-condition control, the demonstration check."""
     from analysis import lost_match
 
-    losses = lost_match.from_log(con) if len(tr) else pd.DataFrame()
     try:
         room_of = data.plan_from_log(con).room_of
     except Exception:  # a log without a usable floor plan still gets its tables

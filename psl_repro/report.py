@@ -5,8 +5,11 @@ and write ``report.md`` and ``report.html`` (figures embedded). Reads only the l
 from __future__ import annotations
 
 import base64
+import concurrent.futures as cf
 import html
 import importlib
+import multiprocessing as mp
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -64,24 +67,152 @@ def figure_names(con) -> tuple[str, ...]:
     return names + (RECOGNITION_FIGURES if AR.has_results(con) else ())
 
 
-def draw_figures(con, out_dir: Path, results=None) -> dict[str, tuple[Path | None, str]]:
-    """Every figure into ``out_dir``; a figure that fails is reported, not fatal. The figures read
-    the log through one paper_figures.common.Log, so what several show is read once, and with
-    ``results`` taken from the analysis (docs/performance.md, Report)."""
+#: Worker processes that draw figures beside this one, which draws too once its own work is done:
+#: two drawers for two cores, and one worker to start (docs/performance.md, Report).
+FIGURE_WORKERS = 1
+#: Figures drawn from analysis.results.figure_parts, and from the whole analysis (the others need only the log).
+FROM_PARTS = ("fig10_storage_room", "fig11_bed_elevator", "diag_lost_matches")
+FROM_RESULTS = ("fig07_goal_rates",)  # its goal rates are the analysis' (paper_figures/fig07_goal_rates.py)
+#: Slowest first, so that the last figures to start are short ones (about 0.4-1 s each on the paper profile).
+DRAW_ORDER = ("fig10_storage_room", "fig05_laser_scans", "fig11_bed_elevator", "fig08_covert_failures",
+              "fig06_context_signals", "diag_lost_matches", "fig04_environment", "fig09_execution_times",
+              "fig07_goal_rates")
+
+
+def draw_figures(con, out_dir: Path, results=None, workers: int | None = None) -> dict[str, tuple[Path | None, str]]:
+    """Every figure into ``out_dir``; a figure that fails is reported, not fatal. ``workers``: figure
+    worker processes (default FIGURE_WORKERS; 0: all drawn in this process)."""
     from paper_figures.common import Log
 
-    out = {}
-    log = Log(con, results)
-    for name in figure_names(con):
-        mod = importlib.import_module(f"paper_figures.{name}")
+    names = figure_names(con)
+    with Drawing(out_dir, workers) as drawing:
+        log = Log(con, results)
+        for name in names:
+            drawing.add(name, log)
+        return drawing.results()
+
+
+def _render(name: str, frames: dict, out_dir: Path) -> tuple[Path | None, str]:
+    """One figure from its frames (in a worker or here); a full disk is raised, other errors reported."""
+    try:
+        return Path(importlib.import_module(f"paper_figures.{name}").render(frames, out_dir)), ""
+    except Exception as exc:  # a broken figure must not lose the report
+        if crash.disk_full(exc):  # but a full disk stops the report: one line (docs/failure.md)
+            raise
+        traceback.print_exc()
+        return None, f"{type(exc).__name__}: {exc}".splitlines()[0]
+
+
+def _warm() -> None:
+    """A worker's first task: import what drawing needs, before the first figure arrives."""
+    importlib.import_module("paper_figures.fig04_environment")  # matplotlib, the house style, draw_plan
+
+
+class Drawing:
+    """Figures drawn from frames read here: this process keeps the log (its only connection) and
+    runs each figure's ``frames(log)``; ``render`` runs in a spawned worker process, or here once
+    :meth:`results` is called (docs/performance.md, Report). Each worker is fed one figure at a
+    time by a thread of its own, so whatever no worker has started is left for this process;
+    both take the slowest first (DRAW_ORDER). A figure's PNG does not depend on where it is drawn."""
+
+    def __init__(self, out_dir: Path, workers: int | None = None):
+        self.out_dir = Path(out_dir)
+        self.workers = FIGURE_WORKERS if workers is None else workers
+        self.pool = None
+        self.names: list[str] = []  # in the order added
+        self.todo: list[tuple[int, str, dict]] = []  # not started: (rank, name, frames), by rank
+        self.done: dict = {}  # name -> (path, error) or the exception the worker raised
+        self.feeders: list[threading.Thread] = []
+        self.closed = False
+        self.cv = threading.Condition()
+
+    def __enter__(self):
+        if self.workers:
+            from psl_repro.workers import exit_with_parent, signals_deferred
+
+            with signals_deferred():  # a Ctrl-C while the workers start lands after it (docs/failure.md)
+                self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"),
+                                                   initializer=exit_with_parent)
+                for _ in range(self.workers):  # started now: they import while this process reads frames
+                    self.pool.submit(_warm)
+            for _ in range(self.workers):
+                self.feeders.append(threading.Thread(target=self._feed, name="figure-feeder", daemon=True))
+                self.feeders[-1].start()
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        with self.cv:
+            self.closed = True
+            self.todo.clear()
+            self.cv.notify_all()
+        if self.pool is not None:
+            if exc is None or crash.disk_full(exc):
+                self.pool.shutdown(wait=True)  # the figures being drawn finish: none is left half-written
+            else:  # Ctrl-C, SIGTERM, an error: no worker outlives the report
+                from psl_repro.workers import stop_pool
+
+                stop_pool(self.pool)
+        for t in self.feeders:
+            t.join()
+        return False
+
+    def add(self, name: str, log) -> None:
+        """Read figure ``name``'s frames from ``log`` (paper_figures.common.Log) and queue it."""
+        self.names.append(name)
         try:
-            out[name] = (Path(mod.render(mod.frames(log), out_dir)), "")
-        except Exception as exc:  # a broken figure must not lose the report
-            if crash.disk_full(exc):  # but a full disk stops the report: one line (docs/failure.md)
+            frames = importlib.import_module(f"paper_figures.{name}").frames(log)
+        except Exception as exc:  # as a failed render: reported, not fatal
+            if crash.disk_full(exc):
                 raise
-            out[name] = (None, f"{type(exc).__name__}: {exc}".splitlines()[0])
             traceback.print_exc()
-    return out
+            self.done[name] = (None, f"{type(exc).__name__}: {exc}".splitlines()[0])
+            return
+        rank = DRAW_ORDER.index(name) if name in DRAW_ORDER else len(DRAW_ORDER)
+        with self.cv:
+            self.todo.append((rank, name, frames))
+            self.todo.sort(key=lambda job: job[0])  # stable: equal ranks keep the order added
+            self.cv.notify()
+
+    def _take(self, wait: bool):
+        with self.cv:
+            while wait and not self.todo and not self.closed:
+                self.cv.wait()
+            return self.todo.pop(0) if self.todo else None
+
+    def _feed(self) -> None:
+        """One worker's feeder: the next figure once the worker is free, until results() is called and
+        nothing is left."""
+        while (job := self._take(wait=True)) is not None:
+            _, name, frames = job
+            try:
+                out = self.pool.submit(_render, name, frames, self.out_dir).result()
+            except BaseException as exc:  # a full disk, or the worker gone: results() decides
+                out = (exc, frames)
+            with self.cv:
+                self.done[name] = out
+                self.cv.notify_all()
+
+    def results(self, order=None) -> dict[str, tuple[Path | None, str]]:
+        """Every figure added, in ``order`` (default: as added): what no worker has started is drawn
+        here, slowest first, then the workers' figures are waited for."""
+        with self.cv:
+            self.closed = True
+            self.cv.notify_all()
+        while (job := self._take(wait=False)) is not None:
+            _, name, frames = job
+            self.done[name] = _render(name, frames, self.out_dir)
+        with self.cv:
+            self.cv.wait_for(lambda: all(n in self.done for n in self.names))
+        out = {}
+        for name in [n for n in order if n in self.done] if order is not None else self.names:
+            res = self.done[name]
+            if isinstance(res[0], BaseException):
+                exc, frames = res
+                if crash.disk_full(exc) or not isinstance(exc, Exception):
+                    raise exc
+                res = _render(name, frames, self.out_dir)  # the worker failed, not the figure: draw it here
+            out[name] = res
+        return out
 
 
 # ------------------------------------------------------------------ document blocks
@@ -718,10 +849,12 @@ def _extras(con, r) -> dict:
     return out
 
 
-def write_report(con, out: Path, say=print, results=None, analysis_seconds: float | None = None) -> tuple[Path, Path]:
+def write_report(con, out: Path, say=print, results=None, analysis_seconds: float | None = None,
+                 drawing: Drawing | None = None) -> tuple[Path, Path]:
     """Compute, draw and write the report into ``out`` (figures under ``out/figures``).
 
-    With precomputed ``results``, ``analysis_seconds`` is the time they took (None: unknown)."""
+    With precomputed ``results``, ``analysis_seconds`` is the time they took (None: unknown); with a
+    ``drawing`` (finish_run's), the figures come from it instead of draw_figures."""
     from analysis import data, install_views, results as R
 
     out = Path(out)
@@ -729,7 +862,7 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
     install_views(con)
     r = results or R.compute(con)
     t1 = time.perf_counter()
-    figures = draw_figures(con, out / "figures", r)
+    figures = draw_figures(con, out / "figures", r) if drawing is None else drawing.results(figure_names(con))
     t2 = time.perf_counter()
     plan = data.plan_from_log(con)
     analysis_s = analysis_seconds if results is not None else t1 - t0
@@ -750,18 +883,39 @@ def write_text(path: Path, text: str) -> Path:
 
 
 def finish_run(con, out: Path, say=print) -> None:
+    """The analysis, its printed tables and the report. The figures are drawn beside the analysis:
+    those that need only the log from the start, Figures 10-11 and the diagnostic once the parts
+    they draw are computed, Figure 7 after the rest (docs/performance.md, Report). The report's
+    "figures" time is what the figures add after the analysis."""
     from analysis import install_views, results as R
+    from paper_figures.common import Log
 
     t0 = time.perf_counter()
-    install_views(con)
-    r = R.compute(con)
-    t_analysis = time.perf_counter() - t0
-    from analysis import recognition as AR
+    with Drawing(Path(out) / "figures") as drawing:
+        install_views(con)
+        log = Log(con)
+        names = figure_names(con)
+        for name in names:
+            if name not in FROM_PARTS + FROM_RESULTS:
+                drawing.add(name, log)
+        t1 = time.perf_counter()
+        parts = R.figure_parts(con)
+        log.add(**parts)
+        for name in names:
+            if name in FROM_PARTS:
+                drawing.add(name, log)
+        r = R.compute(con, parts=parts)
+        t_analysis = time.perf_counter() - t1
+        log.results = r
+        for name in names:
+            if name in FROM_RESULTS:
+                drawing.add(name, log)
+        from analysis import recognition as AR
 
-    if AR.goalless(r.trials):  # λ modes all, recognition: no goal to judge (docs/recognition.md)
-        say("where the robot goes from each start (λ mode " + ", ".join(AR.lambda_modes(r.trials)) + "):")
-        say(AR.reached_shares(r.trials, seed=r.seed).to_string(index=False))
-    else:
-        R.print_tables(r, say)
-    md, htm = write_report(con, out, say, results=r, analysis_seconds=t_analysis)
+        if AR.goalless(r.trials):  # λ modes all, recognition: no goal to judge (docs/recognition.md)
+            say("where the robot goes from each start (λ mode " + ", ".join(AR.lambda_modes(r.trials)) + "):")
+            say(AR.reached_shares(r.trials, seed=r.seed).to_string(index=False))
+        else:
+            R.print_tables(r, say)
+        md, htm = write_report(con, out, say, results=r, analysis_seconds=t_analysis, drawing=drawing)
     say(f"report: {md} and {htm} ({time.perf_counter() - t0:.1f} s)")

@@ -140,3 +140,24 @@ def test_figures_link_their_example_runs_to_the_explorer(quick_run):
     o, c = f5.choose(trials, "overt")[0], f5.choose(trials, "covert")[0]
     url = f"#a=trial:{int(o['trial_id'])}&step=0&b=trial:{int(c['trial_id'])}"
     assert f"overt trial {int(o['trial_id'])} beside covert trial {int(c['trial_id'])}" in md and url in md
+
+
+def test_figures_drawn_beside_the_analysis_give_the_serial_report(quick_run, tmp_path, monkeypatch):
+    """run-all draws the figures in a worker process and in its own beside the analysis
+    (docs/performance.md, Report); drawn one after another in one process from the same log, they
+    give the same PNGs byte for byte and the same report.md, apart from its run-time line."""
+    from psl_repro import eventlog, report
+
+    monkeypatch.setattr(report, "FIGURE_WORKERS", 0)
+    con = eventlog.open_log(quick_run / "log.duckdb", read_only=True)
+    try:
+        md, _ = report.write_report(con, tmp_path)
+    finally:
+        con.close()
+    pngs = sorted(p.name for p in (quick_run / "figures").glob("*.png"))
+    assert pngs == sorted(p.name for p in (tmp_path / "figures").glob("*.png")) and len(pngs) == 9
+    for name in pngs:
+        assert (quick_run / "figures" / name).read_bytes() == (tmp_path / "figures" / name).read_bytes(), name
+    ours, serial = ([x for x in p.read_text(encoding="utf-8").splitlines() if not x.startswith("Run time:")]
+                    for p in (quick_run / "report.md", md))
+    assert ours == serial and len(ours) == len((quick_run / "report.md").read_text(encoding="utf-8").splitlines()) - 1
