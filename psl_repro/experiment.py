@@ -322,8 +322,8 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
             say(f"trials: ran {len(todo)} in {time.perf_counter() - t0:.1f} s")
         from psl_repro.report import finish_run
 
-        if report:
-            finish_run(con, out, say)
+        if report:  # with one worker (a sweep point) the figures are drawn in this process, as the trials ran
+            finish_run(con, out, say, workers=None if workers > 1 else 0)
         if state != "finished":
             started = dict(con.execute("SELECT key, value FROM meta").fetchall())["started_at"]
             with eventlog.transaction(con):

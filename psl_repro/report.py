@@ -882,16 +882,17 @@ def write_text(path: Path, text: str) -> Path:
     return Path(path)
 
 
-def finish_run(con, out: Path, say=print) -> None:
+def finish_run(con, out: Path, say=print, workers: int | None = None) -> None:
     """The analysis, its printed tables and the report. The figures are drawn beside the analysis:
     those that need only the log from the start, Figures 10-11 and the diagnostic once the parts
     they draw are computed, Figure 7 after the rest (docs/performance.md, Report). The report's
-    "figures" time is what the figures add after the analysis."""
+    "figures" time is what the figures add after the analysis. ``workers``: figure worker processes
+    (default FIGURE_WORKERS; 0: drawn in this process after the analysis)."""
     from analysis import install_views, results as R
     from paper_figures.common import Log
 
     t0 = time.perf_counter()
-    with Drawing(Path(out) / "figures") as drawing:
+    with Drawing(Path(out) / "figures", workers) as drawing:
         install_views(con)
         log = Log(con)
         names = figure_names(con)
