@@ -851,28 +851,59 @@ def _extras(con, r) -> dict:
 
 def write_report(con, out: Path, say=print, results=None, analysis_seconds: float | None = None,
                  drawing: Drawing | None = None) -> tuple[Path, Path]:
-    """Compute, draw and write the report into ``out`` (figures under ``out/figures``).
+    """Compute, draw and write the report into ``out`` (figures under ``out/figures``); without
+    ``results`` the figures are drawn beside the analysis (:func:`analyse`).
 
-    With precomputed ``results``, ``analysis_seconds`` is the time they took (None: unknown); with a
-    ``drawing`` (finish_run's), the figures come from it instead of draw_figures."""
-    from analysis import data, install_views, results as R
+    With precomputed ``results``, ``analysis_seconds`` is the time they took (None: unknown); with
+    their ``drawing`` (analyse's), the figures come from it instead of draw_figures."""
+    from analysis import data, install_views
 
     out = Path(out)
-    t0 = time.perf_counter()
+    if results is None:
+        with Drawing(out / "figures") as beside:
+            r, seconds = analyse(con, beside)
+            return write_report(con, out, say, results=r, analysis_seconds=seconds, drawing=beside)
     install_views(con)
-    r = results or R.compute(con)
+    r = results
     t1 = time.perf_counter()
     figures = draw_figures(con, out / "figures", r) if drawing is None else drawing.results(figure_names(con))
     t2 = time.perf_counter()
     plan = data.plan_from_log(con)
-    analysis_s = analysis_seconds if results is not None else t1 - t0
-    timing = {"analysis": analysis_s, "figures": t2 - t1}
+    timing = {"analysis": analysis_seconds, "figures": t2 - t1}
     doc = build(r, plan, figures, timing, extras=_extras(con, r))
     out.mkdir(parents=True, exist_ok=True)
     md, htm = out / "report.md", out / "report.html"
     write_text(md, doc.markdown(out))
     write_text(htm, doc.html(f"psl_repro report {r.run.get('run_id') or ''}"))
     return md, htm
+
+
+def analyse(con, drawing: Drawing):
+    """``(results.compute, its seconds)`` with the figures drawn beside it: those that need only the
+    log from the start, Figures 10-11 and the diagnostic once results.figure_parts is done, Figure 7
+    after the rest (docs/performance.md, Report). ``drawing.results()`` then waits for them."""
+    from analysis import install_views, results as R
+    from paper_figures.common import Log
+
+    install_views(con)
+    log = Log(con)
+    names = figure_names(con)
+    for name in names:
+        if name not in FROM_PARTS + FROM_RESULTS:
+            drawing.add(name, log)
+    t0 = time.perf_counter()
+    parts = R.figure_parts(con)
+    log.add(**parts)
+    for name in names:
+        if name in FROM_PARTS:
+            drawing.add(name, log)
+    r = R.compute(con, parts=parts)
+    seconds = time.perf_counter() - t0
+    log.results = r
+    for name in names:
+        if name in FROM_RESULTS:
+            drawing.add(name, log)
+    return r, seconds
 
 
 def write_text(path: Path, text: str) -> Path:
@@ -883,36 +914,14 @@ def write_text(path: Path, text: str) -> Path:
 
 
 def finish_run(con, out: Path, say=print, workers: int | None = None) -> None:
-    """The analysis, its printed tables and the report. The figures are drawn beside the analysis:
-    those that need only the log from the start, Figures 10-11 and the diagnostic once the parts
-    they draw are computed, Figure 7 after the rest (docs/performance.md, Report). The report's
-    "figures" time is what the figures add after the analysis. ``workers``: figure worker processes
-    (default FIGURE_WORKERS; 0: drawn in this process after the analysis)."""
-    from analysis import install_views, results as R
-    from paper_figures.common import Log
+    """The analysis with the figures drawn beside it (:func:`analyse`), its printed tables and the
+    report. The report's "figures" time is what the figures add after the analysis. ``workers``:
+    figure worker processes (default FIGURE_WORKERS; 0: drawn in this process after the analysis)."""
+    from analysis import recognition as AR, results as R
 
     t0 = time.perf_counter()
     with Drawing(Path(out) / "figures", workers) as drawing:
-        install_views(con)
-        log = Log(con)
-        names = figure_names(con)
-        for name in names:
-            if name not in FROM_PARTS + FROM_RESULTS:
-                drawing.add(name, log)
-        t1 = time.perf_counter()
-        parts = R.figure_parts(con)
-        log.add(**parts)
-        for name in names:
-            if name in FROM_PARTS:
-                drawing.add(name, log)
-        r = R.compute(con, parts=parts)
-        t_analysis = time.perf_counter() - t1
-        log.results = r
-        for name in names:
-            if name in FROM_RESULTS:
-                drawing.add(name, log)
-        from analysis import recognition as AR
-
+        r, t_analysis = analyse(con, drawing)
         if AR.goalless(r.trials):  # λ modes all, recognition: no goal to judge (docs/recognition.md)
             say("where the robot goes from each start (λ mode " + ", ".join(AR.lambda_modes(r.trials)) + "):")
             say(AR.reached_shares(r.trials, seed=r.seed).to_string(index=False))
