@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from importlib import resources
 
-import duckdb
-
 #: Views in dependency order; each is the SELECT in ``<name>.sql``.
 VIEWS = ("trial_outcomes", "goal_rates", "goal_rates_overall", "execution_times", "classifier_agreement",
          "goal_context_signals", "top_context_signals", "matching_over_time", "model_facts")
@@ -22,6 +20,8 @@ def view_sql(name: str) -> str:
 
 
 def _read_only(con) -> bool:
+    import duckdb  # here, not at the top: a process that only draws figures never loads duckdb
+
     try:
         return con.execute("SELECT current_setting('access_mode')").fetchall()[0][0] == "read_only"
     except duckdb.Error:
@@ -30,6 +30,8 @@ def _read_only(con) -> bool:
 
 def install_views(con, temp: bool | None = None) -> str:
     """Create (or replace) every analysis view; returns 'persistent' or 'temp'."""
+    import duckdb
+
     temp = _read_only(con) if temp is None else temp
     kind = "TEMP VIEW" if temp else "VIEW"
     for name in VIEWS:

@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from psl_repro import eventlog
 from psl_repro.errors import UsageError
 from psl_repro.events import N_SECTORS
 from psl_repro.world.floorplan import FloorPlan, default_map_source, load_map_from_source

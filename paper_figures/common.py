@@ -17,7 +17,6 @@ import numpy as np
 
 from paper_figures import style
 from psl_repro.errors import UsageError
-from psl_repro.eventlog import open_log
 from psl_repro.events import N_SECTORS
 
 SECTOR_CENTRES = np.deg2rad(-135.0 + 13.5 * (np.arange(N_SECTORS) + 0.5))  # relative to the heading
@@ -28,6 +27,8 @@ RAY_COLOR = "#7f7f7f"
 def connection(con_or_db_path):
     """The open connection given, or a read-only one to the path given (closed afterwards)."""
     if isinstance(con_or_db_path, (str, Path)):
+        from psl_repro.eventlog import open_log  # here: a process that only renders never loads duckdb
+
         con = open_log(con_or_db_path, read_only=True)
         try:
             yield con

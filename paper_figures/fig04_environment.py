@@ -20,7 +20,6 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from paper_figures import style  # noqa: E402
 from psl_repro.errors import UsageError  # noqa: E402
-from psl_repro.eventlog import open_log  # noqa: E402
 from psl_repro.world.floorplan import FloorPlan, load_map_from_source  # noqa: E402
 
 FILENAME = "fig04_environment.png"
@@ -101,6 +100,8 @@ def draw_plan(ax, plan: FloorPlan, area_names: bool = True, avoid: np.ndarray | 
 def draw(con_or_db_path, out_dir: str | Path) -> Path:
     """Draw Figure 4 from a log (an open connection or the path of ``log.duckdb``)."""
     if isinstance(con_or_db_path, (str, Path)):
+        from psl_repro.eventlog import open_log
+
         con = open_log(con_or_db_path, read_only=True)
         try:
             return draw(con, out_dir)
