@@ -420,7 +420,7 @@ def section_goal_rates(d: Doc, r, plan, figures, timing) -> None:
     d.h(3, "Per condition (overt: true path; covert: imagined place)")
     d.table(R.condition_table(r, judgement=verdicts.CLOSEST_METHOD))
     d.h(3, "Demonstrated against novel conditions (correct goal)")
-    d.table(verdicts.novelty_rates(r, plan))
+    d.table(timing["_novelty"] if "_novelty" in timing else verdicts.novelty_rates(r, plan))
 
 
 def section_times(d: Doc, r, plan, figures, timing) -> None:
@@ -482,7 +482,7 @@ def section_storage(d: Doc, r, plan, figures, timing) -> None:
         d.p("The paper's own δ comparison (Section 7.1): δ of overt against covert runs over their room periods, "
             "each run's mean over the paper's window (p = 0.24 in the paper, no difference); the test is in the claims "
             "table.")
-        d.table(R.window_table(r))
+        d.table(timing["_windows"] if "_windows" in timing else R.window_table(r))
         d.p("What the percepts do at the start (medians over runs): the number of matching hypotheses over the first "
             "seconds and while the pose is in the room (the paper: \"a relatively large number\" until the exit, "
             "Figure 10C, D), how much of the first steps the imagined place spends in the room, when it is last there, "
@@ -831,11 +831,18 @@ def build(r, plan, figures: dict, timing: dict, sections=None, extras: dict | No
     return d
 
 
-def _extras(con, r) -> dict:
-    """The log's recognize results and, for a log without goals, how fast γ settles (docs/recognition.md)."""
+def _extras(con, r, plan=None) -> dict:
+    """The log's recognize results and, for a log without goals, how fast γ settles (docs/recognition.md);
+    with the ``plan``, the goal sections' two slowest tables (bootstraps), computed while the figures
+    are still being drawn (docs/performance.md, Report)."""
     from analysis import recognition as AR
 
     out: dict = {}
+    if plan is not None and r.has_trials and not AR.goalless(r.trials):
+        from analysis import results as R, verdicts
+
+        out["_novelty"] = verdicts.novelty_rates(r, plan)
+        out["_windows"] = R.window_table(r)
     if AR.goalless(r.trials):
         out["_goalless"] = True
         sig = con.execute("SELECT trial_id, step, context, gamma FROM context_signals").df()
@@ -865,12 +872,12 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
             return write_report(con, out, say, results=r, analysis_seconds=seconds, drawing=beside)
     install_views(con)
     r = results
+    plan = data.plan_from_log(con)
+    extras = _extras(con, r, plan)  # while the figures are drawn
     t1 = time.perf_counter()
     figures = draw_figures(con, out / "figures", r) if drawing is None else drawing.results(figure_names(con))
-    t2 = time.perf_counter()
-    plan = data.plan_from_log(con)
-    timing = {"analysis": analysis_seconds, "figures": t2 - t1}
-    doc = build(r, plan, figures, timing, extras=_extras(con, r))
+    timing = {"analysis": analysis_seconds, "figures": time.perf_counter() - t1}
+    doc = build(r, plan, figures, timing, extras=extras)
     out.mkdir(parents=True, exist_ok=True)
     md, htm = out / "report.md", out / "report.html"
     write_text(md, doc.markdown(out))
