@@ -37,7 +37,7 @@ NEAR_ROUTE_M = 0.75  # a demonstration pose this close to the goal behaviour's r
 
 
 # ------------------------------------------------------------------ storage room
-def storage_room(con, start: str = STORAGE[0], goal: str = STORAGE[1], room: str = STORAGE[2]) -> dict:
+def storage_room(con, start: str = STORAGE[0], goal: str = STORAGE[1], room: str = STORAGE[2], plan=None) -> dict:
     """Matching hypotheses over time, storage exit times and the δ test, per mode.
 
     Returns ``available`` (bool) and ``note``; when available also ``condition``, ``exits``
@@ -46,9 +46,10 @@ def storage_room(con, start: str = STORAGE[0], goal: str = STORAGE[1], room: str
     the context that explains the current percepts), ``tests_goal_context`` (δ of the goal
     context instead, which never saw the storage room), ``tests_all_starts`` (the same over every run starting in ``start``),
     ``matching`` (per mode and 0.5 s bin: mean and quartiles of n_matching, runs), and
-    ``steps`` (the condition's per-step frame with in_room and δ of the goal context).
+    ``steps`` (the condition's per-step frame with in_room and δ of the goal context). ``plan``: the
+    log's floor plan (data.plan_from_log), when already read.
     """
-    plan, rooms_src = data.rooms_plan(data.plan_from_log(con))
+    plan, rooms_src = data.rooms_plan(data.plan_from_log(con) if plan is None else plan)
     cond = f"{start}-{goal}"
     tr = data.trials(con)
     out = {"available": False, "condition": cond, "room": room, "rooms_source": rooms_src}
@@ -158,14 +159,15 @@ def find_skip(progress: np.ndarray, skip_m: float = SKIP_M, dwell: int = DWELL) 
     return None
 
 
-def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1], localise: bool = True) -> dict:
+def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1], localise: bool = True,
+                 plan=None) -> dict:
     """Per bed->elevator run: elevator-approach resemblance, its onset, and the first skip.
 
     Returns ``available``, ``note``; when available ``runs`` (one row per run), ``series``
     (trial_id -> per-step frame: t, x, y, resemblance, and when localised src_x, src_y,
     src_behavior, progress) and ``approach`` (the prototype poses).
     """
-    plan, _ = data.rooms_plan(data.plan_from_log(con))
+    plan, _ = data.rooms_plan(data.plan_from_log(con) if plan is None else plan)
     cond = f"{start}-{goal}"
     out = {"available": False, "condition": cond}
     tr = data.trials(con)
@@ -281,7 +283,7 @@ def place_gap(x, y, place_x, place_y) -> np.ndarray:
     return out
 
 
-def place_diagnostics(con) -> dict:
+def place_diagnostics(con, plan=None) -> dict:
     """Per run: jumps of the imagined place along the goal's route, their relation to the
     number of matching hypotheses, and the gap between the pose track and the place track.
 
@@ -298,7 +300,7 @@ def place_diagnostics(con) -> dict:
     if not len(st) or st["place_x"].notna().sum() == 0:
         out["note"] = "the log holds no imagined places (no place table when the trials ran)"
         return out
-    plan = data.plan_from_log(con)
+    plan = data.plan_from_log(con) if plan is None else plan
     ddf, _ = data.demo_steps(con)
     key = pd.MultiIndex.from_frame(ddf[["demo_id", "step"]])
     remaining = {}

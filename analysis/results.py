@@ -46,14 +46,16 @@ class Results:
         return len(self.trials) > 0
 
 
-def figure_parts(con, tr: pd.DataFrame | None = None) -> dict:
-    """The parts of :func:`compute` that figures draw (storage room, abbreviation, first losses),
-    on their own: the report computes them first and draws those figures while the rest is
-    computed, then hands them to compute (docs/performance.md, Report)."""
+def figure_parts(con, tr: pd.DataFrame | None = None, plan=None) -> dict:
+    """The parts of :func:`compute` that figures draw (the floor plan, storage room, abbreviation,
+    first losses), on their own: the report computes them first and draws those figures while the
+    rest is computed, then hands them to compute (docs/performance.md, Report)."""
     from analysis import lost_match
 
     tr = data.trials(con) if tr is None else tr
-    return {"storage": distortions.storage_room(con), "abbreviation": distortions.abbreviation(con),
+    plan = data.plan_from_log(con) if plan is None else plan  # read once for every part
+    return {"plan": plan, "storage": distortions.storage_room(con, plan=plan),
+            "abbreviation": distortions.abbreviation(con, plan=plan),
             "losses": lost_match.from_log(con) if len(tr) else pd.DataFrame()}
 
 
@@ -112,19 +114,16 @@ def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) ->
         time_tests_judged={j: {"reached": metrics.time_tests(tr, judgement=j),
                                "correct": metrics.time_tests(tr, ("correct",), judgement=j)}
                            for j in metrics.JUDGEMENTS} if len(tr) else {},
-        places=distortions.place_diagnostics(con),
-        **_control(con, tr, parts["losses"]),
+        places=distortions.place_diagnostics(con, plan=parts["plan"]),
+        **_control(con, tr, parts["losses"], parts["plan"]),
     )
 
 
-def _control(con, tr, losses: pd.DataFrame) -> dict:
+def _control(con, tr, losses: pd.DataFrame, plan) -> dict:
     """Overt control facts (docs/world.md): first losses, per-condition control, the demonstration check."""
     from analysis import lost_match
 
-    try:
-        room_of = data.plan_from_log(con).room_of
-    except Exception:  # a log without a usable floor plan still gets its tables
-        room_of = None
+    room_of = plan.room_of
     per_cond = lost_match.control_by_condition(tr, losses, room_of) if len(tr) else pd.DataFrame()
     ver = con.execute("SELECT behavior, runs, correct, fallback_share, collisions, passed, epochs FROM "
                       "demo_verifications ORDER BY rowid").df() if _has_table(con, "demo_verifications") else pd.DataFrame()

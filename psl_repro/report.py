@@ -899,7 +899,7 @@ def analyse(con, drawing: Drawing):
         if name not in FROM_PARTS + FROM_RESULTS:
             drawing.add(name, log)
     t0 = time.perf_counter()
-    parts = R.figure_parts(con)
+    parts = R.figure_parts(con, plan=log.plan())
     log.add(**parts)
     for name in names:
         if name in FROM_PARTS:
