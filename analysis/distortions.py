@@ -37,7 +37,7 @@ NEAR_ROUTE_M = 0.75  # a demonstration pose this close to the goal behaviour's r
 
 
 # ------------------------------------------------------------------ storage room
-def storage_room(con, start: str = STORAGE[0], goal: str = STORAGE[1], room: str = STORAGE[2]) -> dict:
+def storage_room(con, start: str = STORAGE[0], goal: str = STORAGE[1], room: str = STORAGE[2], plan=None) -> dict:
     """Matching hypotheses over time, storage exit times and the δ test, per mode.
 
     Returns ``available`` (bool) and ``note``; when available also ``condition``, ``exits``
@@ -46,9 +46,10 @@ def storage_room(con, start: str = STORAGE[0], goal: str = STORAGE[1], room: str
     the context that explains the current percepts), ``tests_goal_context`` (δ of the goal
     context instead, which never saw the storage room), ``tests_all_starts`` (the same over every run starting in ``start``),
     ``matching`` (per mode and 0.5 s bin: mean and quartiles of n_matching, runs), and
-    ``steps`` (the condition's per-step frame with in_room and δ of the goal context).
+    ``steps`` (the condition's per-step frame with in_room and δ of the goal context). ``plan``: the
+    log's floor plan (data.plan_from_log), when already read.
     """
-    plan, rooms_src = data.rooms_plan(data.plan_from_log(con))
+    plan, rooms_src = data.rooms_plan(data.plan_from_log(con) if plan is None else plan)
     cond = f"{start}-{goal}"
     tr = data.trials(con)
     out = {"available": False, "condition": cond, "room": room, "rooms_source": rooms_src}
@@ -107,14 +108,42 @@ def route_progress(demo_df: pd.DataFrame, behavior: str, goal_xyr) -> np.ndarray
     if not ref_xy:
         return np.full(len(demo_df), np.nan)
     ref_xy, ref_rem = np.vstack(ref_xy), np.concatenate(ref_rem)
-    xy = demo_df[["x", "y"]].to_numpy()
+    xy = demo_df[["x", "y"]].to_numpy(dtype=float)
     out = np.full(len(xy), np.nan)
-    for i in range(0, len(xy), 512):
-        d = np.hypot(*(xy[i:i + 512, None, :] - ref_xy[None]).transpose(2, 0, 1))
-        j = d.argmin(axis=1)
-        ok = d[np.arange(len(j)), j] <= NEAR_ROUTE_M
-        out[i:i + 512][ok] = ref_rem[j[ok]]
+    if not np.isfinite(ref_xy).all():  # a NaN is every row's argmin, whose distance fails the test
+        return out
+    q = np.flatnonzero(np.isfinite(xy).all(axis=1))
+    j, d = _nearest_within(xy[q], ref_xy, NEAR_ROUTE_M)
+    ok = d <= NEAR_ROUTE_M
+    out[q[ok]] = ref_rem[j[ok]]
     return out
+
+
+def _nearest_within(xy: np.ndarray, ref_xy: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per point: the first (lowest-index) nearest of ``ref_xy`` by ``np.hypot`` and its distance,
+    for points with a neighbour within ``radius`` (others: index 0, distance inf). The same index
+    and distance as an argmin over all of ``ref_xy``; a k-d tree picks the few candidates to measure
+    (docs/performance.md, Report)."""
+    from scipy.spatial import cKDTree
+
+    j, d = np.zeros(len(xy), dtype=np.int64), np.full(len(xy), np.inf)
+    if not len(xy) or not len(ref_xy):
+        return j, d
+    tree = cKDTree(ref_xy)
+    near, _ = tree.query(xy, distance_upper_bound=radius + 1e-9)
+    has = np.flatnonzero(np.isfinite(near))
+    if not len(has):
+        return j, d
+    # every point as near as the nearest (a margin far above rounding), so hypot's ties are all there
+    cand = tree.query_ball_point(xy[has], r=near[has] + 1e-9)
+    n = np.fromiter((len(c) for c in cand), dtype=np.int64, count=len(cand))
+    qi = np.repeat(has, n)
+    k = np.concatenate([np.asarray(c, dtype=np.int64) for c in cand if len(c)])
+    dist = np.hypot(xy[qi, 0] - ref_xy[k, 0], xy[qi, 1] - ref_xy[k, 1])  # the full loop's arithmetic
+    order = np.lexsort((k, dist, qi))  # per point: the smallest distance, ties the lowest index
+    first = order[np.r_[True, qi[order][1:] != qi[order][:-1]]]
+    j[qi[first]], d[qi[first]] = k[first], dist[first]
+    return j, d
 
 
 def find_skip(progress: np.ndarray, skip_m: float = SKIP_M, dwell: int = DWELL) -> int | None:
@@ -130,14 +159,15 @@ def find_skip(progress: np.ndarray, skip_m: float = SKIP_M, dwell: int = DWELL) 
     return None
 
 
-def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1], localise: bool = True) -> dict:
+def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1], localise: bool = True,
+                 plan=None) -> dict:
     """Per bed->elevator run: elevator-approach resemblance, its onset, and the first skip.
 
     Returns ``available``, ``note``; when available ``runs`` (one row per run), ``series``
     (trial_id -> per-step frame: t, x, y, resemblance, and when localised src_x, src_y,
     src_behavior, progress) and ``approach`` (the prototype poses).
     """
-    plan, _ = data.rooms_plan(data.plan_from_log(con))
+    plan, _ = data.rooms_plan(data.plan_from_log(con) if plan is None else plan)
     cond = f"{start}-{goal}"
     out = {"available": False, "condition": cond}
     tr = data.trials(con)
@@ -180,8 +210,7 @@ def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1],
             row.update(onset_s=float(st["t"][onset]), onset_x=float(st["x"][onset]), onset_y=float(st["y"][onset]),
                        onset_goal_dist=float(np.hypot(st["x"][onset] - gx, st["y"][onset] - gy)))
         if localise and len(L):
-            best, j = metrics.best_membership(L, dlaser[loc_idx], WIDTH)
-            src = loc_idx[j]
+            ok = np.zeros(len(L), dtype=bool)
             if st["source_demo_id"].notna().any():  # exact: row t's source is the percept of step t + 1
                 k_src = pd.MultiIndex.from_arrays([st["source_demo_id"].fillna(-1).astype(int),
                                                    st["source_step"].fillna(-1).astype(int)])
@@ -189,8 +218,13 @@ def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1],
                 shifted = np.full(len(st), np.nan)
                 shifted[1:] = exact[:-1]
                 ok = np.isfinite(shifted)
-                src = np.where(ok, np.nan_to_num(shifted, nan=0).astype(int), src)
-                best = np.where(ok, 1.0, best)
+            # the nearest recorded percept only where no source is logged (each row on its own, so
+            # the same as over every row; docs/performance.md, Report)
+            near, j = metrics.best_membership(L[~ok], dlaser[loc_idx], WIDTH)
+            src, best = np.zeros(len(L), dtype=np.int64), np.ones(len(L))
+            src[~ok], best[~ok] = loc_idx[j], near
+            if ok.any():
+                src[ok] = shifted[ok].astype(int)
             s["src_x"], s["src_y"] = ddf["x"].to_numpy()[src], ddf["y"].to_numpy()[src]
             s["src_behavior"], s["src_membership"] = ddf["behavior"].to_numpy()[src], best
             s["progress"] = prog[src]
@@ -249,7 +283,7 @@ def place_gap(x, y, place_x, place_y) -> np.ndarray:
     return out
 
 
-def place_diagnostics(con) -> dict:
+def place_diagnostics(con, plan=None) -> dict:
     """Per run: jumps of the imagined place along the goal's route, their relation to the
     number of matching hypotheses, and the gap between the pose track and the place track.
 
@@ -266,7 +300,7 @@ def place_diagnostics(con) -> dict:
     if not len(st) or st["place_x"].notna().sum() == 0:
         out["note"] = "the log holds no imagined places (no place table when the trials ran)"
         return out
-    plan = data.plan_from_log(con)
+    plan = data.plan_from_log(con) if plan is None else plan
     ddf, _ = data.demo_steps(con)
     key = pd.MultiIndex.from_frame(ddf[["demo_id", "step"]])
     remaining = {}
@@ -277,27 +311,40 @@ def place_diagnostics(con) -> dict:
             continue
         remaining[goal] = pd.Series(route_progress(ddf, beh.name, plan.goal_circle(goal)), index=key)
     st = st.merge(tr[["trial_id", "mode", "condition", "goal_area"]], on="trial_id")
-    rows, parts = [], []
-    for tid, g in st.groupby("trial_id", sort=True):
-        goal = g["goal_area"].iloc[0]
-        src = pd.MultiIndex.from_arrays([g["source_demo_id"].fillna(-1).astype(int), g["source_step"].fillna(-1).astype(int)])
-        rem = remaining[goal].reindex(src).to_numpy() if goal in remaining else np.full(len(g), np.nan)
-        j = place_jumps(g["place_x"], g["place_y"], rem)
-        gap = place_gap(g["x"], g["y"], g["place_x"], g["place_y"])
+    st = st.sort_values("trial_id", kind="stable", ignore_index=True)  # each run's rows in a block, in step order
+    # the remaining route length of every row's source at once; then per run, slices of plain arrays
+    # (the same numbers as per-run frames, a tenth of the time: docs/performance.md, Report)
+    src = pd.MultiIndex.from_arrays([st["source_demo_id"].fillna(-1).astype(int), st["source_step"].fillna(-1).astype(int)])
+    rem_all = np.full(len(st), np.nan)
+    goals = st["goal_area"].to_numpy()
+    for goal, rem_goal in remaining.items():
+        m = goals == goal
+        rem_all[m] = rem_goal.reindex(src[m]).to_numpy()
+    tid_all = st["trial_id"].to_numpy()
+    x, y, px, py, t_all = (st[c].to_numpy() for c in ("x", "y", "place_x", "place_y", "t"))
+    modes, conds, n_matching = st["mode"], st["condition"], st["n_matching"]
+    starts = np.flatnonzero(np.r_[True, tid_all[1:] != tid_all[:-1]]) if len(st) else np.zeros(0, dtype=int)
+    rows, jumps, gaps = [], [], []
+    for a, b in zip(starts, np.r_[starts[1:], len(st)]):
+        j = place_jumps(px[a:b], py[a:b], rem_all[a:b])
+        gap = place_gap(x[a:b], y[a:b], px[a:b], py[a:b])
         k = part_ways_index(gap)
-        t = g["t"].to_numpy()
-        dur = max(len(g) * 0.05, 0.05)
-        rows.append({"trial_id": tid, "mode": g["mode"].iloc[0], "condition": g["condition"].iloc[0],
-                     "n_steps": len(g), "forward_jumps": int((j == 1).sum()), "back_jumps": int((j == -1).sum()),
+        t = t_all[a:b]
+        n = b - a
+        dur = max(n * 0.05, 0.05)
+        rows.append({"trial_id": int(tid_all[a]), "mode": modes.iloc[a], "condition": conds.iloc[a],
+                     "n_steps": n, "forward_jumps": int((j == 1).sum()), "back_jumps": int((j == -1).sum()),
                      "other_jumps": int((j == 0).sum()), "back_jumps_per_s": float((j == -1).sum() / dur),
-                     "mean_n_matching": float(g["n_matching"].mean()),
+                     "mean_n_matching": float(n_matching.iloc[a:b].mean()),
                      "gap_median": float(np.nanmedian(gap)) if np.isfinite(gap).any() else np.nan,
                      "gap_end": float(gap[np.isfinite(gap)][-1]) if np.isfinite(gap).any() else np.nan,
                      "part_ways_s": float(t[k]) if k is not None else np.nan})
-        parts.append(pd.DataFrame({"trial_id": tid, "mode": g["mode"].iloc[0], "t": t, "jump": j, "gap": gap,
-                                   "n_matching": g["n_matching"].to_numpy()}))
+        jumps.append(j)
+        gaps.append(gap)
     runs = pd.DataFrame(rows)
-    steps = pd.concat(parts, ignore_index=True)
+    steps = pd.DataFrame({"trial_id": tid_all.astype(np.int64), "mode": modes.to_numpy(), "t": t_all,
+                          "jump": np.concatenate(jumps) if jumps else np.zeros(0),
+                          "gap": np.concatenate(gaps) if gaps else np.zeros(0), "n_matching": n_matching.to_numpy()})
     pooled = []
     for (mode,), g in metrics._ordered_groups(steps, ("mode",)):
         r = runs[runs["mode"] == mode]

@@ -46,7 +46,21 @@ class Results:
         return len(self.trials) > 0
 
 
-def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
+def figure_parts(con, tr: pd.DataFrame | None = None, plan=None) -> dict:
+    """The parts of :func:`compute` that figures draw (the floor plan, storage room, abbreviation,
+    first losses), on their own: the report computes them first and draws those figures while the
+    rest is computed, then hands them to compute (docs/performance.md, Report)."""
+    from analysis import lost_match
+
+    tr = data.trials(con) if tr is None else tr
+    plan = data.plan_from_log(con) if plan is None else plan  # read once for every part
+    return {"plan": plan, "storage": distortions.storage_room(con, plan=plan),
+            "abbreviation": distortions.abbreviation(con, plan=plan),
+            "losses": lost_match.from_log(con) if len(tr) else pd.DataFrame()}
+
+
+def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) -> Results:
+    """Every statistic of the report; ``parts``: figure_parts of the same log, if already computed."""
     from analysis import claims, install_views  # claims needs verdicts, which needs this module
 
     data.check_log(con)
@@ -64,14 +78,22 @@ def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
         "no_prediction_at_start": int(((g["end_reason"] == "no_prediction") & (g["n_steps"] <= 1)).sum()),
         "no_prediction_first_two": int(((g["end_reason"] == "no_prediction") & (g["n_steps"] <= 2)).sum()),
     } for (m,), g in metrics._ordered_groups(tr, ("mode",))])
-    storage = distortions.storage_room(con)
-    abbreviation = distortions.abbreviation(con)
+    parts = figure_parts(con, tr) if parts is None else parts
+    storage, abbreviation = parts["storage"], parts["abbreviation"]
+    judged = metrics.judged_rates(tr, ("mode",), seed=seed) if len(tr) else {}
+    judged_condition = metrics.judged_rates(tr, by_cond, seed=seed) if len(tr) else {}
+
+    def rates(by, judgement: str) -> pd.DataFrame:  # judged_rates' frame: the same call, bootstrapped once
+        done = judged if by == ("mode",) else judged_condition
+        return done[judgement].copy() if done else metrics.goal_rates(tr, by, outcome=metrics.JUDGEMENTS[judgement][0],
+                                                                      seed=seed)
+
     return Results(
         trials=tr,
-        rates_mode=metrics.goal_rates(tr, ("mode",), seed=seed),
-        rates_mode_sensory=metrics.goal_rates(tr, ("mode",), outcome="sensory_outcome", seed=seed),
-        rates_condition=metrics.goal_rates(tr, by_cond, seed=seed),
-        rates_condition_sensory=metrics.goal_rates(tr, by_cond, outcome="sensory_outcome", seed=seed),
+        rates_mode=rates(("mode",), "path"),
+        rates_mode_sensory=rates(("mode",), "sensory"),
+        rates_condition=rates(by_cond, "path"),
+        rates_condition_sensory=rates(by_cond, "sensory"),
         times_condition=metrics.execution_times(tr, by_cond),
         times_mode=metrics.execution_times(tr, ("mode",)),
         time_test=metrics.time_tests(tr),
@@ -87,25 +109,21 @@ def compute(con, seed: int = metrics.DEFAULT_SEED) -> Results:
         model=data.model_facts(con),
         run=data.run_facts(con),
         seed=seed,
-        judged=metrics.judged_rates(tr, ("mode",), seed=seed) if len(tr) else {},
-        judged_condition=metrics.judged_rates(tr, by_cond, seed=seed) if len(tr) else {},
+        judged=judged,
+        judged_condition=judged_condition,
         time_tests_judged={j: {"reached": metrics.time_tests(tr, judgement=j),
                                "correct": metrics.time_tests(tr, ("correct",), judgement=j)}
                            for j in metrics.JUDGEMENTS} if len(tr) else {},
-        places=distortions.place_diagnostics(con),
-        **_control(con, tr),
+        places=distortions.place_diagnostics(con, plan=parts["plan"]),
+        **_control(con, tr, parts["losses"], parts["plan"]),
     )
 
 
-def _control(con, tr) -> dict:
+def _control(con, tr, losses: pd.DataFrame, plan) -> dict:
     """Overt control facts (docs/world.md): first losses, per-condition control, the demonstration check."""
     from analysis import lost_match
 
-    losses = lost_match.from_log(con) if len(tr) else pd.DataFrame()
-    try:
-        room_of = data.plan_from_log(con).room_of
-    except Exception:  # a log without a usable floor plan still gets its tables
-        room_of = None
+    room_of = plan.room_of
     per_cond = lost_match.control_by_condition(tr, losses, room_of) if len(tr) else pd.DataFrame()
     ver = con.execute("SELECT behavior, runs, correct, fallback_share, collisions, passed, epochs FROM "
                       "demo_verifications ORDER BY rowid").df() if _has_table(con, "demo_verifications") else pd.DataFrame()

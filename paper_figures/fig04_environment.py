@@ -19,9 +19,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from paper_figures import style  # noqa: E402
-from psl_repro.demos.record import load_demos  # noqa: E402
 from psl_repro.errors import UsageError  # noqa: E402
-from psl_repro.eventlog import open_log  # noqa: E402
 from psl_repro.world.floorplan import FloorPlan, load_map_from_source  # noqa: E402
 
 FILENAME = "fig04_environment.png"
@@ -58,17 +56,20 @@ def _furniture_label(ax, f) -> None:
 
 def _label_spot(plan: FloorPlan, area, avoid: np.ndarray) -> tuple[float, float]:
     """A spot just outside the area's circle, away from walls, furniture and the paths."""
+    d = np.array([[np.cos(ang), np.sin(ang)] for ang in np.deg2rad(np.arange(135, 135 + 360, 45))])
+    p = np.array([area.x, area.y]) + (area.radius + 0.3) * d
+    pts = np.stack([p, p + np.array([0.0, -0.45])], axis=1)  # per angle: the badge, then the name below it
+    # every candidate at once; each point's tests are its own, so the costs are those of one angle at a time
+    flat = pts.reshape(-1, 2)
+    tight = (plan.clearance(flat) < 0.3).reshape(len(p), 2)
+    inside = plan.inside_furniture(flat).reshape(len(p), 2)
     best, best_cost = None, np.inf
-    for ang in np.deg2rad(np.arange(135, 135 + 360, 45)):
-        d = np.array([np.cos(ang), np.sin(ang)])
-        p = np.array([area.x, area.y]) + (area.radius + 0.3) * d
-        q = p + np.array([0.0, -0.45])  # where the name goes, below the badge
-        pts = np.vstack([p, q])
-        cost = 10.0 * np.sum(plan.clearance(pts) < 0.3) + 10.0 * np.sum(plan.inside_furniture(pts))
+    for k in range(len(p)):
+        cost = 10.0 * np.sum(tight[k]) + 10.0 * np.sum(inside[k])
         if len(avoid):
-            cost += np.sum(np.hypot(*(avoid[:, None, :] - pts[None]).transpose(2, 0, 1)) < 0.45) / 20.0
+            cost += np.sum(np.hypot(*(avoid[:, None, :] - pts[k][None]).transpose(2, 0, 1)) < 0.45) / 20.0
         if cost < best_cost - 1e-9:
-            best, best_cost = p, cost
+            best, best_cost = p[k], cost
     return float(best[0]), float(best[1])
 
 
@@ -99,14 +100,27 @@ def draw_plan(ax, plan: FloorPlan, area_names: bool = True, avoid: np.ndarray | 
 def draw(con_or_db_path, out_dir: str | Path) -> Path:
     """Draw Figure 4 from a log (an open connection or the path of ``log.duckdb``)."""
     if isinstance(con_or_db_path, (str, Path)):
+        from psl_repro.eventlog import open_log
+
         con = open_log(con_or_db_path, read_only=True)
         try:
             return draw(con, out_dir)
         finally:
             con.close()
-    con = con_or_db_path
-    plan = plan_from_log(con)
-    demos = [d for d in load_demos(con) if np.isfinite(d.x).any()]
+    from paper_figures.common import Log
+
+    return render(frames(Log(con_or_db_path)), out_dir)
+
+
+def frames(log) -> dict:
+    """What Figure 4 shows, read from the log (``log``: paper_figures.common.Log)."""
+    from psl_repro.demos.record import load_demos  # here: the process that draws needs only the frames
+    return {"plan": log.plan(), "demos": [d for d in load_demos(log.con) if np.isfinite(d.x).any()]}
+
+
+def render(f: dict, out_dir: str | Path) -> Path:
+    """Figure 4 from ``frames``' result alone."""
+    plan, demos = f["plan"], f["demos"]
     with style.context():
         xmin, ymin, xmax, ymax = plan.bounds
         width = 7.0
