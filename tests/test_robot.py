@@ -114,6 +114,28 @@ rect = [1.5, -2.0, 1.52, 2.0]
                 assert x < 1.5 - ROBOT_RADIUS + 0.01
 
 
+def test_the_contact_flag_is_pymunks_arbiter_account_at_every_substep():
+    """World.step reads contact from a pre_solve flag; it must say what the body's arbiters say."""
+    checked = []
+
+    class Checked(World):
+        def _contact_now(self):
+            flag = super()._contact_now()
+            checked.append((flag, self._touching()))
+            return flag
+
+    plan = room_plan(wall(2, -3, 2, 3))
+    world = Checked(plan, laser_noise=0.0)
+    world.reset((0.0, 0.0, 0.0), np.random.default_rng(0))
+    # into the wall, along it while pressing on it, away from it, and into it again
+    for cmd, n in (((1.0, 0.0), 50), ((0.6, 0.4), 40), ((-0.5, 0.0), 20), ((0.8, -0.3), 60)):
+        for _ in range(n):
+            world.step(cmd)
+    flags = np.array(checked)
+    assert (flags[:, 0] == flags[:, 1]).all()
+    assert 0.05 < flags[:, 0].mean() < 0.95  # both contact and free substeps were checked
+
+
 def test_each_reset_builds_a_fresh_space_so_episodes_repeat_exactly():
     plan = room_plan(wall(2, -3, 2, 3))
     world = World(plan, laser_noise=0.01)

@@ -116,6 +116,12 @@ class World:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator")
         self._space, self._body, self._control = build_space(self.plan.segments, pose)
+        touched = self._touched = [False]  # set by pre_solve: the disc is the only shape that moves
+
+        def pre_solve(arbiter, space, data):
+            touched[0] = True
+
+        self._space.on_collision(pre_solve=pre_solve)
         self._rng = rng
         self.step_count = 0
         self.v = self.w = 0.0
@@ -133,9 +139,16 @@ class World:
         return r, obs
 
     def _touching(self) -> bool:
+        """Whether the robot's body has an arbiter now (pymunk's own account of a contact)."""
         hit = []
         self._body.each_arbiter(lambda arb: hit.append(True))
         return bool(hit)
+
+    def _contact_now(self) -> bool:
+        """Whether the last substep touched anything: pre_solve ran for a pair, so the pair's
+        arbiter is on the body, as ``_touching`` finds at several times the cost
+        (docs/performance.md)."""
+        return self._touched[0]
 
     def step(self, command) -> StepResult:
         """Apply (u_lin, u_ang) for one control step; returns the new sectors, pose and contact."""
@@ -172,11 +185,12 @@ class World:
             if not contact:
                 set_vel(b, vel)
                 set_w(b, w)
+            self._touched[0] = False
             if space._bodies_to_check or space._add_later or space._remove_later or space._post_step_callbacks:
                 space.step(h)
             else:  # what Space.step does when it has nothing queued
                 _cp.cpSpaceStep(space._space, h)
-            contact = self._touching()
+            contact = self._contact_now()
             collided |= contact
         self._contact = contact
         self.v, self.w = v, w
