@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import data, metrics
+from psl_repro import kernels as _kernels
 from psl_repro.events import WIDTH_LASER
 
 STORAGE = ("storage", "tv", "storage")  # start area, goal area, room (Figure 10)
@@ -150,13 +151,19 @@ def find_skip(progress: np.ndarray, skip_m: float = SKIP_M, dwell: int = DWELL) 
     """First step t where the localised route progress drops (remaining length shrinks) by
     more than ``skip_m`` from step t-1 and stays that far ahead for ``dwell`` steps."""
     p = np.asarray(progress, dtype=float)
-    for t in range(1, len(p) - dwell + 1):
-        if not np.isfinite(p[t - 1]):
-            continue
-        ahead = p[t:t + dwell]
-        if np.all(np.isfinite(ahead)) and np.all(p[t - 1] - ahead > skip_m):
-            return t
-    return None
+    if dwell < 0:
+        raise ValueError(f"dwell {dwell}: expected a step count >= 0")
+    n = len(p) - dwell  # candidates t = 1 .. n
+    if n < 1:
+        return None
+    fin = np.isfinite(p)
+    ok = fin[:n].copy()  # p[t - 1] known
+    with np.errstate(invalid="ignore"):
+        for k in range(dwell):  # p[t + k] known and that far ahead
+            ahead = p[1 + k:1 + k + n]
+            ok &= fin[1 + k:1 + k + n] & (p[:n] - ahead > skip_m)
+    hits = np.flatnonzero(ok)
+    return int(hits[0]) + 1 if hits.size else None
 
 
 def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1], localise: bool = True,
@@ -194,11 +201,12 @@ def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1],
     keys, las = data.lasers(con, sel["trial_id"].tolist())
     st_all = data.steps(con, sel["trial_id"].tolist())
     gx, gy, gr = goal_xyr
+    kern = _kernels.loaded()  # the same bits either way (docs/performance.md, Report)
     for _, r in sel.iterrows():
         m = (keys["trial_id"] == r["trial_id"]).to_numpy()
         L = las[m]
         st = st_all[st_all["trial_id"] == r["trial_id"]].reset_index(drop=True)
-        res, _ = metrics.best_membership(L, protos, WIDTH)
+        res, _ = metrics.best_membership(L, protos, WIDTH, kernels=kern)
         onset = metrics.first_dwell(res >= THRESHOLD, DWELL)
         s = pd.DataFrame({"t": st["t"], "x": st["x"], "y": st["y"], "resemblance": res})
         row = {"trial_id": r["trial_id"], "mode": r["mode"], "outcome": r["outcome"], "sensory_goal": r["sensory_goal"],
@@ -220,7 +228,7 @@ def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1],
                 ok = np.isfinite(shifted)
             # the nearest recorded percept only where no source is logged (each row on its own, so
             # the same as over every row; docs/performance.md, Report)
-            near, j = metrics.best_membership(L[~ok], dlaser[loc_idx], WIDTH)
+            near, j = metrics.best_membership(L[~ok], dlaser[loc_idx], WIDTH, kernels=kern)
             src, best = np.zeros(len(L), dtype=np.int64), np.ones(len(L))
             src[~ok], best[~ok] = loc_idx[j], near
             if ok.any():

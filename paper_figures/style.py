@@ -32,6 +32,7 @@ FONT_SIZE = 9
 SMALL_SIZE = 7
 TITLE_SIZE = 10
 DPI = 150
+PNG_COMPRESS_LEVEL = 3
 
 RC = {
     "font.size": FONT_SIZE,
@@ -69,5 +70,7 @@ def save(fig: Figure, path: str | Path) -> Path:
     """Write ``fig`` as PNG (creating folders) and return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic.save_figure(fig, path, dpi=DPI)  # whole or not at all (docs/failure.md)
+    # zlib level 3, not Pillow's 6: the same pixels, 1 % larger files, a third less encoding time
+    # (docs/performance.md, Report); whole or not at all (docs/failure.md)
+    atomic.save_figure(fig, path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return path

@@ -203,6 +203,8 @@ class Drawing:
             self.done[name] = _render(name, frames, self.out_dir)
         with self.cv:
             self.cv.wait_for(lambda: all(n in self.done for n in self.names))
+        if self.pool is not None:  # nothing left to draw: the workers exit while the report is written
+            self.pool.shutdown(wait=False)
         out = {}
         for name in [n for n in order if n in self.done] if order is not None else self.names:
             res = self.done[name]
@@ -924,10 +926,10 @@ def finish_run(con, out: Path, say=print, workers: int | None = None) -> None:
     """The analysis with the figures drawn beside it (:func:`analyse`), its printed tables and the
     report. The report's "figures" time is what the figures add after the analysis. ``workers``:
     figure worker processes (default FIGURE_WORKERS; 0: drawn in this process after the analysis)."""
-    from analysis import recognition as AR, results as R
-
     t0 = time.perf_counter()
-    with Drawing(Path(out) / "figures", workers) as drawing:
+    with Drawing(Path(out) / "figures", workers) as drawing:  # first: the worker imports while this process does
+        from analysis import recognition as AR, results as R
+
         r, t_analysis = analyse(con, drawing)
         if AR.goalless(r.trials):  # λ modes all, recognition: no goal to judge (docs/recognition.md)
             say("where the robot goes from each start (λ mode " + ", ".join(AR.lambda_modes(r.trials)) + "):")

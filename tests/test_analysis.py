@@ -84,6 +84,27 @@ def test_room_exit_dwell_and_skip():
     assert np.allclose(metrics.path_length_to_end([0, 3, 3], [0, 0, 4]), [7, 4, 0])
 
 
+
+def test_find_skip_is_its_definition_step_by_step():
+    """Property: the vectorised search gives what the definition's loop over t gives, with
+    unknown (NaN) and infinite progress mixed in."""
+    def by_definition(p, skip_m, dwell):
+        for t in range(1, len(p) - dwell + 1):
+            ahead = p[t:t + dwell]
+            if np.isfinite(p[t - 1]) and np.all(np.isfinite(ahead)) and np.all(p[t - 1] - ahead > skip_m):
+                return t
+        return None
+
+    rng = np.random.default_rng(5)
+    for _ in range(3000):
+        n = int(rng.integers(0, 25))
+        p = np.round(rng.uniform(0, 8, n))
+        p[rng.random(n) < 0.1] = np.nan
+        p[rng.random(n) < 0.03] = np.inf
+        skip_m, dwell = float(rng.choice([0.5, 1.5, 3.0])), int(rng.integers(0, 6))
+        assert distortions.find_skip(p, skip_m, dwell) == by_definition(p, skip_m, dwell)
+
+
 def test_best_membership_by_hand():
     q = np.zeros((3, 20))
     q[1] += 1.0

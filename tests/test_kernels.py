@@ -170,7 +170,8 @@ def test_a_pickled_library_keeps_its_backend():
     assert pickle.loads(pickle.dumps(_with_backend(psl, "numpy")))._kernels is None
 
 
-def test_the_sensory_classifier_finds_the_same_best_prototypes():
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])  # the classifier's and the analysis'
+def test_the_sensory_classifier_finds_the_same_best_prototypes(dtype):
     from psl_repro.trials.goals import best_membership
 
     rng = np.random.default_rng(2)
@@ -179,10 +180,24 @@ def test_the_sensory_classifier_finds_the_same_best_prototypes():
         P = np.round(rng.uniform(0.0, 6.0, (int(rng.integers(1, 200)), 20)), 1)
         if len(Q) and trial % 3 == 0:
             P[: len(P) // 2] = Q[rng.integers(0, len(Q), len(P) // 2)]  # exact matches, membership 1
-        a = best_membership(P, Q, dtype=np.float64, kernels=numba_kernels)
-        b = best_membership(P, Q, dtype=np.float64, chunk=37)
+        width = [2.0, 0.7, 3][trial % 3]  # 0.7 is inexact in float32: the quotient's rounding shows
+        a = best_membership(P, Q, width, dtype=dtype, kernels=numba_kernels)
+        b = best_membership(P, Q, width, dtype=dtype, chunk=37)
         np.testing.assert_array_equal(a[0], b[0])
         np.testing.assert_array_equal(a[1], b[1])
+
+
+def test_a_float32_membership_is_float32_arithmetic():
+    """The float32 kernel rounds as numpy does for float32 arrays: a case where float64
+    arithmetic gives a different membership."""
+    from psl_repro.trials.goals import best_membership
+
+    P, Q = np.array([[0.0073] * 20]), np.array([[0.0] * 20])  # the quotient and 1 - it both round
+    a = best_membership(P, Q, 0.7, dtype=np.float32, kernels=numba_kernels)[0][0]
+    b = best_membership(P, Q, 0.7, dtype=np.float32)[0][0]
+    q = np.float32(0.0073) / np.float32(0.7)
+    assert a == b == np.float32(1) - q
+    assert a != 1.0 - np.float64(q) and a != 1.0 - 0.0073 / 0.7
 
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])

@@ -57,3 +57,15 @@ def load(name: str | None = None):
 def active(name: str | None = None) -> str:
     """The name of the backend ``load(name)`` gives."""
     return "numpy" if load(name) is None else "numba"
+
+
+def loaded():
+    """The compiled kernels if this process has already loaded them (a run that trained or ran
+    trials here), else None. For work done once per process, such as a report: importing numba
+    and loading its cache there costs more (about 0.8 s) than the kernel saves. Either way the
+    results are the same bits."""
+    import sys
+
+    if requested() == "numpy" or "psl_repro.kernels._numba" not in sys.modules:
+        return None
+    return load()

@@ -315,12 +315,13 @@ def powers(alpha, length, ids, combined, confidence, p, cs, best):
         best[c] = bi if bp > 0 else -1
 
 
-@numba.njit(**_JIT)
-def best_membership(P, Q, width):
-    """``trials.goals.best_membership`` in float64: for each percept ``P[i]`` the prototype
-    ``Q[j]`` with the smallest ``max_s |P[i, s] - Q[j, s]|`` (ties: the first) and its
-    membership ``max(0, 1 - d / width)``. A prototype stops being compared once its distance
-    cannot be the smallest; the inputs hold no NaN (the caller checks)."""
+@numba.njit(inline="always")
+def _best_membership(P, Q, width, zero, one, inf):
+    """For each percept ``P[i]`` the prototype ``Q[j]`` with the smallest
+    ``max_s |P[i, s] - Q[j, s]|`` (ties: the first) and its membership ``max(0, 1 - d / width)``,
+    all in the type of ``zero``, ``one``, ``inf`` and ``width`` (numpy's float32 arithmetic for
+    float32 inputs). A prototype stops being compared once its distance cannot be the smallest;
+    the inputs hold no NaN (the caller checks)."""
     T, S = P.shape
     n = Q.shape[0]
     best = np.zeros(T)
@@ -328,7 +329,7 @@ def best_membership(P, Q, width):
     if n == 0:
         return best, arg
     for i in range(T):
-        bd = np.inf
+        bd = inf
         bj = -1
         for j in range(n):
             m = abs(P[i, 0] - Q[j, 0])
@@ -342,8 +343,22 @@ def best_membership(P, Q, width):
                 bd = m
                 bj = j
         arg[i] = bj
-        best[i] = max(0.0, 1.0 - bd / width)
+        best[i] = max(zero, one - bd / width)
     return best, arg
+
+
+@numba.njit(**_JIT)
+def best_membership(P, Q, width):
+    """``trials.goals.best_membership`` in float64 (the classifier's)."""
+    return _best_membership(P, Q, width, 0.0, 1.0, np.inf)
+
+
+@numba.njit(**_JIT)
+def best_membership32(P, Q, width):
+    """``trials.goals.best_membership`` in float32 (the analysis'): the distances, the quotient
+    and the difference in single precision, as numpy computes them for float32 arrays."""
+    w = np.float32(width)
+    return _best_membership(P, Q, w, np.float32(0.0), np.float32(1.0), np.float32(np.inf))
 
 
 @numba.njit(**_JIT)

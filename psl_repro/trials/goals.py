@@ -117,7 +117,8 @@ class SensoryClassifier:
 def best_membership(percepts, prototypes, width: float = WIDTH_LASER, chunk: int = 1024,
                     dtype=np.float32, kernels=None) -> tuple[np.ndarray, np.ndarray]:
     """For each percept (T, 20): its largest event membership to any prototype (n, 20), and
-    the index of that prototype (-1 when there are none).
+    the index of that prototype (-1 when there are none). ``kernels``: the compiled backend
+    (psl_repro.kernels.load()), or None for numpy; both give the same bits.
 
     Membership is PSL's: min over sectors of the triangular membership with cone zero at
     ``width`` metres, i.e. ``max(0, 1 - max_s |p_s - q_s| / width)`` (Section 4.2). Ties take
@@ -125,8 +126,12 @@ def best_membership(percepts, prototypes, width: float = WIDTH_LASER, chunk: int
     """
     P = np.asarray(percepts, dtype=dtype)
     Q = np.asarray(prototypes, dtype=dtype).reshape(-1, P.shape[1] if P.ndim == 2 else 20)
-    if kernels is not None and dtype == np.float64 and P.ndim == 2 and np.isfinite(P).all() and np.isfinite(Q).all():
-        return kernels.best_membership(np.ascontiguousarray(P), np.ascontiguousarray(Q), float(width))
+    # float32: numpy divides in float32 only by a Python number (a numpy float64 width would
+    # promote), so only then does the float32 kernel do numpy's arithmetic
+    if (kernels is not None and P.ndim == 2 and (P.dtype == np.float64 or (P.dtype == np.float32 and type(width) in (float, int)))
+            and np.isfinite(P).all() and np.isfinite(Q).all()):
+        kernel = kernels.best_membership if P.dtype == np.float64 else kernels.best_membership32
+        return kernel(np.ascontiguousarray(P), np.ascontiguousarray(Q), float(width))
     QT = np.ascontiguousarray(Q.T)
     best = np.zeros(len(P))
     arg = np.full(len(P), -1, dtype=np.int64)
