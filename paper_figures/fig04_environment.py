@@ -15,8 +15,6 @@ if __name__ == "__main__" and not __package__:  # run as a script: import this c
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from paper_figures import style  # noqa: E402
 from psl_repro.errors import UsageError  # noqa: E402
@@ -78,6 +76,7 @@ def draw_plan(ax, plan: FloorPlan, area_names: bool = True, avoid: np.ndarray | 
 
     Area labels are placed away from the points in ``avoid`` (for example the paths drawn).
     """
+    from matplotlib.patches import Circle, Polygon
     avoid = np.zeros((0, 2)) if avoid is None else np.asarray(avoid, dtype=float).reshape(-1, 2)
     for f in plan.furniture:
         ax.add_patch(Polygon(f.polygon, closed=True, fc=style.FURNITURE_FACE, ec=style.FURNITURE_EDGE,
@@ -120,6 +119,7 @@ def frames(log) -> dict:
 
 def render(f: dict, out_dir: str | Path) -> Path:
     """Figure 4 from ``frames``' result alone."""
+    from matplotlib.lines import Line2D
     plan, demos = f["plan"], f["demos"]
     with style.context():
         xmin, ymin, xmax, ymax = plan.bounds

@@ -14,7 +14,6 @@ if __name__ == "__main__" and not __package__:  # run as a script: import this c
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
 
 from analysis import data  # noqa: E402
 from paper_figures import common, style  # noqa: E402
@@ -38,6 +37,7 @@ def choose(trials, mode: str):
 
 
 def panel(ax, plan, row, how: str, mode: str, st, las) -> None:
+    from matplotlib.collections import LineCollection
     draw_plan(ax, plan, area_names=False)
     common.map_axes(ax, plan)
     if row is None:

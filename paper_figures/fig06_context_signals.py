@@ -12,7 +12,6 @@ from pathlib import Path
 if __name__ == "__main__" and not __package__:  # run as a script: import this checkout
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from matplotlib.lines import Line2D  # noqa: E402
 
 from analysis import data  # noqa: E402
 from paper_figures import common, style  # noqa: E402
@@ -39,6 +38,7 @@ def frames(log) -> dict:
 
 def render(f: dict, out_dir) -> Path:
     """Figure 6 from ``frames``' result alone."""
+    from matplotlib.lines import Line2D
     plan, tr = f["plan"], f["trials"]
     with style.context():
         fig = style.figure(10.0, 5.8)

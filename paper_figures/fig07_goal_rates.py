@@ -13,8 +13,6 @@ if __name__ == "__main__" and not __package__:  # run as a script: import this c
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
 
 from analysis import metrics, paper  # noqa: E402
 from paper_figures import common, style  # noqa: E402
@@ -80,6 +78,8 @@ def headline_from_judged(judged: dict):
 
 def render(f: dict, out_dir) -> Path:
     """Figure 7 from ``frames``' result alone."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
     tr, plan, rates, overall, path_rates, path_all = (f[k] for k in ("trials", "plan", "rates", "overall",
                                                                     "path_rates", "path_all"))
     with style.context():

@@ -13,7 +13,6 @@ if __name__ == "__main__" and not __package__:  # run as a script: import this c
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
 
 from analysis import metrics, paper  # noqa: E402
 from analysis.results import p_text  # noqa: E402
@@ -45,6 +44,7 @@ def frames(log) -> dict:
 
 def render(f: dict, out_dir) -> Path:
     """Figure 9 from ``frames``' result alone."""
+    from matplotlib.lines import Line2D
     tr, plan, tt = f["trials"], f["plan"], f["tt"]
     with style.context():
         fig = style.figure(11.0, 4.8)

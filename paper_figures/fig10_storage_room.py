@@ -14,8 +14,6 @@ if __name__ == "__main__" and not __package__:  # run as a script: import this c
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
 
 from analysis import data, paper  # noqa: E402
 from analysis.results import p_text  # noqa: E402
@@ -40,6 +38,8 @@ def frames(log) -> dict:
 
 def render(f: dict, out_dir) -> Path:
     """Figure 10 from ``frames``' result alone."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Polygon
     res, plan = f["result"], f["plan"]
     with style.context():
         fig = style.figure(11.5, 6.4)

@@ -13,8 +13,6 @@ if __name__ == "__main__" and not __package__:  # run as a script: import this c
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
 
 from analysis import data, distortions  # noqa: E402
 from paper_figures import common, style  # noqa: E402
@@ -53,6 +51,8 @@ def frames(log) -> dict:
 
 def render(f: dict, out_dir) -> Path:
     """Figure 11 from ``frames``' result alone."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Rectangle
     res, plan = f["result"], f["plan"]
     with style.context():
         fig = style.figure(12.0, 7.6)

@@ -12,7 +12,6 @@ from pathlib import Path
 if __name__ == "__main__" and not __package__:  # run as a script: import this checkout
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from matplotlib.lines import Line2D  # noqa: E402
 
 from analysis import recognition as R  # noqa: E402
 from paper_figures import common, style  # noqa: E402
@@ -53,6 +52,7 @@ def frames(log) -> dict:
 
 def render(f: dict, out_dir) -> Path:
     """Figure 12 from ``frames``' result alone."""
+    from matplotlib.lines import Line2D
     run, sigma, ex, plan, sig = (f[k] for k in ("run", "sigma", "examples", "plan", "signals"))
     with style.context():
         fig = style.figure(4.0 * max(1, len(ex)), 5.8)

@@ -7,11 +7,15 @@ Figures are built on ``matplotlib.figure.Figure`` (no pyplot, no global state): 
 from __future__ import annotations
 
 from pathlib import Path
-
-import matplotlib
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING
 
 from psl_repro import atomic
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+# matplotlib is imported where a figure is drawn, not here: the report's process reads every
+# figure's frames without it (docs/performance.md, Report)
 
 #: Fixed colours of the three paper contexts (Okabe-Ito, colour-blind safe), used by all figures.
 CONTEXT_COLORS: dict[str, str] = {
@@ -47,8 +51,20 @@ RC = {
 }
 
 
+def preload() -> None:
+    """Import what drawing needs (matplotlib, its Agg backend and the artists the figures use), as a
+    figure worker does before its first figure arrives."""
+    import importlib
+
+    for name in ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.collections",
+                 "matplotlib.lines", "matplotlib.patches", "PIL.PngImagePlugin"):
+        importlib.import_module(name)
+
+
 def context():
     """A matplotlib rc context with the house style."""
+    import matplotlib
+
     return matplotlib.rc_context(RC)
 
 
@@ -63,6 +79,8 @@ def context_color(name: str, known: tuple[str, ...] = ()) -> str:
 
 def figure(width: float, height: float) -> Figure:
     """A new figure (inches), not registered with pyplot."""
+    from matplotlib.figure import Figure
+
     return Figure(figsize=(width, height), layout="constrained")
 
 

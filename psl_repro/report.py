@@ -105,7 +105,9 @@ def _render(name: str, frames: dict, out_dir: Path) -> tuple[Path | None, str]:
 
 def _warm() -> None:
     """A worker's first task: import what drawing needs, before the first figure arrives."""
-    importlib.import_module("paper_figures.fig04_environment")  # matplotlib, the house style, draw_plan
+    for name in FIGURES + DIAGNOSTICS:  # light: matplotlib is imported where a figure is drawn
+        importlib.import_module(f"paper_figures.{name}")
+    importlib.import_module("paper_figures.style").preload()
 
 
 class Drawing:

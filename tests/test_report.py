@@ -161,3 +161,22 @@ def test_figures_drawn_beside_the_analysis_give_the_serial_report(quick_run, tmp
     ours, serial = ([x for x in p.read_text(encoding="utf-8").splitlines() if not x.startswith("Run time:")]
                     for p in (quick_run / "report.md", md))
     assert ours == serial and len(ours) == len((quick_run / "report.md").read_text(encoding="utf-8").splitlines()) - 1
+
+
+def test_reading_every_figures_frames_needs_no_matplotlib(quick_log):
+    """The report's own process reads each figure's frames while a worker draws; it imports
+    matplotlib only if it draws a figure itself (docs/performance.md, Report)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from psl_repro import eventlog, report\n"
+            "from paper_figures.common import Log\n"
+            f"con = eventlog.open_log({str(quick_log)!r}, read_only=True)\n"
+            "log = Log(con)\n"
+            "for name in report.figure_names(con):\n"
+            "    if name not in report.FROM_PARTS + report.FROM_RESULTS:\n"
+            "        __import__(f'paper_figures.{name}', fromlist=['frames']).frames(log)\n"
+            "print(len(report.figure_names(con)), 'matplotlib' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["9", "False"]
