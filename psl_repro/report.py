@@ -127,6 +127,7 @@ class Drawing:
         self.feeders: list[threading.Thread] = []
         self.closed = False
         self.cv = threading.Condition()
+        self.let_go = None  # (worker processes, manager thread) once results() has shut the pool down
 
     def __enter__(self):
         if self.workers:
@@ -150,6 +151,11 @@ class Drawing:
         if self.pool is not None:
             if exc is None or crash.disk_full(exc):
                 self.pool.shutdown(wait=True)  # the figures being drawn finish: none is left half-written
+                procs, manager = self.let_go or ((), None)
+                for proc in procs:  # let go by results(): no worker outlives the report
+                    proc.join()
+                if manager is not None:
+                    manager.join()
             else:  # Ctrl-C, SIGTERM, an error: no worker outlives the report
                 from psl_repro.workers import stop_pool
 
@@ -205,7 +211,11 @@ class Drawing:
             self.done[name] = _render(name, frames, self.out_dir)
         with self.cv:
             self.cv.wait_for(lambda: all(n in self.done for n in self.names))
-        if self.pool is not None:  # nothing left to draw: the workers exit while the report is written
+        if self.pool is not None and self.let_go is None:  # nothing left to draw: the workers exit
+            # while the report is written; __exit__ waits for them (shutdown without waiting drops
+            # the pool's own references to them)
+            self.let_go = (list((getattr(self.pool, "_processes", None) or {}).values()),
+                           getattr(self.pool, "_executor_manager_thread", None))
             self.pool.shutdown(wait=False)
         out = {}
         for name in [n for n in order if n in self.done] if order is not None else self.names:

@@ -180,3 +180,24 @@ def test_reading_every_figures_frames_needs_no_matplotlib(quick_log):
             "print(len(report.figure_names(con)), 'matplotlib' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["9", "False"]
+
+
+def test_the_figure_worker_let_go_early_is_gone_when_the_report_is(quick_log, tmp_path):
+    """results() shuts the pool down once the last figure is in, so that the worker exits while
+    the report is written; leaving the drawing still waits for it (no worker outlives it)."""
+    import multiprocessing as mp
+
+    from paper_figures.common import Log
+    from psl_repro import eventlog, report
+
+    con = eventlog.open_log(quick_log, read_only=True)
+    try:
+        with report.Drawing(tmp_path, workers=1) as drawing:
+            drawing.add("fig04_environment", Log(con))
+            out = drawing.results()
+            assert drawing.let_go is not None and len(drawing.let_go[0]) == 1
+            worker = drawing.let_go[0][0]
+        assert out["fig04_environment"][0].is_file()
+        assert not worker.is_alive() and worker.exitcode == 0 and worker not in mp.active_children()
+    finally:
+        con.close()
