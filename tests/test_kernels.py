@@ -136,6 +136,71 @@ def test_whole_trials_log_the_same_columns(default_plan, default_demos, monkeypa
                 np.testing.assert_array_equal(va, vb, err_msg=col)
 
 
+
+def test_the_knn_baselines_nearest_keys_are_the_trees(default_demos):
+    """The compiled nearest-key search gives what cKDTree gives, context by context, with
+    missing dimensions and with keys at equal distances (quantised values make ties; a tie
+    goes to the tree)."""
+    from psl_repro.baselines.knn import KNN, KNNParams
+
+    rng = np.random.default_rng(4)
+    D = 6
+    demos = [(c, np.round(rng.uniform(0, 3, (int(rng.integers(20, 60)), D)), 0))  # integers: many ties
+             for c in ("a", "b", "a", "c")]
+    fits = {}
+    for name in ("numba", "numpy"):
+        knn = _with_backend(KNN(KNNParams(widths=(1.0,) * D, radius=1.5), ("a", "b", "c")), name)
+        knn.fit(demos)
+        fits[name] = knn
+    ties = 0
+    for _ in range(300):
+        e = np.round(rng.uniform(-0.5, 3.5, D), 1)
+        e[rng.random(D) < 0.2] = np.nan
+        if not np.isfinite(e).any():
+            continue
+        for (da, ja), (db, jb) in zip(fits["numba"]._nearest(e), fits["numpy"]._nearest(e)):
+            np.testing.assert_array_equal(da, db)
+            np.testing.assert_array_equal(ja, jb)
+        mask = np.isfinite(e)
+        pts, offsets, _ = fits["numba"]._block(mask)
+        got = fits["numba"]._kernels.nearest_by_context(pts, offsets, e[mask])
+        brute = np.abs(pts - e[mask]).max(axis=1)  # every row's distance
+        for c in range(3):
+            d = brute[offsets[c]:offsets[c + 1]]
+            assert got[0][c] == d.min() and got[2][c] == (d == d.min()).sum()  # the count is exact
+        ties += int((got[2] > 1).sum())
+    assert ties > 50  # the tie rule was exercised
+
+
+def test_whole_knn_trials_log_the_same_columns(default_plan, default_demos, monkeypatch):
+    from psl_repro.experiment import demo_classifier, demo_places
+    from psl_repro.events import default_widths
+    from psl_repro.learners import fit_knn
+    from psl_repro.trials.conditions import Profile, trial_list
+    from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
+
+    specs = trial_list(default_plan, Profile("k", 1, repetitions=1), 0)
+    chosen = [s for s in specs if s.mode == "overt"][:2] + [s for s in specs if s.mode == "covert"][:2]
+    logs = {}
+    for name in ("numba", "numpy"):
+        monkeypatch.setenv(kernels.ENV, name)
+        knn, _recs, _secs = fit_knn(default_demos, default_widths(), skip=20)
+        assert (knn._kernels is None) == (name == "numpy")
+        ctx = TrialContext(default_plan, knn, demo_classifier(default_demos, default_plan),
+                           TrialSettings(max_steps=120), "r", "m", demo_places(default_demos))
+        logs[name] = [run_trial(s, ctx) for s in chosen]
+    for a, b in zip(logs["numba"], logs["numpy"]):
+        assert {k: v for k, v in a.row.items() if k != "wall_seconds"} == {
+            k: v for k, v in b.row.items() if k != "wall_seconds"}
+        for part in ("events", "signals"):
+            for col, va in getattr(a, part).items():
+                vb = getattr(b, part)[col]
+                if np.ma.isMaskedArray(va):
+                    np.testing.assert_array_equal(np.ma.getmaskarray(va), np.ma.getmaskarray(vb), err_msg=col)
+                    va, vb = va.filled(-1), vb.filled(-1)
+                np.testing.assert_array_equal(va, vb, err_msg=col)
+
+
 def test_the_backend_is_chosen_by_the_environment(monkeypatch):
     monkeypatch.setenv(kernels.ENV, "numpy")
     assert kernels.active() == "numpy" and kernels.load() is None
@@ -168,6 +233,12 @@ def test_a_pickled_library_keeps_its_backend():
     assert back._kernels is numba_kernels
     np.testing.assert_array_equal(back._arrays()["hits"], psl._arrays()["hits"])
     assert pickle.loads(pickle.dumps(_with_backend(psl, "numpy")))._kernels is None
+    from psl_repro.baselines.knn import KNN, KNNParams
+
+    knn = _with_backend(KNN(KNNParams(widths=(1.0, 1.0)), ("a",)), "numba")
+    knn.fit([("a", np.arange(8.0).reshape(4, 2))])
+    assert pickle.loads(pickle.dumps(knn))._kernels is numba_kernels
+    assert pickle.loads(pickle.dumps(_with_backend(knn, "numpy")))._kernels is None
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])  # the classifier's and the analysis'

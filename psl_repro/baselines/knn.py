@@ -25,6 +25,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
+from psl_repro import kernels
 from psl_repro.psl.npzfile import load_npz, save_npz
 from psl_repro.psl.library import Prediction
 
@@ -90,6 +91,18 @@ class KNN:
         self._seq = np.zeros(0, dtype=np.int64)
         self._step = np.zeros(0, dtype=np.int64)
         self._trees: dict[bytes, list] = {}
+        self._blocks: dict[bytes, tuple | None] = {}
+        self._kernels = kernels.load()  # None: the trees alone (psl_repro/kernels)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_kernels"] = "numpy" if self._kernels is None else "numba"
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        name = state.pop("_kernels")
+        self.__dict__.update(state)
+        self._kernels = kernels.load(name)
 
     def __len__(self) -> int:
         return int(self._keys.shape[0])
@@ -139,7 +152,7 @@ class KNN:
     def _set(self, keys, values, ctx, seq, step) -> None:
         self._keys, self._values = keys.astype(float), values.astype(float)
         self._ctx, self._seq, self._step = (np.asarray(a, dtype=np.int64) for a in (ctx, seq, step))
-        self._trees = {}
+        self._trees, self._blocks = {}, {}
 
     def _self_consistency(self) -> float:
         if not len(self):
@@ -168,6 +181,39 @@ class KNN:
                 trees.append((cKDTree(pts) if members.size else None, members))
             self._trees[key] = trees
         return trees[c]
+
+    def _block(self, mask: np.ndarray):
+        """For the compiled search: the scaled keys over ``mask`` (the trees' points, in the
+        same arithmetic), context by context; the context offsets and each row's key index;
+        None when a key is NaN there (the trees alone then)."""
+        key = mask.tobytes()
+        if key not in self._blocks:
+            order = np.argsort(self._ctx, kind="stable")
+            pts = np.ascontiguousarray(self._keys[order][:, mask] / self._w[mask])
+            offsets = np.searchsorted(self._ctx[order], np.arange(len(self.contexts) + 1)).astype(np.int64)
+            self._blocks[key] = (pts, offsets, order) if np.isfinite(pts).all() else None
+        return self._blocks[key]
+
+    def _nearest(self, e: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per context, ``_neighbours(e, c)``; with k = 1 and the kernels loaded, one compiled
+        pass over all keys, asking a context's tree only when its nearest distance is shared
+        (docs/performance.md, "Compiled kernels")."""
+        C = len(self.contexts)
+        mask = np.isfinite(e)
+        block = self._block(mask) if self._kernels is not None and self.params.k == 1 else None
+        if block is None:
+            return [self._neighbours(e, c) for c in range(C)]
+        pts, offsets, order = block
+        bd, bj, nt = self._kernels.nearest_by_context(pts, offsets, e[mask] / self._w[mask])
+        out = []
+        for c in range(C):
+            if nt[c] > 1:  # a tie: the tree decides, as without the kernels
+                out.append(self._neighbours(e, c))
+            elif nt[c] == 1 and bd[c] < self.params.radius:
+                out.append((bd[c:c + 1].copy(), order[bj[c:c + 1]]))
+            else:
+                out.append((np.zeros(0), np.zeros(0, dtype=np.int64)))
+        return out
 
     def _neighbours(self, e: np.ndarray, c: int) -> tuple[np.ndarray, np.ndarray]:
         """Scaled distances and key indices of context c's k nearest keys within the radius."""
@@ -202,8 +248,7 @@ class KNN:
         lv = self._lam(lam)
         per: dict[str, np.ndarray | None] = {}
         dist, ids, weight = [], [], []
-        for c, name in enumerate(self.contexts):
-            d, j = self._neighbours(e, c)
+        for c, (name, (d, j)) in enumerate(zip(self.contexts, self._nearest(e))):
             per[name] = self._values[j[0]].copy() if j.size else None
             if lv[c] > 0 and j.size:
                 dist.append(d)
