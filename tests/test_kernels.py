@@ -108,23 +108,9 @@ def test_the_laser_reads_the_same_ranges_and_sectors(default_plan):
         poses += 1
 
 
-def test_whole_trials_log_the_same_columns(default_plan, default_demos, monkeypatch):
-    from psl_repro.experiment import demo_classifier, demo_places
-    from psl_repro.learners import train_model
-    from psl_repro.trials.conditions import Profile, trial_list
-    from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
-
-    specs = trial_list(default_plan, Profile("k", 1, repetitions=1), 0)
-    chosen = [s for s in specs if s.mode == "overt"][:2] + [s for s in specs if s.mode == "covert"][:2]
-    logs = {}
-    for name in ("numba", "numpy"):
-        monkeypatch.setenv(kernels.ENV, name)
-        psl, _recs, _secs = train_model(default_demos, 1, 0)
-        assert kernels.active() == name and (psl._kernels is None) == (name == "numpy")
-        ctx = TrialContext(default_plan, psl, demo_classifier(default_demos, default_plan),
-                           TrialSettings(max_steps=120), "r", "m", demo_places(default_demos))
-        logs[name] = [run_trial(s, ctx) for s in chosen]
-    for a, b in zip(logs["numba"], logs["numpy"]):
+def _assert_same_trials(these, those) -> None:
+    """Trial results equal row for row and column for column (wall clock aside)."""
+    for a, b in zip(these, those, strict=True):
         assert {k: v for k, v in a.row.items() if k != "wall_seconds"} == {
             k: v for k, v in b.row.items() if k != "wall_seconds"}
         for part in ("events", "signals"):
@@ -134,6 +120,28 @@ def test_whole_trials_log_the_same_columns(default_plan, default_demos, monkeypa
                     np.testing.assert_array_equal(np.ma.getmaskarray(va), np.ma.getmaskarray(vb), err_msg=col)
                     va, vb = va.filled(-1), vb.filled(-1)
                 np.testing.assert_array_equal(va, vb, err_msg=col)
+
+
+@pytest.mark.parametrize("learner", ["psl", "knn"])
+def test_whole_trials_log_the_same_columns(learner, default_plan, default_demos, monkeypatch):
+    from psl_repro.events import default_widths
+    from psl_repro.experiment import demo_classifier, demo_places
+    from psl_repro.learners import fit_knn, train_model
+    from psl_repro.trials.conditions import Profile, trial_list
+    from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
+
+    specs = trial_list(default_plan, Profile("k", 1, repetitions=1), 0)
+    chosen = [s for s in specs if s.mode == "overt"][:2] + [s for s in specs if s.mode == "covert"][:2]
+    logs = {}
+    for name in ("numba", "numpy"):
+        monkeypatch.setenv(kernels.ENV, name)
+        model = (train_model(default_demos, 1, 0) if learner == "psl"
+                 else fit_knn(default_demos, default_widths(), skip=20))[0]
+        assert kernels.active() == name and (model._kernels is None) == (name == "numpy")
+        ctx = TrialContext(default_plan, model, demo_classifier(default_demos, default_plan),
+                           TrialSettings(max_steps=120), "r", "m", demo_places(default_demos))
+        logs[name] = [run_trial(s, ctx) for s in chosen]
+    _assert_same_trials(logs["numba"], logs["numpy"])
 
 
 
@@ -170,35 +178,6 @@ def test_the_knn_baselines_nearest_keys_are_the_trees(default_demos):
             assert got[0][c] == d.min() and got[2][c] == (d == d.min()).sum()  # the count is exact
         ties += int((got[2] > 1).sum())
     assert ties > 50  # the tie rule was exercised
-
-
-def test_whole_knn_trials_log_the_same_columns(default_plan, default_demos, monkeypatch):
-    from psl_repro.experiment import demo_classifier, demo_places
-    from psl_repro.events import default_widths
-    from psl_repro.learners import fit_knn
-    from psl_repro.trials.conditions import Profile, trial_list
-    from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
-
-    specs = trial_list(default_plan, Profile("k", 1, repetitions=1), 0)
-    chosen = [s for s in specs if s.mode == "overt"][:2] + [s for s in specs if s.mode == "covert"][:2]
-    logs = {}
-    for name in ("numba", "numpy"):
-        monkeypatch.setenv(kernels.ENV, name)
-        knn, _recs, _secs = fit_knn(default_demos, default_widths(), skip=20)
-        assert (knn._kernels is None) == (name == "numpy")
-        ctx = TrialContext(default_plan, knn, demo_classifier(default_demos, default_plan),
-                           TrialSettings(max_steps=120), "r", "m", demo_places(default_demos))
-        logs[name] = [run_trial(s, ctx) for s in chosen]
-    for a, b in zip(logs["numba"], logs["numpy"]):
-        assert {k: v for k, v in a.row.items() if k != "wall_seconds"} == {
-            k: v for k, v in b.row.items() if k != "wall_seconds"}
-        for part in ("events", "signals"):
-            for col, va in getattr(a, part).items():
-                vb = getattr(b, part)[col]
-                if np.ma.isMaskedArray(va):
-                    np.testing.assert_array_equal(np.ma.getmaskarray(va), np.ma.getmaskarray(vb), err_msg=col)
-                    va, vb = va.filled(-1), vb.filled(-1)
-                np.testing.assert_array_equal(va, vb, err_msg=col)
 
 
 def test_the_backend_is_chosen_by_the_environment(monkeypatch):

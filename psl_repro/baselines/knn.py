@@ -65,7 +65,7 @@ class KNNParams:
 _NONE = Prediction(None, 0, -1, 0, 0.0, 0.0, None)
 
 
-class KNN:
+class KNN(kernels.Backed):
     """Nearest-neighbour next-event predictor over named contexts.
 
     >>> import numpy as np
@@ -93,16 +93,6 @@ class KNN:
         self._trees: dict[bytes, list] = {}
         self._blocks: dict[bytes, tuple | None] = {}
         self._kernels = kernels.load()  # None: the trees alone (psl_repro/kernels)
-
-    def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        state["_kernels"] = "numpy" if self._kernels is None else "numba"
-        return state
-
-    def __setstate__(self, state: dict) -> None:
-        name = state.pop("_kernels")
-        self.__dict__.update(state)
-        self._kernels = kernels.load(name)
 
     def __len__(self) -> int:
         return int(self._keys.shape[0])

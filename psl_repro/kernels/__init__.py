@@ -69,3 +69,20 @@ def loaded():
     if requested() == "numpy" or "psl_repro.kernels._numba" not in sys.modules:
         return None
     return load()
+
+
+class Backed:
+    """For an object holding its backend in ``self._kernels`` (a PSL library, the kNN
+    baseline): pickled by the backend's name, loaded again on the other side (a worker)."""
+
+    _kernels = None
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_kernels"] = "numpy" if self._kernels is None else "numba"
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        name = state.pop("_kernels")
+        self.__dict__.update(state)
+        self._kernels = load(name)

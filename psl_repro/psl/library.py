@@ -95,7 +95,7 @@ class Simulation:
     sources: np.ndarray | None = None
 
 
-class PSL:
+class PSL(kernels.Backed):
     """Predictive Sequence Learning over named contexts.
 
     >>> import numpy as np
@@ -143,16 +143,6 @@ class PSL:
         self._hyp_source = Grow((2,), np.int64)
         self._kernels = kernels.load()  # None: the numpy path (psl_repro/kernels)
         self._init_indexes()
-
-    def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        state["_kernels"] = "numpy" if self._kernels is None else "numba"
-        return state
-
-    def __setstate__(self, state: dict) -> None:
-        name = state.pop("_kernels")
-        self.__dict__.update(state)
-        self._kernels = kernels.load(name)
 
     def _init_indexes(self) -> None:
         self._roots = RootIndex(self._w)
