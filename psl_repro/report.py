@@ -127,7 +127,7 @@ class Drawing:
         self.feeders: list[threading.Thread] = []
         self.closed = False
         self.cv = threading.Condition()
-        self.let_go = None  # (worker processes, manager thread) once results() has shut the pool down
+        self.closer: threading.Thread | None = None  # shuts the pool down once results() has every figure
 
     def __enter__(self):
         if self.workers:
@@ -150,16 +150,16 @@ class Drawing:
             self.cv.notify_all()
         if self.pool is not None:
             if exc is None or crash.disk_full(exc):
-                self.pool.shutdown(wait=True)  # the figures being drawn finish: none is left half-written
-                procs, manager = self.let_go or ((), None)
-                for proc in procs:  # let go by results(): no worker outlives the report
-                    proc.join()
-                if manager is not None:
-                    manager.join()
+                if self.closer is not None:  # started by results(): no worker outlives the report
+                    self.closer.join()
+                else:
+                    self.pool.shutdown(wait=True)  # the figures being drawn finish: none is left half-written
             else:  # Ctrl-C, SIGTERM, an error: no worker outlives the report
                 from psl_repro.workers import stop_pool
 
                 stop_pool(self.pool)
+                if self.closer is not None:
+                    self.closer.join(timeout=5)
         for t in self.feeders:
             t.join()
         return False
@@ -211,12 +211,10 @@ class Drawing:
             self.done[name] = _render(name, frames, self.out_dir)
         with self.cv:
             self.cv.wait_for(lambda: all(n in self.done for n in self.names))
-        if self.pool is not None and self.let_go is None:  # nothing left to draw: the workers exit
-            # while the report is written; __exit__ waits for them (shutdown without waiting drops
-            # the pool's own references to them)
-            self.let_go = (list((getattr(self.pool, "_processes", None) or {}).values()),
-                           getattr(self.pool, "_executor_manager_thread", None))
-            self.pool.shutdown(wait=False)
+        if self.pool is not None and self.closer is None:  # nothing left to draw: the workers exit
+            # while the report is written, and __exit__ waits for this thread
+            self.closer = threading.Thread(target=self.pool.shutdown, name="figure-pool-closer", daemon=True)
+            self.closer.start()
         out = {}
         for name in [n for n in order if n in self.done] if order is not None else self.names:
             res = self.done[name]

@@ -194,9 +194,9 @@ def test_the_figure_worker_let_go_early_is_gone_when_the_report_is(quick_log, tm
     try:
         with report.Drawing(tmp_path, workers=1) as drawing:
             drawing.add("fig04_environment", Log(con))
+            (worker,) = drawing.pool._processes.values()
             out = drawing.results()
-            assert drawing.let_go is not None and len(drawing.let_go[0]) == 1
-            worker = drawing.let_go[0][0]
+            assert drawing.closer is not None
         assert out["fig04_environment"][0].is_file()
         assert not worker.is_alive() and worker.exitcode == 0 and worker not in mp.active_children()
     finally:

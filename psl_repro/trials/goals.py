@@ -128,9 +128,10 @@ def best_membership(percepts, prototypes, width: float = WIDTH_LASER, chunk: int
     Q = np.asarray(prototypes, dtype=dtype).reshape(-1, P.shape[1] if P.ndim == 2 else 20)
     # float32: numpy divides in float32 only by a Python number (a numpy float64 width would
     # promote), so only then does the float32 kernel do numpy's arithmetic
-    if (kernels is not None and P.ndim == 2 and (P.dtype == np.float64 or (P.dtype == np.float32 and type(width) in (float, int)))
-            and np.isfinite(P).all() and np.isfinite(Q).all()):
-        kernel = kernels.best_membership if P.dtype == np.float64 else kernels.best_membership32
+    kernel = None if kernels is None or P.ndim != 2 else (
+        kernels.best_membership if P.dtype == np.float64 else
+        kernels.best_membership32 if P.dtype == np.float32 and type(width) in (float, int) else None)
+    if kernel is not None and np.isfinite(P).all() and np.isfinite(Q).all():
         return kernel(np.ascontiguousarray(P), np.ascontiguousarray(Q), float(width))
     QT = np.ascontiguousarray(Q.T)
     best = np.zeros(len(P))
