@@ -7,4 +7,7 @@ and AI 3:9.
 The PSL learner itself lives in :mod:`psl_repro.psl` and depends on numpy only.
 """
 
-__version__ = "0.1.0"
+try:  # written by setuptools-scm when the package is built or installed (pyproject.toml)
+    from psl_repro._version import version as __version__
+except ImportError:  # a source tree that was never installed
+    __version__ = "0+unknown"

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from psl_repro import __version__
+from psl_repro.provenance import code_version
 from psl_repro import eventlog
 from psl_repro.config import (PSL_OVERRIDES, RunConfig, check_run_options, check_workers,  # noqa: F401 (re-exported)
                                psl_params, run_psl_params, settings_differences)
@@ -330,7 +330,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
                 eventlog.append(con, "runs", {
                     "run_id": [run_id], "started_at": [dt.datetime.fromisoformat(started)],
                     "finished_at": [dt.datetime.now()], "profile": [profile.name], "seed": [config.seed],
-                    "config_json": [config_json], "code_version": [__version__],
+                    "config_json": [config_json], "code_version": [code_version()],
                 })
         _phase(con, run_id, "run", "finish", time.perf_counter() - t_run)
     finally:

@@ -24,6 +24,17 @@ ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("PSL_REPRO_NO_PROGRESS", "1")
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config):
+    """Two processes, each test module on one of them, when pytest-xdist is installed and no
+    ``-n`` was given (README); without xdist the suite runs in one process instead of failing
+    on an unknown option. Runs before xdist's own hook, which turns ``-n`` into workers."""
+    if config.pluginmanager.hasplugin("xdist") and getattr(config.option, "numprocesses", 0) is None:
+        config.option.numprocesses = 2
+        if config.option.dist == "no":
+            config.option.dist = "loadfile"
+
+
 def run_cli(*args: str, check: bool = True, timeout: float = 900, env: dict | None = None) -> subprocess.CompletedProcess:
     """``python -m psl_repro ARGS`` in a subprocess, from the repository root."""
     e = {**os.environ, "PSL_REPRO_NO_PROGRESS": "1", **(env or {})}

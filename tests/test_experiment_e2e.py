@@ -61,6 +61,19 @@ def test_quick_run_log_has_every_table_and_valid_trials(quick_log):
     con.close()
 
 
+def test_the_log_names_the_code_that_wrote_it(quick_log):
+    """runs.code_version is the version with the commit (psl_repro/provenance.py, tests/test_code_version.py)."""
+    from psl_repro import __version__
+    from psl_repro.provenance import code_version
+
+    con = duckdb.connect(str(quick_log), read_only=True)
+    try:
+        (logged,) = con.execute("SELECT code_version FROM runs").fetchone()
+    finally:
+        con.close()
+    assert logged == code_version() and logged.startswith(__version__)
+
+
 def test_workers_one_and_two_give_identical_logs(quick_run, prepared, tmp_path):
     out = copy_run(prepared(profile="quick"), tmp_path / "serial")
     cli("run-all", "--profile", "quick", "--workers", "1", "--no-report", "--out", str(out))

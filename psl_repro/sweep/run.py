@@ -18,7 +18,7 @@ from pathlib import Path
 import duckdb
 from tqdm import tqdm
 
-from psl_repro import __version__
+from psl_repro.provenance import code_version
 from psl_repro.config import check_workers
 from psl_repro.errors import UsageError
 from psl_repro.sweep.grid import GRID_KEYS, Grid, Point, load_grid, point_config
@@ -75,7 +75,7 @@ def _create(con, grid: Grid, points: list[Point]) -> None:
                     "wall_seconds DOUBLE, n_trials INTEGER, log_path VARCHAR, finished_at TIMESTAMP)")
         con.executemany("INSERT INTO sweep_meta VALUES (?, ?)", [
             ("grid_json", json.dumps(grid.to_dict(), sort_keys=True)), ("started_at", dt.datetime.now().isoformat()),
-            ("code_version", __version__), ("description", grid.description)])
+            ("code_version", code_version()), ("description", grid.description)])
         _insert_points(con, grid, points)
 
 
