@@ -25,14 +25,13 @@ from psl_repro import kernels
 from psl_repro.learner import Learner
 from psl_repro.psl import ContextConfidence, prediction_errors
 from psl_repro.settings import check_fields, setting
-from psl_repro.trials import perturb
 from psl_repro.trials.conditions import TrialSpec, trial_generators
 from psl_repro.trials.fallback import make_fallback
 from psl_repro.trials.history import first_event_has_motor, next_event_has_motor
+from psl_repro.trials.episode import TrialWorld, start_pose  # noqa: F401 (start_pose: re-exported)
 from psl_repro.trials.goals import GoalWatch, RestWatch, SensoryClassifier, first_goal, outcome
 from psl_repro.trials.places import PlaceTable
 from psl_repro.world.kinematics import DT, Unicycle, clip_command
-from psl_repro.world.robot import World
 
 OVERT_HISTORIES = ("events", "sensors")
 FALLBACKS = ("search", "straight", "reference")  # trials/fallback.py
@@ -128,17 +127,11 @@ class TrialResult:
     signals: dict[str, np.ndarray]
 
 
-def start_pose(plan, area: str, rng: np.random.Generator, settings: TrialSettings) -> tuple[float, float, float]:
-    x, y, th = plan.area_pose(area)
-    dx, dy = rng.uniform(-settings.start_jitter_xy, settings.start_jitter_xy, 2)
-    dth = rng.uniform(-settings.start_jitter_theta, settings.start_jitter_theta)
-    return float(x + dx), float(y + dy), float(th + dth)
-
-
 class _Log:
     """Column buffers of one trial (preallocated; one row per step)."""
 
     def __init__(self, n: int, contexts: tuple[str, ...]):
+        self.contexts = tuple(contexts)
         self.u_lin = np.full(n, np.nan)
         self.u_ang = np.full(n, np.nan)
         self.laser = np.zeros((n, E.N_SECTORS), dtype=np.float32)
@@ -189,102 +182,213 @@ class _Log:
         return ev, sig
 
 
-def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None) -> TrialResult:
-    """Run one overt or covert trial; returns its ``trials`` row and per-step columns.
+class _PSLStep:
+    """The PSL work of every step in both modes: δ_t of the predictions made at t-1 (eq. 14),
+    then γ_t (eq. 15) and, in λ mode recognition, λ_t = γ_t; then the prediction from the
+    recent history under λ (Section 4.3). Writes the step's λ, δ, γ, matches and drawn
+    hypothesis into ``log``."""
 
-    ``step_times``, when given, receives each step's wall time in seconds (for the bench).
+    def __init__(self, psl: Learner, s: TrialSettings, context: str | None, log: "_Log", rng: np.random.Generator):
+        contexts = psl.contexts
+        if s.lambda_mode == "goal":  # the paper's constant goal signal (Section 5)
+            lam = np.array([s.lam_goal if c == context else s.lam_other for c in contexts])
+        else:  # all active (the reference's setAllActive); recognition then follows γ (docs/recognition.md)
+            lam = np.ones(len(contexts))
+        self.lam_map = dict(zip(contexts, lam.tolist()))
+        self.follow_gamma = s.lambda_mode == "recognition"
+        log.lam[:] = lam  # constant unless λ follows γ (below)
+        self.psl, self.contexts, self.log, self.rng = psl, contexts, log, rng
+        self.widths = np.asarray(psl.params.widths, dtype=float)
+        self.kern = kernels.load()
+        self.gamma = ContextConfidence(contexts, sigma=s.sigma)
+        self.window = psl.history_length
+        self.prev_cpreds = None
+
+    def __call__(self, t: int, hist: np.ndarray):
+        log, contexts = self.log, self.contexts
+        if self.prev_cpreds is None:
+            log.gamma[t] = self.gamma.gamma
+        else:  # δ_t of the predictions made at t-1 (eq. 14), then γ_t (eq. 15)
+            d = prediction_errors(hist[t], [self.prev_cpreds[c] for c in contexts], self.widths, self.kern)
+            log.delta[t] = d
+            log.gamma[t] = self.gamma.update(d)
+            if self.follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)
+                self.lam_map = dict(zip(contexts, log.gamma[t].tolist()))
+                log.lam[t] = log.gamma[t]
+        pred, self.prev_cpreds = self.psl.predict_with_contexts(hist[max(0, t + 1 - self.window): t + 1],
+                                                                self.lam_map, self.rng)
+        log.n_matching[t] = pred.n_matching
+        if pred.event is not None:
+            log.hyp_id[t], log.hyp_len[t] = pred.hypothesis_id, pred.length
+            if pred.source is not None:
+                log.src[t] = pred.source
+        return pred
+
+
+class PSLPolicy:
+    """PSL driving the robot (overt mode, Section 4.3, Mode 1) as a policy of
+    ``psl_repro.envs.evaluate`` (docs/gymnasium.md): ``reset(seed=, context=)`` before a trial,
+    then ``policy(observation_history, context) -> (u_lin, u_ang)`` each step. The overt trial
+    runner drives PSL through this very class, so evaluating it gives run-all's overt trials.
+
+    Per trial it keeps PSL's event history ``e_t = (u_{t-1}, y_t)`` with the motor part left out
+    where trials/history.py says, and the fallback that drives while nothing matches
+    (trials/fallback.py); ``step_log`` holds its steps' λ, δ, γ, matches and fallback flags.
     """
-    t_wall = time.perf_counter()
-    s, psl, plan = ctx.settings, ctx.psl, ctx.plan
-    cond = spec.condition
-    contexts = psl.contexts
-    if s.lambda_mode == "goal":  # the paper's constant goal signal (Section 5)
-        lam = np.array([s.lam_goal if c == cond.context else s.lam_other for c in contexts])
-    else:  # all active (the reference's setAllActive); recognition then follows γ (docs/recognition.md)
-        lam = np.ones(len(contexts))
-    lam_map = dict(zip(contexts, lam.tolist()))
-    follow_gamma = s.lambda_mode == "recognition"
-    jitter_rng, laser_rng, psl_rng = trial_generators(spec.seed)
-    pose = start_pose(plan, cond.start_area, jitter_rng, s)
-    pose0 = pose
-    world = World(perturb.moved_plan(plan, spec.seed, s, (pose,)), laser_noise=s.laser_noise)
-    y = world.reset(pose, laser_rng, perturb.dropout_masks(spec.seed, s.laser_dropout, s.max_steps + 1))
-    drive = perturb.Drive(spec.seed, s.drive_bias, s.drive_noise, s.max_steps)
-    covert = spec.mode == "covert"
-    uni = Unicycle(*pose) if covert else None
-    n_max = s.max_steps
-    log = _Log(n_max, contexts)
-    log.lam[:] = lam  # constant unless λ follows γ (below)
-    hist = np.empty((n_max + 1, E.D))
-    hist[0] = E.make_event(0.0, 0.0, y)
-    if not first_event_has_motor(spec.mode, s.overt_first_event):
-        hist[0, E.MOTOR] = np.nan  # e_1 = (∅, y_1), Section 4.3: no command before the first event
-    widths = np.asarray(psl.params.widths, dtype=float)
-    kern = kernels.load()
-    gamma = ContextConfidence(contexts, sigma=s.sigma)
-    watch = GoalWatch(ctx.goals)
-    window = psl.history_length
-    prev_cpreds = None
-    fallback = make_fallback(s.fallback)
-    end_reason = "step_limit"
-    n = n_max
+
+    needs_scan = True  # the reference fallback reads the 271 raw beams
+
+    def __init__(self, psl: Learner, settings: TrialSettings | None = None):
+        self.psl = psl
+        self.settings = settings or TrialSettings()
+        self.step_log: _Log | None = None  # the trial's step columns; run_trial logs into it
+
+    def reset(self, *, seed: int, context: str | None, **_) -> None:
+        s = self.settings
+        self.step_log = _Log(s.max_steps, self.psl.contexts)
+        self._step = _PSLStep(self.psl, s, context, self.step_log, trial_generators(seed)[2])
+        self._hist = np.empty((s.max_steps + 1, E.D))
+        self._fallback = make_fallback(s.fallback)
+        self._first_motor = first_event_has_motor("overt", s.overt_first_event)
+        self._u = (0.0, 0.0)
+
+    def __call__(self, observation_history, context=None, scan=None) -> tuple[float, float]:
+        t = len(observation_history) - 1
+        hist, log = self._hist, self.step_log
+        if t == 0:
+            hist[0] = E.make_event(0.0, 0.0, observation_history[0])
+            if not self._first_motor:
+                hist[0, E.MOTOR] = np.nan  # e_1 = (∅, y_1), Section 4.3: no command before the first event
+        else:
+            hist[t] = E.make_event(self._u[0], self._u[1], observation_history[t])
+            if not next_event_has_motor(self.settings.overt_history, log.fallback[t - 1]):  # trials/history.py
+                hist[t, E.MOTOR] = np.nan
+        pred = self._step(t, hist)
+        if pred.event is not None:
+            u_lin, u_ang = clip_command(pred.event[E.U_LIN], pred.event[E.U_ANG])
+            self._fallback.predicted(u_lin, u_ang)
+        else:
+            u_lin, u_ang = self._fallback.command(hist[t, E.LASER], scan)
+            log.fallback[t] = True
+        self._u = (u_lin, u_ang)
+        return u_lin, u_ang
+
+
+def drive_overt(tw: TrialWorld, act, log: "_Log", n_max: int, step_times: list | None = None) -> tuple[int, str, int]:
+    """An overt trial's loop: at each step t log the pose and scan, ask ``act(t, scan)`` for the
+    command, end by the goal rule (``TrialWorld.goal_ends``) or else drive one step. Returns
+    (steps, end reason, steps with a contact)."""
+    pose, obs = tw.pose0, tw.obs0
     collisions = 0
+    clock = time.perf_counter
+    for t in range(n_max):
+        t_step = clock()
+        log.laser[t] = obs
+        log.pose[t] = pose
+        u_lin, u_ang = act(t, obs)
+        log.u_lin[t], log.u_ang[t] = u_lin, u_ang
+        if tw.goal_ends(t, pose):
+            return t + 1, "goal", collisions
+        res = tw.step(t, u_lin, u_ang)
+        pose, obs = res.pose, res.obs
+        log.collided[t] = res.collided
+        collisions += bool(res.collided)
+        if step_times is not None:
+            step_times.append(clock() - t_step)
+    return n_max, "step_limit", collisions
+
+
+def policy_actor(policy, context: str | None, tw: TrialWorld, n_max: int, clip: bool = True):
+    """``act(t, scan)`` for :func:`drive_overt` from a policy of the evaluate protocol: the
+    policy sees the scans so far (a read-only (t+1, 20) view, metres) and the goal's context;
+    its command is logged clipped to the robot's limits (NaN counts as 0), as the robot
+    executes it (``clip=False``: as given; PSL's own commands are clipped already, and its
+    fallback's are logged as the runner always logged them)."""
+    seen = np.zeros((n_max, E.N_SECTORS))
+    scan = getattr(policy, "needs_scan", False)
+
+    def act(t: int, obs) -> tuple[float, float]:
+        seen[t] = obs
+        view = seen[: t + 1]
+        view.flags.writeable = False
+        u = policy(view, context, scan=tw.ranges) if scan else policy(view, context)
+        try:
+            u_lin, u_ang = (float(v) for v in np.asarray(u, dtype=float).reshape(2))
+        except (TypeError, ValueError):
+            raise ValueError(f"policy returned {u!r} at step {t}; expected a command (u_lin, u_ang)") from None
+        return clip_command(u_lin, u_ang) if clip else (u_lin, u_ang)
+
+    return act
+
+
+def _covert(tw: TrialWorld, psl: Learner, s: TrialSettings, context: str | None, log: "_Log",
+            psl_rng: np.random.Generator, step_times: list | None) -> tuple[int, str, GoalWatch]:
+    """A covert trial's loop (Section 4.3, Mode 2): PSL's predicted events are its percepts, the
+    commands move a dead-reckoned unicycle; ends at rest, without a prediction, or at the limit."""
+    n_max = s.max_steps
+    pose = tw.pose0
+    uni = Unicycle(*pose)
+    hist = np.empty((n_max + 1, E.D))
+    hist[0] = E.make_event(0.0, 0.0, tw.obs0)
+    if not first_event_has_motor("covert", s.overt_first_event):
+        hist[0, E.MOTOR] = np.nan  # e_1 = (∅, y_1), Section 4.3: no command before the first event
+    step = _PSLStep(psl, s, context, log, psl_rng)
+    watch = tw.watch
     rest = RestWatch(s.rest_speed, s.rest_steps)
     clock = time.perf_counter
     for t in range(n_max):
         t_step = clock()
-        e_t = hist[t]
-        if prev_cpreds is None:
-            log.gamma[t] = gamma.gamma
-        else:  # δ_t of the predictions made at t-1 (eq. 14), then γ_t (eq. 15)
-            d = prediction_errors(e_t, [prev_cpreds[c] for c in contexts], widths, kern)
-            log.delta[t] = d
-            log.gamma[t] = gamma.update(d)
-            if follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)
-                lam_map = dict(zip(contexts, log.gamma[t].tolist()))
-                log.lam[t] = log.gamma[t]
-        pred, cpreds = psl.predict_with_contexts(hist[max(0, t + 1 - window) : t + 1], lam_map, psl_rng)
-        prev_cpreds = cpreds
-        log.n_matching[t] = pred.n_matching
-        log.laser[t] = e_t[E.LASER]
+        pred = step(t, hist)
+        log.laser[t] = hist[t, E.LASER]
         log.pose[t] = pose
-        if pred.event is not None:
-            u_lin, u_ang = clip_command(pred.event[E.U_LIN], pred.event[E.U_ANG])
-            fallback.predicted(u_lin, u_ang)
-            log.hyp_id[t], log.hyp_len[t] = pred.hypothesis_id, pred.length
-            if pred.source is not None:
-                log.src[t] = pred.source
-        elif covert:
-            # the internal simulation has lost its way (docs/psl.md, Trials)
+        if pred.event is None:  # the internal simulation has lost its way (docs/psl.md, Trials)
             watch.update(t, pose[0], pose[1])
-            end_reason, n = "no_prediction", t + 1
-            break
-        else:
-            u_lin, u_ang = fallback.command(e_t[E.LASER], world.ranges)
-            log.fallback[t] = True
+            return t + 1, "no_prediction", watch
+        u_lin, u_ang = clip_command(pred.event[E.U_LIN], pred.event[E.U_ANG])
         log.u_lin[t], log.u_ang[t] = u_lin, u_ang
-        if covert:
-            watch.update(t, pose[0], pose[1])
-            if rest.update(u_lin, u_ang):
-                end_reason, n = "rest", t + 1
-                break
-        elif watch.update(t, pose[0], pose[1]):
-            end_reason, n = "goal", t + 1
-            break
-        if covert:
-            pose = uni.step(u_lin, u_ang)
-            hist[t + 1] = pred.event
-        else:
-            res = world.step(drive(t, u_lin, u_ang))
-            pose = res.pose
-            log.collided[t] = res.collided
-            collisions += bool(res.collided)
-            hist[t + 1] = E.make_event(u_lin, u_ang, res.obs)
-            if not next_event_has_motor(s.overt_history, log.fallback[t]):  # trials/history.py
-                hist[t + 1, E.MOTOR] = np.nan
+        watch.update(t, pose[0], pose[1])
+        if rest.update(u_lin, u_ang):
+            return t + 1, "rest", watch
+        pose = uni.step(u_lin, u_ang)
+        hist[t + 1] = pred.event
         if step_times is not None:
             step_times.append(clock() - t_step)
-    ev, sig = log.columns(spec.trial_id, n, contexts, ctx.places)
+    return n_max, "step_limit", watch
+
+
+def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None, policy=None) -> TrialResult:
+    """Run one overt or covert trial; returns its ``trials`` row and per-step columns.
+
+    ``step_times``, when given, receives each step's wall time in seconds (for the bench).
+    ``policy``: an overt trial driven by this policy of the evaluate protocol (docs/gymnasium.md)
+    instead of ``ctx.psl``; None: PSL (:class:`PSLPolicy` overt, the covert loop below).
+    """
+    t_wall = time.perf_counter()
+    s, psl, plan = ctx.settings, ctx.psl, ctx.plan
+    cond = spec.condition
+    covert = spec.mode == "covert"
+    if policy is not None and covert:
+        raise ValueError("a policy drives overt trials only")
+    tw = TrialWorld(plan, cond.start_area, spec.seed, s)
+    pose0 = tw.pose0
+    n_max = s.max_steps
+    collisions = 0
+    if not covert:
+        if policy is None:
+            policy = PSLPolicy(psl, s)
+        if hasattr(policy, "reset"):
+            policy.reset(seed=spec.seed, context=cond.context, condition=cond.name)
+        log = getattr(policy, "step_log", None)  # PSLPolicy logs its λ, δ, γ and matches itself
+        if not isinstance(log, _Log):
+            log = _Log(n_max, ())
+        act = policy_actor(policy, cond.context, tw, n_max, clip=not isinstance(policy, PSLPolicy))
+        n, end_reason, collisions = drive_overt(tw, act, log, n_max, step_times)
+        watch = tw.watch
+    else:
+        log = _Log(n_max, psl.contexts)
+        n, end_reason, watch = _covert(tw, psl, s, cond.context, log, trial_generators(spec.seed)[2], step_times)
+    places = ctx.places if log.contexts else None  # a policy without PSL's log has no imagined place
+    ev, sig = log.columns(spec.trial_id, n, log.contexts, places)
     sensory_goal, sensory_step = ctx.classifier.classify(ev["laser"])
     goal_time = None if watch.goal is None else watch.step * DT
     place_goal, place_step = place_reach(ev["place_x"], ev["place_y"], ctx.goals)
@@ -309,7 +413,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
         "sensory_outcome": outcome(cond.goal_area, sensory_goal),
         "sensory_time_s": None if sensory_step is None else sensory_step * DT,
         "place_goal": place_goal,
-        "place_outcome": outcome(cond.goal_area, place_goal) if ctx.places is not None else None,
+        "place_outcome": outcome(cond.goal_area, place_goal) if places is not None else None,
         "place_time_s": None if place_step is None else place_step * DT,
         "start_x": pose0[0],
         "start_y": pose0[1],
