@@ -96,7 +96,12 @@ def _integer(df: pd.DataFrame, col: str, path) -> np.ndarray:
 
 def import_demos(path: str | Path, plan: FloorPlan | None = None) -> list[Demo]:
     """Read and validate a CSV/Parquet file of demonstrations (see the module docstring)."""
-    df = read_table(path)
+    return demos_from_table(read_table(path), path, plan)
+
+
+def demos_from_table(df: pd.DataFrame, path: str | Path, plan: FloorPlan | None = None) -> list[Demo]:
+    """Validate a table in the import format (the module docstring) read from ``path`` (named in
+    the errors) into demonstrations; the Minari reader (``psl_repro.envs.dataset``) uses it too."""
     if len(df) == 0:
         raise DemoError(f"{path}: no rows")
     cols = [str(c) for c in df.columns]
