@@ -597,10 +597,10 @@ def _add_demonstrate(sub) -> None:
 
 
 def _add_import_demos(sub) -> None:
-    p = _add_parser(sub, "import-demos", "import demonstrations from a CSV or Parquet file",
+    p = _add_parser(sub, "import-demos", "import demonstrations from a CSV or Parquet file or a Minari dataset",
                        description="Import outside demonstrations (for example from a real robot) into "
-                                   "DIR/log.duckdb. Format: docs/importing.md.")
-    p.add_argument("file", metavar="FILE", help="a .csv or .parquet file")
+                                   "DIR/log.duckdb. Format: docs/importing.md; a Minari dataset: docs/gymnasium.md.")
+    p.add_argument("file", metavar="FILE", help="a .csv or .parquet file, or a Minari dataset folder (docs/gymnasium.md)")
     p.add_argument("--out", required=True, metavar="DIR", help="run folder (the log is DIR/log.duckdb)")
     p.add_argument("--map", metavar="FILE",
                    help="floor plan the demonstrations belong to (stored in the log; enables Figure 4)")
@@ -617,7 +617,12 @@ def _add_import_demos(sub) -> None:
         out = paths.out_dir(args.out)
         log_path = out / "log.duckdb"
         _refuse_if_demos(log_path)
-        demos = import_demos(args.file, plan)
+        if Path(args.file).is_dir():  # a Minari dataset (docs/gymnasium.md); without --map, its own map
+            from psl_repro.envs.dataset import read_minari
+
+            demos, plan = read_minari(args.file, plan)
+        else:
+            demos = import_demos(args.file, plan)
         con = open_log(log_path)
         try:
             write_demos(con, plan, demos)
@@ -724,6 +729,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_recognize(sub)
     from psl_repro.explore.cli import add_parsers  # explore, simulate (issue 22)
     add_parsers(sub)
+    from psl_repro.envs_cli import add_parsers as add_env_parsers  # export, evaluate (issue 35)
+    add_env_parsers(sub)
     return parser
 
 

@@ -18,12 +18,12 @@ LAYERS = [
               "psl_repro.progress", "psl_repro.tomlfile", "psl_repro.kernels"]),
     ("engine", ["psl_repro.psl", "psl_repro.world", "psl_repro.demos", "psl_repro.trials", "psl_repro.eventlog",
                 "psl_repro.learner", "psl_repro.learners", "psl_repro.baselines", "psl_repro.config",
-                "psl_repro.verification", "psl_repro.single", "psl_repro.recognition"]),
+                "psl_repro.verification", "psl_repro.single", "psl_repro.recognition", "psl_repro.envs"]),
     ("analysis", ["analysis"]),
     ("figures", ["paper_figures"]),
     ("composition", ["psl_repro.report", "psl_repro.replay", "psl_repro.sweep", "psl_repro.experiment",
                      "psl_repro.benches", "psl_repro.explore", "psl_repro.simulate"]),
-    ("command line", ["psl_repro.cli", "psl_repro.__main__"]),
+    ("command line", ["psl_repro.cli", "psl_repro.__main__", "psl_repro.envs_cli"]),
 ]
 RANK = {name: i for i, (name, _) in enumerate(LAYERS)}
 
@@ -35,6 +35,10 @@ ENGINE_PACKAGES = {
     "psl_repro.trials": {"psl_repro.psl", "psl_repro.world", "psl_repro.learner"},
     "psl_repro.eventlog": set(),
     "psl_repro.learner": set(),
+    # the Gymnasium env, evaluate and the Minari datasets compose the world and the trial rules
+    # (trials/episode.py, the runner), with the demonstrations and the log they judge and write
+    "psl_repro.envs": {"psl_repro.world", "psl_repro.trials", "psl_repro.demos", "psl_repro.eventlog",
+                       "psl_repro.learner", "psl_repro.config"},
 }
 
 

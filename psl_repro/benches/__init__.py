@@ -25,6 +25,7 @@ BENCHMARKS: dict[str, str] = {
     "knn": "psl_repro.benches.knn",
     "sweep": "psl_repro.benches.sweep",
     "explore": "psl_repro.benches.explore",
+    "env": "psl_repro.benches.env",
 }
 
 

@@ -151,6 +151,7 @@ def evaluate(policy, log, conditions=None, repetitions: int = DEFAULT_REPETITION
 
     started = dt.datetime.now()
     t0 = time.perf_counter()
+    log.parent.mkdir(parents=True, exist_ok=True)
     with atomic.replacing(log) as tmp:
         con = eventlog.open_log(tmp)
         try:
