@@ -52,7 +52,7 @@ def _minari():
 def _datasets_root(root: Path):
     """Minari finds local datasets through MINARI_DATASETS_PATH; point it at ``root`` meanwhile."""
     old = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    os.environ["MINARI_DATASETS_PATH"] = str(Path(root).resolve())  # Minari 0.5.4 doubles a relative root
     try:
         yield
     finally:
@@ -230,7 +230,7 @@ def read_minari(path: str | Path, plan=None):
     minari = _minari()
     data = find_dataset(path)
     try:
-        ds = minari.MinariDataset(data)
+        ds = minari.MinariDataset(data.resolve())
         meta = json.loads((data / "metadata.json").read_text(encoding="utf-8"))
         episodes = list(ds.iterate_episodes())
         ep_meta = list(ds.storage.get_episode_metadata([e.id for e in episodes]))
