@@ -143,9 +143,9 @@ def test_the_trials_dataset_has_episodes_shaped_like_minari_wants(datasets, quic
     assert ds.recover_environment().unwrapped.plan.map_id == load_map().map_id
 
 
-def test_without_minari_the_commands_say_what_to_install(monkeypatch, quick_log, tmp_path):
+def test_without_minari_the_commands_say_what_to_install(monkeypatch, quick_log, datasets, tmp_path):
     monkeypatch.setitem(sys.modules, "minari", None)
-    for args in (["export", "--db", quick_log, "--out", tmp_path / "d"], ["import-demos", tmp_path, "--out", tmp_path / "i"]):
+    for args in (["export", "--db", quick_log, "--out", tmp_path / "d"], ["import-demos", datasets, "--out", tmp_path / "i"]):
         r = cli(*args, check=False)
         assert r.returncode == 2 and 'pip install "psl_repro[gymnasium]"' in r.stderr and r.stderr.count("\n") == 1
     assert not (tmp_path / "d").exists() and not (tmp_path / "i").exists()
@@ -193,6 +193,22 @@ def test_evaluate_a_file_policy_through_the_cli_and_analyze_it(quick_log, tmp_pa
         assert trial_json(con, seeds[0][0])
     finally:
         con.close()
+
+
+def test_a_failing_policy_or_an_unknown_condition_leaves_no_log(quick_log, tmp_path):
+    from psl_repro.errors import UsageError
+
+    def breaks(history, context):
+        if len(history) > 3:
+            raise RuntimeError("policy bug")
+        return 0.2, 0.0
+
+    with pytest.raises(RuntimeError, match="policy bug"):
+        evaluate(breaks, log=tmp_path / "x.duckdb", conditions="bed-tv", repetitions=1, demos=quick_log,
+                 say=lambda line: None)
+    with pytest.raises(UsageError, match="unknown condition 'bed-sofa'"):
+        evaluate(breaks, log=tmp_path / "x.duckdb", conditions=["bed-sofa"], demos=quick_log, say=lambda line: None)
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("policy,message", [("nomodule_xyz:policy", "cannot import"), ("json:nothing", "no attribute"),

@@ -213,8 +213,8 @@ def find_dataset(path: str | Path, dataset_id: str = DEMOS_ID) -> Path:
     for cand in (p, p / "data", p / dataset_id / "data"):
         if (cand / "metadata.json").is_file():
             return cand
-    raise DemoError(f"{path}: not a Minari dataset (no metadata.json in it, in {p / 'data'} "
-                    f"or in {p / dataset_id / 'data'})")
+    raise DemoError(f"{path}: is a folder but not a Minari dataset (no metadata.json in it, in {p / 'data'} or in "
+                    f"{p / dataset_id / 'data'}); give a .csv or .parquet file or a Minari dataset folder")
 
 
 def read_minari(path: str | Path, plan=None):
@@ -227,8 +227,8 @@ def read_minari(path: str | Path, plan=None):
     from psl_repro.demos.importer import LASER_COLUMNS, demos_from_table
     from psl_repro.world.floorplan import load_map_from_source
 
-    minari = _minari()
     data = find_dataset(path)
+    minari = _minari()
     try:
         ds = minari.MinariDataset(data.resolve())
         meta = json.loads((data / "metadata.json").read_text(encoding="utf-8"))
