@@ -25,7 +25,7 @@ def require(module: str, what: str):
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise UsageError(f"{what} needs {module}: pip install \"psl_repro[{EXTRA}]\" "
+        raise UsageError(f"{what}: needs {module}; pip install \"psl_repro[{EXTRA}]\" "
                          f"(or pip install {module})") from None
 
 

@@ -44,8 +44,8 @@ TRIAL_META = ("trial_id", "condition", "start_area", "goal_area", "context", "mo
 def _minari():
     from psl_repro.envs import require
 
-    require("gymnasium", "the Minari datasets")
-    return require("minari", "the Minari datasets")
+    require("gymnasium", "Minari datasets")
+    return require("minari", "Minari datasets")
 
 
 @contextmanager
