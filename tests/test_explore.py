@@ -249,3 +249,69 @@ def test_view_urls_are_what_the_page_reads():
     assert view_url(5, 7, kind="demo").endswith("#a=demo:5&step=7")
     with pytest.raises(ValueError):
         view_url(1, kind="sql")
+
+
+# ---------------------------------------------------------------- the Host check, short 500s (issue 33)
+def _with_host(url: str, host: str | None, path: str = "/api/meta"):
+    import http.client
+    from urllib.parse import urlsplit
+
+    u = urlsplit(url)
+    c = http.client.HTTPConnection(u.hostname, u.port, timeout=60)
+    try:
+        c.putrequest("GET", path, skip_host=True)
+        if host is not None:
+            c.putheader("Host", host.format(port=u.port))
+        c.endheaders()
+        r = c.getresponse()
+        return r.status, r.read()
+    finally:
+        c.close()
+
+
+@pytest.mark.parametrize("host,status", [
+    ("evil.example", 403), ("evil.example:{port}", 403), ("127.0.0.1.evil.example:{port}", 403),
+    ("127.0.0.1:1", 403), (None, 403), ("127.0.0.1:{port}", 200), ("localhost:{port}", 200),
+    ("[::1]:{port}", 200),
+])
+def test_a_foreign_host_header_is_refused(server, host, status):
+    code, body = _with_host(server, host)
+    assert code == status, (host, body[:200])
+    if status == 403:
+        assert json.loads(body)["status"] == 403 and b"trials" not in body
+
+
+@pytest.mark.parametrize("header,host,allow,ok", [
+    ("myhost:8765", "myhost", True, True), ("myhost:8765", "myhost", False, False),
+    ("10.1.2.3:8765", "0.0.0.0", True, True), ("evil.example:8765", "0.0.0.0", True, False),
+    ("10.1.2.3:8765", "10.1.2.3", True, True), ("10.1.2.4:8765", "10.1.2.3", True, False),
+    ("localhost.:8765", "127.0.0.1", False, True), ("localhost:80", "127.0.0.1", False, False),
+    ("localhost:8765 x", "127.0.0.1", False, False),
+])
+def test_host_allowed_with_allow_remote(header, host, allow, ok):
+    from psl_repro.explore.server import host_allowed
+
+    assert host_allowed(header, host, 8765, allow) is ok
+
+
+def test_a_500_names_neither_the_log_nor_duckdbs_text(explore_log, tmp_path, capfd):
+    import shutil
+    import threading
+
+    from psl_repro.explore.server import make_server, open_log, url_of
+
+    log = shutil.copy(explore_log, tmp_path / "secret-name.duckdb")
+    con = open_log(log)
+    httpd = make_server(con, "127.0.0.1", 0)
+    t = threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
+    t.start()
+    try:
+        con.close()  # every query now fails inside DuckDB
+        code, ctype, body = get(url_of(httpd) + "api/trials")
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+    assert code == 500 and ctype == "application/json"
+    msg = json.loads(body)["error"]
+    assert "secret-name" not in msg and "Error" not in msg and "terminal" in msg
+    assert "/api/trials" in capfd.readouterr().err  # the detail is on the server's stderr

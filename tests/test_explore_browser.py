@@ -118,3 +118,15 @@ def test_the_api_refuses_the_browser_outside_its_routes(page):
     assert got[2][2] is None  # a query string is ignored: no SQL from the browser
     # the 404s above are the browser's own network errors in the console; nothing from the page's code
     assert all("app.js" not in e["message"] for e in _errors(driver))
+
+
+def test_a_page_under_another_name_gets_no_data(page):
+    """DNS rebinding: a site whose name resolves to 127.0.0.1 (Chromium resolves *.localhost
+    there itself) loads the server under its own origin; the server refuses that Host."""
+    driver, url = page
+    port = url.rsplit(":", 1)[1]
+    driver.get(f"http://rebind.localhost:{port}/api/meta")
+    text = driver.execute_script("return document.body.innerText")
+    assert '"status":403' in text and "contexts" not in text
+    _load(driver, f"http://localhost:{port}/")  # its own names still work
+    assert driver.execute_script("return window.__explore.trials.length") > 0

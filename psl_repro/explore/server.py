@@ -3,12 +3,16 @@ DuckDB connection (docs/explore.md).
 
 It serves the page (package data under ``static/``) and a few JSON routes; nothing else. No SQL
 and no file path comes from the browser: the routes take integer ids only. Any other path,
-method or id is answered with a JSON error (404, 405 or 400), never a traceback.
+method or id is answered with a JSON error (404, 405 or 400), never a traceback. A request
+whose Host header names another origin is refused with 403 (:func:`host_allowed`: a page on
+another site cannot read a loopback server through DNS rebinding), and a 500 says only that
+the server failed; the detail goes to the server's stderr.
 """
 
 from __future__ import annotations
 
 import gzip
+import ipaddress
 import json
 import re
 import sys
@@ -90,10 +94,51 @@ def _error(status: int, message: str) -> bytes:
     return _dumps({"error": message, "status": status})
 
 
+WILDCARD = {"0.0.0.0", "::", ""}
+
+
+def host_allowed(header: str | None, host: str, port: int, allow_remote: bool) -> bool:
+    """Whether a request's Host header names this server's own origin: ``127.0.0.1``,
+    ``localhost`` or ``[::1]`` at ``port``, and with ``allow_remote`` the ``--host`` it listens
+    on (on a wildcard address, any IP literal or this machine's name). A name chosen by another
+    site (DNS rebinding) is refused."""
+    if not header:
+        return False
+    m = re.fullmatch(r"(\[[0-9a-fA-F:.]+\]|[^:\[\]]+)(?::(\d{1,5}))?", header.strip())
+    if m is None or int(m.group(2) or 80) != port:
+        return False
+    name = m.group(1).strip("[]").lower().rstrip(".")
+    if name in LOOPBACK:
+        return True
+    if not allow_remote:
+        return False
+    if name == host.strip("[]").lower():
+        return True
+    if host in WILDCARD:
+        try:
+            ipaddress.ip_address(name)
+            return True
+        except ValueError:
+            import socket
+
+            return name in {socket.gethostname().lower(), socket.getfqdn().lower()}
+    return False
+
+
 class Handler(BaseHTTPRequestHandler):
     server_version = "psl_repro-explore"
     explorer: Explorer  # set on the subclass made by make_server
     quiet = True
+    allow_remote = False  # set by make_server, with the --host it was given
+    host = "127.0.0.1"
+
+    def _foreign_host(self) -> bool:
+        """Answer 403 when the Host header is not this server's own origin (True: refused)."""
+        port = self.server.server_address[1]
+        if host_allowed(self.headers.get("Host"), self.host, port, self.allow_remote):
+            return False
+        self._send(403, _error(403, "this server answers its own address only (Host header refused)"))
+        return True
 
     def log_message(self, format, *args):  # noqa: A002  (no access log on the terminal)
         if not self.quiet:
@@ -116,6 +161,8 @@ class Handler(BaseHTTPRequestHandler):
 
     def do_GET(self):  # noqa: N802
         try:
+            if self._foreign_host():
+                return None
             path = urlsplit(self.path).path
             if path in STATIC:
                 name, ctype = STATIC[path]
@@ -129,14 +176,16 @@ class Handler(BaseHTTPRequestHandler):
             return None
         except Exception as exc:  # never a traceback to the browser or the terminal
             print(f"explore: {self.path}: {type(exc).__name__}: {exc}", file=sys.stderr)
-            try:
-                self._send(500, _error(500, f"{type(exc).__name__}: {exc}"))
+            try:  # no log path nor DuckDB text to the browser
+                self._send(500, _error(500, "the server failed to answer this request (the detail is on its terminal)"))
             except OSError:
                 pass
 
     do_HEAD = do_GET
 
     def _refuse(self):
+        if self._foreign_host():
+            return
         self._send(405, _error(405, f"method {self.command} not allowed: the explorer only reads (GET)"))
 
     do_POST = do_PUT = do_DELETE = do_PATCH = do_OPTIONS = _refuse
@@ -148,9 +197,11 @@ def check_host(host: str, allow_remote: bool) -> None:
                          "who can reach it, so pass --allow-remote to serve beyond this machine")
 
 
-def make_server(con, host: str = "127.0.0.1", port: int = 8765, verbose: bool = False) -> ThreadingHTTPServer:
+def make_server(con, host: str = "127.0.0.1", port: int = 8765, verbose: bool = False,
+                allow_remote: bool = False) -> ThreadingHTTPServer:
     """A server bound to (host, port); port 0 picks a free one. UsageError when it cannot bind."""
-    handler = type("BoundHandler", (Handler,), {"explorer": Explorer(con), "quiet": not verbose})
+    handler = type("BoundHandler", (Handler,), {"explorer": Explorer(con), "quiet": not verbose,
+                                                "allow_remote": allow_remote, "host": host})
     try:
         httpd = ThreadingHTTPServer((host, port), handler)
     except OSError as exc:
@@ -173,7 +224,7 @@ def serve(db: Path, host: str = "127.0.0.1", port: int = 8765, allow_remote: boo
     check_host(host, allow_remote)
     con = open_log(Path(db))
     try:
-        httpd = make_server(con, host, port, verbose)
+        httpd = make_server(con, host, port, verbose, allow_remote)
         try:
             n = con.execute("SELECT count(*) FROM trials").fetchall()[0][0]
             say(f"explore: {db} ({n} trials) at {url_of(httpd)}  (Ctrl-C stops)", flush=True)
