@@ -200,23 +200,22 @@ def _add_train(sub) -> None:
         out = paths.new_file(args.out or args.db.parent / "model.npz")
         if out.suffix != ".npz":
             raise UsageError(f"--out {out}: must end in .npz")
-        con = eventlog.open_log(args.db, read_only=True)  # a missing file or not a log: refused, nothing created
-        con.close()
-        eventlog.open_log(args.db).close()  # refuses a locked or unwritable log before training
-        con = eventlog.open_log(args.db, read_only=True)
-        demos = load_demos(con)
-        con.close()
-        if not demos:
-            raise UsageError(f"{args.db}: holds no demonstrations")
-        params = replace(psl_params(), **dict(_train_overrides(args)))
-        psl, records, secs = train_model(demos, args.epochs, args.seed, params=params, show=progress_enabled())
-        with _removed_on_failure(out):  # a full disk leaves no half-written model (docs/failure.md)
-            psl.save(out)
-        con = eventlog.open_log(args.db)
+        # missing, truncated, corrupt, not a log, no demonstrations: refused before training, nothing created
+        con = eventlog.open_checked(args.db, "train", ("demonstrations",))
         try:
-            model_id = record_model(con, None, psl, records, secs, out, train_seed(args.seed), args.db.parent)
+            demos = load_demos(con)
         finally:
             con.close()
+        eventlog.open_log(args.db).close()  # refuses a locked or unwritable log before training
+        params = replace(psl_params(), **dict(_train_overrides(args)))
+        psl, records, secs = train_model(demos, args.epochs, args.seed, params=params, show=progress_enabled())
+        with _removed_on_failure(out):  # a full disk leaves no model, half-written or unlogged (docs/failure.md)
+            psl.save(out)
+            con = eventlog.open_log(args.db)
+            try:
+                model_id = record_model(con, None, psl, records, secs, out, train_seed(args.seed), args.db.parent)
+            finally:
+                con.close()
         s = psl.summary()
         print(f"{model_id}: {len(psl)} hypotheses, {s['n_roots']} roots, lengths {s['length_histogram']}; "
               f"{len(records)} epochs in {secs:.1f} s -> {out}")
@@ -240,8 +239,11 @@ def _add_trial(sub) -> None:
 
     def run(args) -> int:
         from psl_repro import paths
+        from psl_repro import eventlog
         from psl_repro.single import logged_settings, run_single
 
+        # missing, truncated, corrupt, not a log, no demonstrations or map: one line, before the trial
+        eventlog.open_checked(args.db, "trial", ("demonstrations", "map")).close()
         settings = _settings(args, logged_settings(args.db))
         if args.out is not None:
             paths.new_file(args.out)
@@ -350,8 +352,8 @@ def query_connection(db: Path, export_dir: Path | None = None):
 
     from psl_repro import eventlog
 
-    con = eventlog.open_log(db, read_only=True, config={"autoinstall_known_extensions": False,
-                                                        "autoload_known_extensions": False})
+    con = eventlog.open_checked(db, "query", config={"autoinstall_known_extensions": False,
+                                                     "autoload_known_extensions": False}, sweep_ok=True)
     try:
         if export_dir is not None:
             con.execute("SET allowed_directories = ?", [[str(export_dir.resolve()) + "/"]])
@@ -376,19 +378,11 @@ def _show_nulls(df, table):
     return out
 
 
-def _open_log_ro(path: Path):
-    """A read-only connection to a psl_repro run log (UsageError otherwise)."""
-    from analysis import data
+def _open_log_ro(path: Path, command: str, needs: tuple[str, ...] = ()):
+    """A read-only connection to a psl_repro run log, checked whole (eventlog.open_checked)."""
     from psl_repro import eventlog
 
-    con = eventlog.open_log(path, read_only=True)
-    try:
-        data.check_log(con)
-        eventlog.check_readable(con, path)  # a corrupt log: one line now, not after minutes of work
-    except Exception:
-        con.close()
-        raise
-    return con
+    return eventlog.open_checked(path, command, needs)
 
 
 def _add_analyze(sub) -> None:
@@ -399,9 +393,8 @@ def _add_analyze(sub) -> None:
     def run(args) -> int:
         from analysis import metrics, results
 
-        con = _open_log_ro(args.db)
+        con = _open_log_ro(args.db, "analyze", ("trials",))
         try:
-            _require_trials(con, args.db, "analyze")
             from psl_repro.progress import heartbeat
 
             with heartbeat("analyze"):  # off a terminal: a line every 10 s (docs/failure.md)
@@ -424,7 +417,7 @@ def _add_digest(sub) -> None:
     def run(args) -> int:
         from psl_repro.eventlog.digest import log_digest
 
-        con = _open_log_ro(args.db)
+        con = _open_log_ro(args.db, "digest")
         try:
             for table, digest in log_digest(con).items():
                 print(f"{table:<16} {digest}")
@@ -448,9 +441,8 @@ def _add_figures(sub) -> None:
         from psl_repro.report import draw_figures, write_report
 
         paths.out_dir(args.out)
-        con = _open_log_ro(args.db)
+        con = _open_log_ro(args.db, "figures", ("trials",))
         try:
-            _require_trials(con, args.db, "figures")
             from psl_repro.progress import heartbeat
 
             if args.report:
@@ -472,14 +464,6 @@ def _add_figures(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _require_trials(con, db: Path, command: str) -> None:
-    from psl_repro import eventlog
-
-    if eventlog.one(con, "SELECT count(*) FROM trials")[0] == 0:
-        raise UsageError(f"{db}: holds no trials (a demonstrate or import-demos log?); "
-                         f"{command} needs a run-all log")
-
-
 def _add_replay(sub) -> None:
     p = _add_parser(sub, "replay", "draw an animated GIF of one trial (robot or imagined robot, laser rays, matching hypotheses)")
     p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
@@ -495,7 +479,7 @@ def _add_replay(sub) -> None:
         if args.out.suffix.lower() != ".gif":
             raise UsageError(f"--out {args.out}: must end in .gif")
         paths.new_file(args.out, replace=True)
-        con = _open_log_ro(args.db)
+        con = _open_log_ro(args.db, "replay", ("trials",))
         try:
             from psl_repro.progress import heartbeat
 

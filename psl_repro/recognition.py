@@ -248,11 +248,10 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
 
     db = Path(db)
     t_start = time.perf_counter()
-    con = eventlog.open_log(db, read_only=True)  # missing, not a log, another version: one line
+    # missing, truncated, corrupt, not a log, another version, no demonstrations: one line
+    con = eventlog.open_checked(db, "recognize", ("demonstrations",))
     try:
         demos = load_demos(con)
-        if not demos:
-            raise UsageError(f"{db}: holds no demonstrations; recognize needs a log from run-all or demonstrate")
         if len(demos) < 2:
             raise UsageError(f"{db}: holds 1 demonstration; leave-one-out needs at least 2")
         config = _run_config(con, learner, knn_k)

@@ -99,7 +99,7 @@ def simulate(db: Path, goal: str, model: Path | None = None, start_demo: int | N
     from psl_repro.trials.from_demos import demo_places
     from psl_repro.trials.runner import TrialSettings
 
-    con = eventlog.open_log(Path(db), read_only=True)
+    con = eventlog.open_checked(Path(db), "simulate", ("demonstrations",))
     try:
         demos = load_demos(con)
         if model is None:

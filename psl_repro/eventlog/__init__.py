@@ -19,7 +19,7 @@ import pyarrow as pa
 from psl_repro.errors import UsageError
 from psl_repro.eventlog.schema import SCHEMA_VERSION, TABLES
 
-__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings", "check_readable"]
+__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings", "check_readable", "open_checked"]
 
 
 def create_schema(con: duckdb.DuckDBPyConnection) -> None:
@@ -39,7 +39,17 @@ def one(con: duckdb.DuckDBPyConnection, sql: str, params=None):
 
 
 def _corrupt(path, exc: duckdb.Error) -> UsageError:
-    return UsageError(f"{path}: corrupt log ({str(exc).splitlines()[0]}); rerun the run that wrote it")
+    first = str(exc).splitlines()[0]
+    if "Could not read enough bytes" in first or "end of file" in first.lower():
+        return UsageError(f"{path}: truncated log (the file ends before its last block); rerun the run that wrote it")
+    return UsageError(f"{path}: corrupt log ({first}); rerun the run that wrote it")
+
+
+def _damaged(exc: BaseException) -> bool:
+    """A DuckDB error that says the file's bytes are wrong (a checksum, a block past its end)."""
+    text = str(exc)
+    return isinstance(exc, duckdb.Error) and any(w in text for w in (
+        "Corrupt", "Could not read enough bytes", "checksum", "INTERNAL Error", "Serialization Error"))
 
 
 def check_version(con: duckdb.DuckDBPyConnection, path: str | Path) -> None:
@@ -48,7 +58,7 @@ def check_version(con: duckdb.DuckDBPyConnection, path: str | Path) -> None:
     except duckdb.CatalogException:
         row = None
     except duckdb.Error as exc:
-        if "Corrupt" in str(exc):
+        if _damaged(exc) or isinstance(exc, duckdb.IOException):
             raise _corrupt(path, exc) from None
         raise
     if row is None or row[0] != str(SCHEMA_VERSION):
@@ -70,8 +80,10 @@ def _connect(path: Path, read_only: bool, config: dict | None = None) -> duckdb.
             raise UsageError(f"{path}: locked by another process{who}; wait for it to finish") from None
         if "Permission denied" in first or "Read-only file system" in first:
             raise UsageError(f"{path}: not writable ({first})") from None
-        if "Corrupt" in first:
+        if _damaged(exc):
             raise _corrupt(path, exc) from None
+        if "not a valid DuckDB database file" in first:
+            raise UsageError(f"{path}: not a DuckDB file (not a psl_repro log)") from None
         raise UsageError(f"{path}: cannot open as a DuckDB log ({first})") from None
 
 
@@ -96,16 +108,81 @@ def open_log(path: str | Path, *, read_only: bool = False, config: dict | None =
     return con
 
 
+#: what a reader may need a log to hold: the count that shows it, and the refusal's words
+NEEDS = {
+    "trials": ("SELECT count(*) FROM trials", "holds no trials (a demonstrate or import-demos log?)", "a run-all log"),
+    "demonstrations": ("SELECT count(*) FROM demos", "holds no demonstrations",
+                       "a log from run-all, demonstrate or import-demos"),
+    "map": ("SELECT count(*) FROM maps", "holds no floor plan (import-demos without --map?)",
+            "a log from run-all or demonstrate"),
+}
+
+
+def _is_sweep(path: Path, config: dict | None) -> bool:
+    """A sweep's own database (``sweep.duckdb``: a ``sweep_meta`` table, docs/sweeps.md)."""
+    if not path.is_file():
+        return False
+    try:
+        con = _connect(path, True, config)
+    except UsageError:
+        return False
+    try:
+        return bool(one(con, "SELECT count(*) FROM information_schema.tables WHERE table_name = 'sweep_meta'")[0])
+    except duckdb.Error:
+        return False
+    finally:
+        con.close()
+
+
+def open_checked(path: str | Path, command: str, needs: tuple[str, ...] = (),
+                 config: dict | None = None, sweep_ok: bool = False) -> duckdb.DuckDBPyConnection:
+    """The one way a reader opens a log (read-only): it exists, is a DuckDB file of this
+    schema version, every block reads back (not truncated, not corrupt), and it holds what
+    ``command`` ``needs`` (keys of :data:`NEEDS`). Anything else is one line naming the file
+    (UsageError), before any work. ``sweep_ok`` (``query``): a sweep's ``sweep.duckdb`` is
+    accepted too, checked block by block the same way."""
+    path = Path(path)
+    if sweep_ok and _is_sweep(path, config):
+        con = _connect(path, True, config)
+        try:
+            _read_all(con, path, [r[0] for r in con.execute(
+                "SELECT table_name FROM information_schema.tables WHERE table_type = 'BASE TABLE'").fetchall()])
+        except BaseException:
+            con.close()
+            raise
+        return con
+    con = open_log(path, read_only=True, config=config)
+    try:
+        check_readable(con, path)
+        for what in needs:
+            sql, words, wanted = NEEDS[what]
+            if one(con, sql)[0] == 0:
+                raise UsageError(f"{path}: {words}; {command} needs {wanted}")
+    except BaseException:
+        con.close()
+        raise
+    return con
+
+
 def check_readable(con: duckdb.DuckDBPyConnection, path: str | Path) -> None:
     """Read every block of every table once (DuckDB checks each block's checksum), so that a
     corrupt log is one line before any work, not a traceback after minutes of drawing."""
-    names = {r[0] for r in con.execute("SELECT table_name FROM information_schema.tables").fetchall()}
-    for table in TABLES:
-        if table in names:
-            try:
-                con.execute(f"SELECT count(*), max(hash(COLUMNS(*))) FROM {table}").fetchall()
-            except duckdb.Error as exc:
-                raise _corrupt(path, exc) from None
+    try:
+        names = {r[0] for r in con.execute("SELECT table_name FROM information_schema.tables").fetchall()}
+    except duckdb.Error as exc:
+        raise _corrupt(path, exc) from None
+    missing = sorted({"maps", "demos", "trials", "trial_events", "context_signals"} - names)
+    if missing:
+        raise UsageError(f"{path}: not a psl_repro log (missing tables: {', '.join(missing)})")
+    _read_all(con, path, [t for t in TABLES if t in names])
+
+
+def _read_all(con: duckdb.DuckDBPyConnection, path: str | Path, tables) -> None:
+    for table in tables:
+        try:
+            con.execute(f'SELECT count(*), max(hash(COLUMNS(*))) FROM "{table}"').fetchall()
+        except duckdb.Error as exc:
+            raise _corrupt(path, exc) from None
 
 
 def to_arrow(columns: Mapping[str, object]) -> pa.Table:

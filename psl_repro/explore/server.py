@@ -39,13 +39,12 @@ LOOPBACK = {"127.0.0.1", "localhost", "::1"}
 
 
 def open_log(path: Path):
-    """A read-only connection to a log that ``analyze`` opens too; otherwise one line (UsageError)."""
-    from analysis import data as adata
+    """A read-only connection to a log that ``analyze`` opens too (checked whole, with trials:
+    eventlog.open_checked); otherwise one line (UsageError)."""
     from psl_repro import eventlog
 
-    con = eventlog.open_log(path, read_only=True)
+    con = eventlog.open_checked(path, "explore", ("trials",))
     try:
-        adata.check_log(con)
         data.plan_json(con)  # the map must rebuild from maps.source before anything is served
     except UsageError:
         con.close()
