@@ -7,6 +7,7 @@ which is printed as one line with exit status 2 (no traceback).
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import signal
 import sys
@@ -18,6 +19,7 @@ import numpy as np
 
 from psl_repro import __version__
 from psl_repro.errors import UsageError
+from psl_repro.paths import arg as path_arg
 from psl_repro.settings import MAX_COUNT, SEED_MAX, Setting, add_option, parse_int  # noqa: F401 (SEED_MAX)
 
 
@@ -75,7 +77,7 @@ def _out_file(text: str) -> Path:
     """An argparse type for an output file: ``newdir/`` names a folder (Path would drop the slash)."""
     if text.endswith(("/", os.sep)) or (os.altsep and text.endswith(os.altsep)):
         raise UsageError(f"--out {text}: names a folder (it ends in a slash); give a file name")
-    return Path(text)
+    return path_arg(text)
 
 
 def _add_parser(sub, name: str, help: str, description: str | None = None):
@@ -128,10 +130,10 @@ def _add_run_all(sub) -> None:
     p = _add_parser(sub, "run-all", "the whole experiment: demonstrate, train, 360 trials, analysis, figures, report",
                     description="Demonstrate, train, run every trial, analyse, draw the figures and write the report.")
     option(p, "profile", default="paper")
-    p.add_argument("--out", type=Path, default=None, help="output directory (default runs/<profile>-seed<seed>)")
+    p.add_argument("--out", type=path_arg, default=None, help="output directory (default runs/<profile>-seed<seed>)")
     option(p, "seed", default=0)
     option(p, "workers")
-    p.add_argument("--map", type=Path, default=None, help="a floor-plan TOML file (default: the built-in apartment)")
+    p.add_argument("--map", type=path_arg, default=None, help="a floor-plan TOML file (default: the built-in apartment)")
     p.add_argument("--resume", action="store_true", help="complete an interrupted run in --out without duplicating trials")
     option(p, "repetitions")
     option(p, "epochs")
@@ -177,7 +179,7 @@ def _train_overrides(args) -> tuple:
 
 def _add_train(sub) -> None:
     p = _add_parser(sub, "train", "train and save a PSL model from a log's demonstrations")
-    p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (from demonstrate or run-all)")
+    p.add_argument("--db", type=path_arg, required=True, help="a log holding demonstrations (from demonstrate or run-all)")
     p.add_argument("--out", type=_out_file, default=None, help="model file to write (default: model.npz beside the log)")
     from psl_repro.trials.conditions import PROFILES
 
@@ -228,11 +230,11 @@ def _add_train(sub) -> None:
 
 def _add_trial(sub) -> None:
     p = _add_parser(sub, "trial", "run one trial by condition, mode and seed, and print its outcome")
-    p.add_argument("--db", type=Path, required=True, help="a run's log (its map, demonstrations and model are used)")
+    p.add_argument("--db", type=path_arg, required=True, help="a run's log (its map, demonstrations and model are used)")
     p.add_argument("--condition", required=True, help="start-goal, e.g. bed-kitchen")
     p.add_argument("--mode", required=True, choices=("overt", "covert"))
     option(p, "seed", required=True, help="the trial seed (trials.seed in a log)")
-    p.add_argument("--model", type=Path, default=None, help="model file (default: the log's newest model)")
+    p.add_argument("--model", type=path_arg, default=None, help="model file (default: the log's newest model)")
     p.add_argument("--trial-id", type=_int_option("--trial-id", 0, TRIAL_ID_MAX), default=0, help="trial_id to write with --out (default 0)")
     p.add_argument("--out", type=_out_file, default=None, help="also write the trial to this new log file")
     _add_trial_options(p)
@@ -278,10 +280,10 @@ def _add_query(sub) -> None:
                     "Run SQL against a log and print a table (or CSV). The log is opened read-only and "
                     "DuckDB's access to every other file is switched off (COPY ... TO, ATTACH, read_csv, "
                     "INSTALL/LOAD are refused); --export-dir DIR lets COPY ... TO write files under DIR.")
-    p.add_argument("--db", type=Path, required=True, help="the log file")
+    p.add_argument("--db", type=path_arg, required=True, help="the log file")
     p.add_argument("sql", help='the query, e.g. "SELECT mode, outcome, count(*) FROM trials GROUP BY ALL"')
     p.add_argument("--csv", action="store_true", help="print CSV instead of a table (NULL as an empty field)")
-    p.add_argument("--export-dir", type=Path, default=None, metavar="DIR",
+    p.add_argument("--export-dir", type=path_arg, default=None, metavar="DIR",
                    help="an existing folder that COPY ... TO may write into (files there can be overwritten); "
                         "no other file can be touched")
 
@@ -387,7 +389,7 @@ def _open_log_ro(path: Path, command: str, needs: tuple[str, ...] = ()):
 
 def _add_analyze(sub) -> None:
     p = _add_parser(sub, "analyze", "print the key tables of a run's log (goal rates, t-tests, agreement, distortions)")
-    p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
+    p.add_argument("--db", type=path_arg, required=True, help="the run's log.duckdb (opened read-only)")
     option(p, "seed", help="bootstrap seed (default: the analysis' fixed seed)")
 
     def run(args) -> int:
@@ -412,7 +414,7 @@ def _add_digest(sub) -> None:
                     "Print the SHA-256 digest of each trial table (trials, trial_events, context_signals): its "
                     "rows in key order, the wall-clock column left out. Two runs of one configuration print "
                     "the same digests, whatever their worker counts (docs/performance.md).")
-    p.add_argument("--db", type=Path, required=True, help="the log (opened read-only)")
+    p.add_argument("--db", type=path_arg, required=True, help="the log (opened read-only)")
 
     def run(args) -> int:
         from psl_repro.eventlog.digest import log_digest
@@ -430,8 +432,8 @@ def _add_digest(sub) -> None:
 
 def _add_figures(sub) -> None:
     p = _add_parser(sub, "figures", "draw every figure (4-11) of a run's log into a folder")
-    p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR",
+    p.add_argument("--db", type=path_arg, required=True, help="the run's log.duckdb (opened read-only)")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR",
                    help="folder for the PNGs; with --report, the folder for report.md and report.html, "
                         "with the PNGs in DIR/figures (as run-all writes them)")
     p.add_argument("--report", action="store_true", help="also write DIR/report.md and DIR/report.html")
@@ -466,7 +468,7 @@ def _add_figures(sub) -> None:
 
 def _add_replay(sub) -> None:
     p = _add_parser(sub, "replay", "draw an animated GIF of one trial (robot or imagined robot, laser rays, matching hypotheses)")
-    p.add_argument("--db", type=Path, required=True, help="the run's log.duckdb (opened read-only)")
+    p.add_argument("--db", type=path_arg, required=True, help="the run's log.duckdb (opened read-only)")
     p.add_argument("--trial", type=_int_option("--trial", 0, TRIAL_ID_MAX), required=True, help="trial_id (see: query --db FILE \"SELECT * FROM trials\")")
     p.add_argument("--out", type=_out_file, required=True, help="the GIF to write, e.g. trial.gif")
     p.add_argument("--frames", type=_int_option("--frames", 1, MAX_COUNT), default=None, help="at most this many frames, spread evenly at real time (default: every step, 20 per second)")
@@ -521,8 +523,8 @@ def _add_demonstrate(sub) -> None:
                        description="Record 4 verified demonstrations per behaviour with the simulated "
                                    "joystick teleoperator into DIR/log.duckdb, and draw "
                                    "DIR/figures/fig04_environment.png.")
-    p.add_argument("--out", required=True, metavar="DIR", help="run folder (the log is DIR/log.duckdb)")
-    p.add_argument("--map", metavar="FILE", help="floor plan TOML (default: the packaged apartment)")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="run folder (the log is DIR/log.duckdb)")
+    p.add_argument("--map", type=path_arg, metavar="FILE", help="floor plan TOML (default: the packaged apartment)")
     option(p, "seed", default=0)
     _add_verify_options(p)
 
@@ -584,9 +586,9 @@ def _add_import_demos(sub) -> None:
     p = _add_parser(sub, "import-demos", "import demonstrations from a CSV or Parquet file",
                        description="Import outside demonstrations (for example from a real robot) into "
                                    "DIR/log.duckdb. Format: docs/importing.md.")
-    p.add_argument("file", metavar="FILE", help="a .csv or .parquet file")
-    p.add_argument("--out", required=True, metavar="DIR", help="run folder (the log is DIR/log.duckdb)")
-    p.add_argument("--map", metavar="FILE",
+    p.add_argument("file", type=path_arg, metavar="FILE", help="a .csv or .parquet file")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="run folder (the log is DIR/log.duckdb)")
+    p.add_argument("--map", type=path_arg, metavar="FILE",
                    help="floor plan the demonstrations belong to (stored in the log; enables Figure 4)")
 
     def run(args) -> int:
@@ -628,15 +630,15 @@ def _add_sweep(sub) -> None:
                        description="Run every point of a grid file as one run-all into DIR/points/<point_id>/, on a "
                                    "process pool or Dask, then write DIR/sweep.duckdb, DIR/sweep.md and DIR/sweep.html. "
                                    "Grid format and examples: docs/sweeps.md, docs/sweeps/*.toml.")
-    p.add_argument("--grid", type=Path, required=True, help="the grid TOML file")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="sweep folder")
+    p.add_argument("--grid", type=path_arg, required=True, help="the grid TOML file")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="sweep folder")
     p.add_argument("--executor", choices=("processes", "dask"), default="processes",
                    help="processes (default: a local process pool) or dask (needs the [dask] extra)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="with --executor dask: an existing scheduler, e.g. tcp://host:8786 (default: a LocalCluster)")
     option(p, "workers", help="parallel points (default: all CPUs); each point runs its trials serially")
     p.add_argument("--resume", action="store_true", help="complete an interrupted sweep: finished points are skipped")
-    p.add_argument("--map", type=Path, default=None, help="a floor-plan TOML file (default: the built-in apartment)")
+    p.add_argument("--map", type=path_arg, default=None, help="a floor-plan TOML file (default: the built-in apartment)")
 
     def run(args) -> int:
         from psl_repro.sweep.run import run_sweep
@@ -656,7 +658,7 @@ def _add_recognize(sub) -> None:
                     "follow the context confidence γ (eq. 15) at every σ; also the overt trials of the novel "
                     "conditions and the teleoperator's drives along novel routes. Results go to the log's "
                     "recognition tables (docs/recognition.md).")
-    p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (run-all or demonstrate)")
+    p.add_argument("--db", type=path_arg, required=True, help="a log holding demonstrations (run-all or demonstrate)")
     option(p, "holdout", default="leave-one-out")
     option(p, "sigmas", nargs="+", metavar="SIGMA")
     option(p, "learner", help="psl or knn (default: the log's run's learner, else psl)")
@@ -665,7 +667,7 @@ def _add_recognize(sub) -> None:
     option(p, "seed", default=0, help="seed of the held-out trainings (seeding.recognition_seed) and of the drives "
                                       "along novel routes (seeding.novel_drive_seed)")
     option(p, "workers", help="worker processes, one held-out model each (default: all CPUs, as run-all)")
-    p.add_argument("--routes", type=Path, metavar="FILE",
+    p.add_argument("--routes", type=path_arg, metavar="FILE",
                    help="novel routes to drive ([routes.<name>] tables, checked against the log's map; default: "
                         "the map's own, and for the default apartment psl_repro/data/apartment-novel-routes.toml)")
     p.add_argument("--no-novel", action="store_true",
@@ -738,6 +740,8 @@ def main(argv: list[str] | None = None) -> int:
         except Exception as exc:  # a full disk or a signal inside DuckDB: one line (docs/failure.md)
             from psl_repro import crash
 
+            if isinstance(exc, OSError) and exc.errno == errno.ENAMETOOLONG:  # one a check did not see first
+                raise UsageError(f"{exc.filename}: a name in this path is longer than the file system allows") from None
             if (words := crash.disk_full(exc)) is not None:
                 raise UsageError(crash.disk_full_line(getattr(args, "command", None), words)) from None
             if crash.interrupted(exc):  # DuckDB swallowed the signal's exception; which one was it?

@@ -19,6 +19,7 @@ import numpy as np
 
 from psl_repro import events as E
 from psl_repro.errors import UsageError
+from psl_repro.paths import arg as path_arg
 
 
 MAX_STEPS = 100_000
@@ -27,9 +28,11 @@ MAX_STEPS = 100_000
 def read_scan(path: Path) -> np.ndarray:
     """20 sector ranges (metres) from a text file: numbers separated by commas, spaces or newlines."""
     try:
-        text = Path(path).read_text()
+        text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise UsageError(f"--start-scan {path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise UsageError(f"--start-scan {path}: not a text file of numbers (not UTF-8)") from None
     try:
         vals = np.array([float(v) for v in text.replace(",", " ").split()], dtype=float)
     except ValueError as exc:
@@ -190,20 +193,20 @@ def add_parser(sub) -> None:
         description="Covert mode (Section 4.3): PSL imagines a trip towards --goal from one start percept, feeding "
                     "each predicted event back as the next. The log gives the demonstrations (imported ones too) "
                     "and, by default, the model; prints where the imagined events came from.")
-    p.add_argument("--db", type=Path, required=True, help="a log with demonstrations (run-all, demonstrate or import-demos)")
-    p.add_argument("--model", type=Path, default=None, help="a PSL model file (default: the log's newest model)")
+    p.add_argument("--db", type=path_arg, required=True, help="a log with demonstrations (run-all, demonstrate or import-demos)")
+    p.add_argument("--model", type=path_arg, default=None, help="a PSL model file (default: the log's newest model)")
     p.add_argument("--goal", required=True, help="the goal: a context or behaviour name, e.g. ToKitchen")
     start = p.add_mutually_exclusive_group()
     start.add_argument("--start-demo", type=int_option("--start-demo", 0, 2**31 - 1), default=None, metavar="ID",
                        help="start from this demonstration's first scan (default: the first demonstration)")
-    start.add_argument("--start-scan", type=Path, default=None, metavar="FILE",
+    start.add_argument("--start-scan", type=path_arg, default=None, metavar="FILE",
                        help=f"start from {E.N_SECTORS} sector ranges in metres in a text file")
     p.add_argument("--steps", type=int_option("--steps", 1, MAX_STEPS), default=1000, help="at most this many predicted events (default 1000 = 50 s)")
     from psl_repro.config import find
     from psl_repro.settings import add_option
 
     add_option(p, find("seed"), default=0, help="seed of PSL's draws (default 0)")
-    p.add_argument("--out", type=Path, default=None, help="write every step to this CSV file")
+    p.add_argument("--out", type=path_arg, default=None, help="write every step to this CSV file")
 
     def run(args) -> int:
         if args.out is not None:

@@ -124,3 +124,104 @@ def test_query_reads_a_sweep_database(capsys, inline_sweep, tmp_path):
     # still read-only and shut off from other files
     line = one_line(capsys, ["query", "--db", out / "sweep.duckdb", f"COPY sweep_points TO '{tmp_path}/x.csv'"])
     assert "query:" in line and not (tmp_path / "x.csv").exists()
+
+
+# ---------------------------------------------------------------- 3. path names
+LONG = "n" * 300
+
+
+@pytest.mark.parametrize("argv", [
+    ["run-all", "--profile", "quick", "--out", "{d}/" + LONG],
+    ["import-demos", "{d}/" + LONG + ".csv", "--out", "{d}/o"],
+    ["import-demos", "{d}/demos.csv", "--out", "{d}/" + LONG + "/o"],
+    ["train", "--db", "{log}", "--out", "{d}/" + LONG + ".npz"],
+    ["explore", "--db", "{d}/" + LONG],
+    ["query", "--db", "{d}/" + LONG + "/log.duckdb", "SELECT 1"],
+    ["replay", "--db", "{log}", "--trial", "1", "--out", "{d}/" + LONG + ".gif"],
+    ["sweep", "--grid", "{d}/" + LONG, "--out", "{d}/s"],
+])
+def test_a_name_longer_than_the_system_allows_is_one_line(capsys, tmp_path, quick_log, argv, never_serve):
+    line = one_line(capsys, [a.format(d=tmp_path, log=quick_log) for a in argv])
+    assert "a name of 30" in line and "bytes in this path" in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv", [
+    ["demonstrate", "--no-verify", "--out", "{link}"],
+    ["figures", "--db", "{log}", "--out", "{link}"],
+    ["sweep", "--grid", "{grid}", "--out", "{link}"],
+    ["run-all", "--profile", "quick", "--out", "{link}"],
+])
+def test_a_dangling_symlink_as_out_is_one_line(capsys, tmp_path, quick_log, argv):
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "gone" / "dir")
+    grid = tmp_path / "g.toml"
+    grid.write_text(GRID + "seed = [0]\n")
+    line = one_line(capsys, [a.format(link=link, log=quick_log, grid=grid) for a in argv])
+    assert str(link) in line and "does not exist" in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.toml", "link"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["run-all", "--profile", "quick", "--out", ""], ["demonstrate", "--out", ""], ["figures", "--db", "{log}", "--out", ""],
+    ["train", "--db", "{log}", "--out", ""], ["query", "--db", "", "SELECT 1"], ["sweep", "--grid", "", "--out", "s"],
+    ["import-demos", "", "--out", "o"],
+])
+def test_an_empty_path_is_refused(capsys, tmp_path, quick_log, argv, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    line = one_line(capsys, [a.format(log=quick_log) for a in argv])
+    assert "'' is an empty path" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_point_id_longer_than_a_folder_name_is_refused(capsys, tmp_path, monkeypatch):
+    import psl_repro.paths as paths
+
+    monkeypatch.setattr(paths, "name_max", lambda path: 40)  # as on a file system of short names
+    grid = tmp_path / "g.toml"
+    grid.write_text(GRID + "lam_other = [0.123456789012345]\nlaser_width = [1.23456789012345]\n")
+    line = one_line(capsys, ["sweep", "--grid", grid, "--out", tmp_path / "s"])
+    assert "point id lam_other=0.123456789012345" in line and "longer than a folder name" in line
+    assert not (tmp_path / "s").exists()
+
+
+# ---------------------------------------------------------------- 4. sweeps with bounds
+def test_a_grid_too_large_is_refused_without_expanding_it(capsys, tmp_path):
+    import time
+
+    from psl_repro.sweep.grid import MAX_POINTS
+
+    grid = tmp_path / "g.toml"
+    grid.write_text(GRID + "".join(f"{k} = [{', '.join(map(str, range(1, 101)))}]\n"
+                                   for k in ("seed", "epochs", "repetitions", "train_skip", "verify_runs")))
+    t0 = time.monotonic()
+    line = one_line(capsys, ["sweep", "--grid", grid, "--out", tmp_path / "s"])
+    assert time.monotonic() - t0 < 20  # counted, never expanded (10^10 points)
+    assert "10,000,000,000 points" in line and f"at most {MAX_POINTS:,}" in line
+    assert not (tmp_path / "s").exists()
+
+
+def test_a_grid_at_the_bound_is_planned_with_progress(inline_sweep, tmp_path, monkeypatch, capsys):
+    import psl_repro.progress as progress
+    from psl_repro.sweep import grid as G
+
+    monkeypatch.delenv("PSL_REPRO_NO_PROGRESS", raising=False)
+    monkeypatch.setattr(progress, "EVERY_S", 0.0)
+    monkeypatch.setattr(G, "MAX_POINTS", 6)
+    out = tmp_path / "s"
+    inline_sweep("seed = [0, 1, 2]\nlam_other = [0.0, 0.5]\n", out)
+    assert "planning points: 6/6 (100 %)" in capsys.readouterr().err
+    with pytest.raises(Exception, match="= 8 points; a sweep runs at most 6"):
+        inline_sweep("seed = [0, 1, 2, 3]\nlam_other = [0.0, 0.5]\n", tmp_path / "s2")
+
+
+# ---------------------------------------------------------------- 6. input checks
+def test_a_binary_grid_or_scan_is_one_line(capsys, tmp_path, quick_log):
+    grid = tmp_path / "g.toml"
+    grid.write_bytes(b"\xff\xfe\x00profile\x80 = 1\n")
+    line = one_line(capsys, ["sweep", "--grid", grid, "--out", tmp_path / "s"])
+    assert str(grid) in line and "not UTF-8" in line
+    scan = tmp_path / "scan.txt"
+    scan.write_bytes(b"\xff\xfe\x00\x80")
+    line = one_line(capsys, ["simulate", "--db", quick_log, "--goal", "ToTV", "--start-scan", scan])
+    assert str(scan) in line and "not UTF-8" in line

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from psl_repro.errors import UsageError
 from psl_repro.explore.options import int_option
+from psl_repro.paths import arg as path_arg
 
 
 def add_explore(sub) -> None:
@@ -20,7 +21,7 @@ def add_explore(sub) -> None:
                     "dead-reckoned path, the imagined places and scans, lambda, delta and gamma per context, the "
                     "matching hypotheses, and two trials side by side. Reads the log read-only; Ctrl-C stops. "
                     "docs/explore.md.")
-    p.add_argument("--db", type=Path, required=True, help="a run's log.duckdb (opened read-only)")
+    p.add_argument("--db", type=path_arg, required=True, help="a run's log.duckdb (opened read-only)")
     p.add_argument("--port", type=int_option("--port", 0, 65535), default=8765, help="TCP port (default 8765; 0 picks a free one)")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine only)")
     p.add_argument("--allow-remote", action="store_true",

@@ -47,6 +47,9 @@ GRID_KEYS = _grid_keys()
 #: Settings a grid file may give at its top level (one value for every point), and the sweep's own keys.
 TOP_SETTINGS = ("profile", "max_steps")
 TOP_KEYS = ("profile", "max_steps", "point_reports", "description", "grid")
+#: the most points a grid may have: the largest shipped grid has 18; 1,000 paper-profile
+#: points are about a week on two cores (docs/sweeps.md)
+MAX_POINTS = 1000
 
 
 def check_grid_value(key: str, v):
@@ -153,6 +156,11 @@ def parse_grid(data: dict, source: str = "grid") -> Grid:
             raise UsageError(f"grid {k}: repeated value in {v!r}")
         values[k] = vals
     keys = tuple(k for k in GRID_KEYS if k in values)
+    n = math.prod(len(values[k]) for k in keys)  # counted, not expanded: a 10^10-point grid is refused at once
+    if n > MAX_POINTS:
+        sizes = " x ".join(f"{len(values[k])} {k}" for k in keys)
+        raise UsageError(f"{source}: {sizes} = {n:,} points; a sweep runs at most {MAX_POINTS:,} "
+                         "(split the grid into several sweeps)")
     return Grid(data["profile"], keys, values, max_steps, reports, desc)
 
 
@@ -162,6 +170,9 @@ def load_grid(path: str | Path) -> Grid:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise UsageError(f"--grid {path}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise UsageError(f"--grid {path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
+                         "a grid is a TOML file") from None
     from psl_repro.tomlfile import parse
 
     return parse_grid(parse(text, f"--grid {path}", UsageError, first_line=True), f"--grid {path}")

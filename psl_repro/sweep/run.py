@@ -193,6 +193,24 @@ def progress_enabled() -> bool:
     return enabled()
 
 
+def _plan_points(grid: Grid, points: list[Point], plan, map_path: str | None) -> dict:
+    """Every point's RunConfig, checked against the map, with progress (a bar on a terminal,
+    else a line every 10 s): a large grid takes a while to plan."""
+    from psl_repro.progress import Lines
+    from psl_repro.trials.perturb import check_plan_settings
+
+    lines = Lines("planning points", len(points))
+    configs = {}
+    with tqdm(total=len(points), desc="planning points", unit="point", leave=False,
+              disable=not progress_enabled() or len(points) < 100) as bar:
+        for p in points:
+            configs[p.point_id] = c = point_config(grid, p, map_path)
+            check_plan_settings(plan, c.settings)
+            bar.update(1)
+            lines.tick()
+    return configs
+
+
 def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None = None, workers: int | None = None,
               resume: bool = False, say=print, map_path: str | None = None, report: bool = True) -> Path:
     """Everything is checked, and a --scheduler connected to, before anything is written
@@ -201,7 +219,6 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
 
     from psl_repro import paths
     from psl_repro.sweep.executors import make_executor
-    from psl_repro.trials.perturb import check_plan_settings
     from psl_repro.world.floorplan import load_map
 
     grid = load_grid(grid_path)
@@ -209,9 +226,12 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
     workers = (os.cpu_count() or 1) if workers is None else check_workers(workers)
     plan = load_map(map_path)  # a bad map is one line now, not a failure at every point
     points = grid.points()
-    configs = {p.point_id: point_config(grid, p, map_path) for p in points}  # bad values fail here, before writing
-    for c in configs.values():
-        check_plan_settings(plan, c.settings)
+    limit = paths.name_max(out)
+    for p in points:  # a point's id names its folder
+        if (n := len(os.fsencode(p.point_id))) > limit:
+            raise UsageError(f"grid: the point id {p.point_id[:60]}... is {n} bytes, longer than a folder name "
+                             f"may be here ({limit}); give fewer keys or shorter values")
+    configs = _plan_points(grid, points, plan, map_path)  # bad values fail here, before writing
     exe = make_executor(executor, workers, scheduler)
     resuming = _check_out(out, grid, resume)
     with ExitStack() as stack:
