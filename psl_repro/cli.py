@@ -304,6 +304,10 @@ def _add_query(sub) -> None:
                 warnings.simplefilter("ignore")
                 table = None if res is None or res.description is None else res.to_arrow_table()
         except duckdb.Error as exc:
+            from psl_repro import crash
+
+            if (words := crash.disk_full(exc)) is not None:  # COPY ... TO a full disk (--export-dir)
+                raise UsageError(crash.disk_full_line("query", words)) from None
             raise UsageError(f"query: {str(exc).splitlines()[0]}") from None
         finally:
             os.chdir(cwd)

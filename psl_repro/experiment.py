@@ -233,6 +233,10 @@ def check_out(out: Path, resume: bool, config_json: str) -> str:
         raise UsageError(f"--out {out}: exists and is not a directory")
     if not log.exists():
         return "new"
+    if eventlog.holds_nothing(log):  # a run stopped before it wrote its schema or a row (docs/failure.md)
+        for name in ("log.duckdb", "log.duckdb.wal"):
+            (out / name).unlink(missing_ok=True)
+        return "new"
     con = eventlog.open_log(log, read_only=True)
     try:
         meta = dict(con.execute("SELECT key, value FROM meta").fetchall())

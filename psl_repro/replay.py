@@ -124,9 +124,12 @@ def replay(con, trial_id: int, out: Path, max_frames: int | None = None) -> tupl
             for k in range(len(idx)):
                 yield render(k).quantize(palette=palette, dither=Image.Dither.NONE)
 
+        from psl_repro.atomic import replacing
+
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
         gen = frames()
         first = next(gen)
-        first.save(out, save_all=True, append_images=gen, duration=max(20, round(1000 / fps)), loop=0)
+        with replacing(out) as tmp:  # a full disk or Ctrl-C leaves the old GIF or none, never half of one
+            first.save(tmp, save_all=True, append_images=gen, duration=max(20, round(1000 / fps)), loop=0)
     return out, len(idx)

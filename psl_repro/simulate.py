@@ -180,7 +180,10 @@ def simulate(db: Path, goal: str, model: Path | None = None, start_demo: int | N
         df["source_demo_id"] = pad(ids, -1)
         df["source_step"] = pad(src[:, 1], -1)
         df["place_x"], df["place_y"] = pad(px, np.nan), pad(py, np.nan)
-        df.to_csv(out, index=False)
+        from psl_repro.atomic import replacing
+
+        with replacing(out) as tmp:  # whole or not at all (docs/failure.md)
+            df.to_csv(tmp, index=False)
         say(f"written to {out}")
     return sim
 

@@ -225,3 +225,124 @@ def test_a_binary_grid_or_scan_is_one_line(capsys, tmp_path, quick_log):
     scan.write_bytes(b"\xff\xfe\x00\x80")
     line = one_line(capsys, ["simulate", "--db", quick_log, "--goal", "ToTV", "--start-scan", scan])
     assert str(scan) in line and "not UTF-8" in line
+
+
+# ---------------------------------------------------------------- 5. interrupted or full disks
+def _half_then_full(path, data: bytes):
+    import errno
+
+    with open(path, "wb") as fh:
+        fh.write(data[: len(data) // 2])
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def _no_partial(folder: Path) -> list[Path]:
+    return [p for p in folder.rglob("*") if ".partial-" in p.name or p.name.endswith(".tmp")]
+
+
+def test_disk_full_while_writing_a_gif_leaves_none(capsys, quick_log, tmp_path, monkeypatch):
+    from PIL import Image
+
+    monkeypatch.setattr(Image.Image, "save", lambda self, fp, *a, **k: _half_then_full(fp, b"GIF89a" * 1000))
+    line = one_line(capsys, ["replay", "--db", quick_log, "--trial", "1", "--frames", "2", "--out", tmp_path / "t.gif"])
+    assert "disk full" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_disk_full_while_writing_a_simulation_leaves_none(capsys, quick_log, tmp_path, monkeypatch):
+    import pandas as pd
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", lambda self, path, *a, **k: _half_then_full(path, b"step,u\n" * 999))
+    line = one_line(capsys, ["simulate", "--db", quick_log, "--goal", "ToTV", "--steps", "5", "--out", tmp_path / "s.csv"])
+    assert "disk full" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_disk_full_while_saving_a_model_leaves_no_file_and_no_row(capsys, quick_log, tmp_path, monkeypatch):
+    import errno
+    import zipfile
+
+    log = shutil.copy(quick_log, tmp_path / "log.duckdb")
+
+    def full(self, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(zipfile.ZipFile, "writestr", full)
+    con = duckdb.connect(str(log), read_only=True)
+    models = con.execute("SELECT count(*) FROM models").fetchall()
+    con.close()
+    line = one_line(capsys, ["train", "--db", log, "--epochs", "1", "--out", tmp_path / "m.npz"])
+    assert "disk full" in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.duckdb"]
+    con = duckdb.connect(str(log), read_only=True)
+    assert con.execute("SELECT count(*) FROM models").fetchall() == models
+    con.close()
+
+
+def test_disk_full_in_query_export_is_the_disk_full_line(capsys, quick_log, tmp_path, monkeypatch):
+    """DuckDB's own words for it ("Async write failed ... No space left on device"), simulated."""
+    import psl_repro.cli as cli
+
+    real = cli.query_connection
+
+    class Full:
+        def __init__(self, con):
+            self.con = con
+
+        def execute(self, sql, *a):
+            raise duckdb.IOException('IO Error: Async write failed for range [offset=148, size=4345117]: '
+                                     '{"exception_type":"IO","exception_message":"Could not write file \\"x.csv\\": '
+                                     'No space left on device","errno":"28"}')
+
+        def sql(self, sql):
+            return self.execute(sql)
+
+        def close(self):
+            self.con.close()
+
+    monkeypatch.setattr(cli, "query_connection", lambda db, d=None: Full(real(db, d)))
+    line = one_line(capsys, ["query", "--db", quick_log, "--export-dir", tmp_path, "COPY trials TO 'x.csv'"])
+    assert line == "error: disk full (No space left on device): free some space, then run the same command again"
+
+
+def test_disk_full_in_a_real_query_export(capsys, quick_log, tmp_path):
+    from tests.test_hostile import _tmpfs
+
+    disk = _tmpfs(tmp_path / "disk", "64k")
+    try:
+        line = one_line(capsys, ["query", "--db", quick_log, "--export-dir", disk, "COPY trial_events TO 'x.csv'"])
+        assert line.startswith("error: disk full (No space left on device)")
+    finally:
+        import subprocess
+
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
+
+
+@pytest.mark.parametrize("leftover", ["empty file", "tables only", "schema stamped"])
+def test_a_run_that_never_wrote_its_schema_is_taken_over(tmp_path, leftover):
+    from psl_repro.experiment import check_out
+
+    out = tmp_path / "run"
+    out.mkdir()
+    log = out / "log.duckdb"
+    if leftover == "empty file":  # a sweep point or run-all that met a full disk at its first write
+        log.write_bytes(b"")
+    elif leftover == "tables only":
+        con = duckdb.connect(str(log))
+        con.execute(f"CREATE TABLE meta ({eventlog.TABLES['meta']})")
+        con.close()
+    else:
+        eventlog.open_log(log).close()
+    assert check_out(out, True, "{}") == "new" and check_out(out, False, "{}") == "new"
+    assert not log.exists()
+
+
+def test_a_log_with_a_row_is_not_taken_over_as_empty(tmp_path, quick_log):
+    assert not eventlog.holds_nothing(quick_log)
+    other = tmp_path / "other.duckdb"
+    con = duckdb.connect(str(other))
+    con.execute("CREATE TABLE people (name VARCHAR)")
+    con.close()
+    assert not eventlog.holds_nothing(other)  # not ours: left alone (and refused by name)
+    (tmp_path / "x.duckdb").write_bytes(b"text" * 100)
+    assert not eventlog.holds_nothing(tmp_path / "x.duckdb")

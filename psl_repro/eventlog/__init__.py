@@ -19,7 +19,7 @@ import pyarrow as pa
 from psl_repro.errors import UsageError
 from psl_repro.eventlog.schema import SCHEMA_VERSION, TABLES
 
-__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings", "check_readable", "open_checked"]
+__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings", "check_readable", "open_checked", "holds_nothing"]
 
 
 def create_schema(con: duckdb.DuckDBPyConnection) -> None:
@@ -162,6 +162,33 @@ def open_checked(path: str | Path, command: str, needs: tuple[str, ...] = (),
         con.close()
         raise
     return con
+
+
+def holds_nothing(path: str | Path) -> bool:
+    """True for a log that a run left before it wrote anything (a full disk or a kill at its very
+    start): an empty file, or a DuckDB file whose tables, all of this schema, hold no row but
+    the schema version. Removing it loses nothing, so run-all takes such a folder over."""
+    path = Path(path)
+    try:
+        if path.stat().st_size == 0:
+            wal = Path(f"{path}.wal")
+            return not (wal.exists() and wal.stat().st_size > 0)
+        con = duckdb.connect(str(path), read_only=True)
+    except (OSError, duckdb.Error):
+        return False
+    try:
+        names = {r[0] for r in con.execute("SELECT table_name FROM information_schema.tables").fetchall()}
+        if names - set(TABLES):
+            return False
+        for t in names:
+            sql = "SELECT count(*) FROM meta WHERE key <> 'schema_version'" if t == "meta" else f"SELECT count(*) FROM {t}"
+            if one(con, sql)[0]:
+                return False
+        return True
+    except duckdb.Error:
+        return False
+    finally:
+        con.close()
 
 
 def check_readable(con: duckdb.DuckDBPyConnection, path: str | Path) -> None:
