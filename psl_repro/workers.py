@@ -36,6 +36,12 @@ def exit_with_parent() -> None:
     parent = multiprocessing.parent_process()
     pid = parent.pid if parent is not None else os.getppid()
     threading.Thread(target=_watch, args=(pid,), name="exit-with-parent", daemon=True).start()
+    # tqdm's bars share a multiprocessing lock, a named semaphore made by the first bar; a
+    # worker that stop_pool terminates cannot unlink it, and the resource tracker then warns
+    # of a "leaked semaphore" after the one line. A worker's bars need a thread lock only.
+    from tqdm import tqdm
+
+    tqdm.set_lock(threading.RLock())
 
 
 DEFERRED = {signal.SIGINT, signal.SIGTERM}

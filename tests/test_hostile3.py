@@ -346,3 +346,46 @@ def test_a_log_with_a_row_is_not_taken_over_as_empty(tmp_path, quick_log):
     assert not eventlog.holds_nothing(other)  # not ours: left alone (and refused by name)
     (tmp_path / "x.duckdb").write_bytes(b"text" * 100)
     assert not eventlog.holds_nothing(tmp_path / "x.duckdb")
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+@pytest.mark.parametrize("command,sig,code,word", [("sweep", "SIGINT", 130, "interrupted"),
+                                                   ("recognize", "SIGTERM", 143, "terminated")])
+def test_a_signal_during_pool_work_is_one_line_without_a_leak_warning(quick_log, tmp_path, command, sig, code, word):
+    """The workers' tqdm bars made a named semaphore that a terminated worker leaked: the
+    resource tracker's "leaked semaphore" warning came after the one line (issue 33)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tests.conftest import ROOT, default_signals
+    from tests.test_failure import _cmdline, _descendants
+
+    if command == "sweep":
+        args = ["sweep", "--grid", str(ROOT / "docs" / "sweeps" / "quick.toml"), "--workers", "2",
+                "--out", str(tmp_path / "s")]
+    else:
+        args = ["recognize", "--db", str(shutil.copy(quick_log, tmp_path / "log.duckdb")), "--no-novel",
+                "--workers", "2"]
+    proc = subprocess.Popen([sys.executable, "-m", "psl_repro", *args], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PSL_REPRO_NO_PROGRESS": "1"},
+                            preexec_fn=default_signals)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:  # until the workers are at work (their bars made)
+            assert proc.poll() is None, proc.stderr.read()
+            if command == "sweep" and any(f.stat().st_size for f in (tmp_path / "s").glob("points/*/run.txt")):
+                break
+            workers = [p for p in _descendants(proc.pid) if b"spawn_main" in _cmdline(p)]
+            if command == "recognize" and len(workers) >= 2 and all(
+                    int(Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[11]) > 150 for p in workers):
+                break  # each worker has used 1.5 s of CPU: imported, and training
+            time.sleep(0.1)
+        proc.send_signal(getattr(signal, sig))
+        err = proc.communicate(timeout=300)[1]  # every writer of stderr gone: the resource tracker too
+        assert proc.returncode == code and err.strip() == word, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
