@@ -389,3 +389,44 @@ def test_a_signal_during_pool_work_is_one_line_without_a_leak_warning(quick_log,
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+@pytest.fixture(scope="module")
+def demo_frame(default_demos):
+    import pandas as pd
+
+    from psl_repro.demos.importer import export_demos
+
+    d = Path(__import__("tempfile").mkdtemp())
+    return pd.read_csv(export_demos(default_demos[:2], d / "demos.csv"))
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda df: df.assign(laser_3=df["laser_3"].astype(str)), "column 'laser_3': holds text values, not numbers"),
+    (lambda df: df.assign(u_lin=df["u_lin"].astype(str)), "column 'u_lin': holds text values"),
+    (lambda df: df.assign(context=""), "column 'context' is an empty string"),
+    (lambda df: df.assign(context="  "), "column 'context' is an empty string"),
+])
+def test_parquet_values_of_the_wrong_kind_are_refused(capsys, demo_frame, tmp_path, edit, message):
+    f = tmp_path / "demos.parquet"
+    edit(demo_frame.copy()).to_parquet(f, index=False)
+    line = one_line(capsys, ["import-demos", f, "--out", tmp_path / "o"])
+    assert str(f) in line and message in line, line
+    assert not (tmp_path / "o").exists()
+
+
+def test_parquet_with_numbers_and_null_context_imports(capsys, demo_frame, tmp_path):
+    f = tmp_path / "demos.parquet"
+    demo_frame.assign(context=None, x=None).to_parquet(f, index=False)
+    assert main(["import-demos", str(f), "--out", str(tmp_path / "o")]) == 0
+    assert "imported 2 demonstrations" in capsys.readouterr().out
+
+
+def test_bench_explore_without_a_log_is_exit_2(capsys, tmp_path, monkeypatch):
+    import psl_repro.benches as benches
+
+    monkeypatch.setattr(benches, "calibrate", lambda: 1.0)
+    monkeypatch.setenv("PSL_REPRO_BENCH_LOG", str(tmp_path / "none.duckdb"))
+    rc = main(["bench", "explore"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "none.duckdb" in err and len(err.strip().splitlines()) == 1, err

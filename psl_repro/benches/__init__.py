@@ -102,6 +102,8 @@ def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "ps
         extra = {"profile": True} if profile else {}
         if name == "trial":
             extra["unit_us"] = unit
+        if name == "explore" and name in names:  # asked for by name: it must run, not skip
+            extra["required"] = True
         importlib.import_module(BENCHMARKS[name]).run(seed=seed, quick=quick, part=part, **extra)
         print(f"== bench {name}: {time.perf_counter() - t0:.1f} s ==", flush=True)
         print(flush=True)

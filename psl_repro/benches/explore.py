@@ -22,18 +22,24 @@ TARGET_MS = 300.0
 DEFAULT_LOG = Path("runs/paper-seed0/log.duckdb")
 
 
-def run(seed: int = 0, quick: bool = True, part=print) -> None:
+def run(seed: int = 0, quick: bool = True, part=print, required: bool = False) -> None:
+    """``required`` (``bench explore`` asked for by name): no log is an error (exit 2), not a skip."""
     from psl_repro.errors import UsageError
     from psl_repro.explore import browser, data, server
 
     db = Path(os.environ.get("PSL_REPRO_BENCH_LOG") or DEFAULT_LOG)
     if not db.is_file():
-        print(f"explore: skipped: no paper-profile log at {db} (run `python -m psl_repro run-all`, or set "
-              "PSL_REPRO_BENCH_LOG to a log)")
+        why = (f"no paper-profile log at {db} (run `python -m psl_repro run-all`, or set "
+               "PSL_REPRO_BENCH_LOG to a log)")
+        if required:
+            raise UsageError(f"bench explore: {why}")
+        print(f"explore: skipped: {why}")
         return
     try:
         con = server.open_log(db)
     except UsageError as exc:
+        if required:
+            raise
         print(f"explore: skipped: {exc}")
         return
     clicks = 6 if quick else 20

@@ -109,6 +109,13 @@ def import_demos(path: str | Path, plan: FloorPlan | None = None) -> list[Demo]:
     if unknown:
         raise DemoError(f"{path}: unexpected column {unknown[0]!r} (expected {', '.join(COLUMNS)}, context)")
 
+    if Path(path).suffix.lower() != ".csv":  # a typed file: numbers must be stored as numbers
+        for c in [c for c in REQUIRED if c != "behavior"] + [c for c in POSE if c in cols]:
+            col = df[c]
+            if not (pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)) and col.notna().any():
+                kind = "text" if pd.api.types.is_string_dtype(col) or pd.api.types.is_object_dtype(col) else col.dtype
+                raise DemoError(f"{path}: column {c!r}: holds {kind} values, not numbers "
+                                f"(row {int(np.argmax(col.notna().to_numpy())) + 1}: {plain(col[col.notna()].iloc[0])})")
     demo_id = _integer(df, "demo_id", path)
     step = _integer(df, "step", path)
     t = _numeric(df, "t", path, allow_nan=False)
@@ -123,6 +130,10 @@ def import_demos(path: str | Path, plan: FloorPlan | None = None) -> list[Demo]:
     behavior = behavior.astype(str).to_numpy()
     context = df["context"].astype(object).where(df["context"].notna(), None).to_numpy() \
         if "context" in cols else np.full(len(df), None, dtype=object)
+    blank = np.array([c is not None and not str(c).strip() for c in context], dtype=bool)
+    if blank.any():  # (a CSV's empty cell is no context; an empty string names none either)
+        raise DemoError(f"{path}: row {int(np.argmax(blank)) + 1}: column 'context' is an empty string; "
+                        "leave it null for the behaviour's own context")
 
     order = np.lexsort((step, demo_id))
     demos = []
