@@ -430,3 +430,28 @@ def test_bench_explore_without_a_log_is_exit_2(capsys, tmp_path, monkeypatch):
     rc = main(["bench", "explore"])
     err = capsys.readouterr().err
     assert rc == 2 and "none.duckdb" in err and len(err.strip().splitlines()) == 1, err
+
+
+# ---------------------------------------------------------------- papercuts
+def test_the_first_compile_says_so_and_the_cache_is_used_after(tmp_path):
+    """numba's on-disk cache (cache=True): a cold cache compiles with a line on stderr saying
+    so and how long it took; the next process loads the cache and says nothing."""
+    pytest.importorskip("numba")
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    code = ("import numpy as np; from psl_repro import kernels; "
+            "print(kernels.load('numba').history_problem(np.zeros((3, 22))))")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop("PSL_REPRO_KERNELS", None)
+    runs = [subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+            for _ in range(2)]
+    assert [r.stdout.strip() for r in runs] == ["0", "0"], [r.stderr for r in runs]
+    first = runs[0].stderr.splitlines()
+    assert first[0].startswith("kernels: compiling the numba kernels (once; later runs load them from numba's cache)")
+    assert first[-1].startswith("kernels: compiled 1 numba kernel(s) in ") and first[-1].endswith(" s")
+    assert runs[1].stderr == ""
+    assert list((tmp_path / "cache").rglob("*history_problem*.nbi"))

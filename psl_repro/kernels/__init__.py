@@ -27,7 +27,53 @@ def _numba_module():
         from psl_repro.kernels import _numba
     except ImportError:  # numba not installed: the numpy path
         return None
+    _note_compiles()
     return _numba
+
+
+_noted: list = []
+
+
+def _note_compiles() -> None:
+    """numba compiles a kernel on its first call and caches it on disk (``cache=True``): the
+    first run after an install or an update pauses while it compiles (about 20 s of CPU), later
+    runs load the cache. Say so on stderr, in the main process: a line when the first kernel
+    compiles, and one with the time when the process ends."""
+    import multiprocessing
+
+    if _noted or multiprocessing.parent_process() is not None:
+        return
+    import atexit
+    import sys
+    import time
+
+    from numba.core import event
+
+    state = {"depth": 0, "n": 0, "seconds": 0.0, "t0": 0.0}
+
+    class Note(event.Listener):
+        def on_start(self, ev):
+            if state["depth"] == 0:
+                if state["n"] == 0:
+                    print("kernels: compiling the numba kernels (once; later runs load them from numba's cache)",
+                          file=sys.stderr, flush=True)
+                state["t0"] = time.perf_counter()
+            state["depth"] += 1
+
+        def on_end(self, ev):
+            state["depth"] -= 1
+            if state["depth"] == 0:
+                state["n"] += 1
+                state["seconds"] += time.perf_counter() - state["t0"]
+
+    def done():
+        if state["n"]:
+            print(f"kernels: compiled {state['n']} numba kernel(s) in {state['seconds']:.1f} s", file=sys.stderr,
+                  flush=True)
+
+    event.register("numba:compile", Note())
+    atexit.register(done)
+    _noted.append(True)
 
 
 def requested() -> str | None:
