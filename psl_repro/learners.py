@@ -28,9 +28,11 @@ def check_learner(name: str) -> str:
     return name
 
 
-def train_model(demos, epochs: int, seed: int, params=None, show: bool = False):
+def train_model(demos, epochs: int, seed: int, params=None, show: bool = False, label: str = "model training"):
     """Train PSL on ``demos`` under their behaviours' contexts (paper, Section 4; docs/psl.md);
-    (model, epoch records, seconds). ``seed`` is the run seed (``seeding.train_seed``)."""
+    (model, epoch records, seconds). ``seed`` is the run seed (``seeding.train_seed``);
+    ``label`` names the training in its progress lines (``model training epochs: 3/8``), so the
+    demonstration check's trainings are not read as the model's."""
     from psl_repro.config import psl_params
     from psl_repro.demos.record import demo_training_set
     from psl_repro.psl import PSL
@@ -38,10 +40,10 @@ def train_model(demos, epochs: int, seed: int, params=None, show: bool = False):
     training = demo_training_set(demos)
     contexts = tuple(dict.fromkeys(c for c, _ in training))
     psl = PSL(params or psl_params(), contexts)
-    bar = tqdm(total=epochs, desc="training", unit="epoch", disable=not show, leave=False)
+    bar = tqdm(total=epochs, desc=label, unit="epoch", disable=not show, leave=False)
     from psl_repro.progress import Lines
 
-    lines = Lines("training epochs", epochs, enabled=None if not show else False)  # off a terminal (docs/failure.md)
+    lines = Lines(f"{label} epochs", epochs, enabled=None if not show else False)  # off a terminal (docs/failure.md)
 
     def tick(rec):
         bar.update(1)

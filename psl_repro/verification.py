@@ -64,7 +64,7 @@ def verify_behavior(plan, behavior, demos: Sequence, epochs: int, run_seed: int,
         raise UsageError(f"demonstration check: behaviour {behavior.name!r} has no demonstrations")
     t0 = time.perf_counter()
     seed = verification_seed(run_seed, behavior.name, None)
-    psl, _, _ = train_model(own, epochs, seed, params=params)
+    psl, _, _ = train_model(own, epochs, seed, params=params, label=f"demonstration check ({behavior.name}) training")
     ctx = TrialContext(plan, psl, SensoryClassifier({}), unperturbed(settings or TrialSettings()))  # test trials only
     cond = Condition(behavior.start, behavior.goal, behavior.context)
     correct = fallback = steps = collided = 0

@@ -376,8 +376,8 @@ def test_a_signal_during_pool_work_is_one_line_without_a_leak_warning(quick_log,
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:  # until the workers are at work (their bars made)
             assert proc.poll() is None, proc.stderr.read()
-            if command == "sweep" and any(f.stat().st_size for f in (tmp_path / "s").glob("points/*/run.txt")):
-                break
+            if command == "sweep" and any("model: " in f.read_text() for f in (tmp_path / "s").glob("points/*/run.txt")):
+                break  # a point has trained (its bars made)
             workers = [p for p in _descendants(proc.pid) if b"spawn_main" in _cmdline(p)]
             if command == "recognize" and len(workers) >= 2 and all(
                     int(Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[11]) > 150 for p in workers):
@@ -455,3 +455,24 @@ def test_the_first_compile_says_so_and_the_cache_is_used_after(tmp_path):
     assert first[-1].startswith("kernels: compiled 1 numba kernel(s) in ") and first[-1].endswith(" s")
     assert runs[1].stderr == ""
     assert list((tmp_path / "cache").rglob("*history_problem*.nbi"))
+
+
+def test_the_two_trainings_have_their_own_progress_labels(capsys, monkeypatch, default_plan, default_demos):
+    import psl_repro.progress as progress
+    import psl_repro.verification as V
+    from psl_repro.learners import train_model
+
+    monkeypatch.delenv("PSL_REPRO_NO_PROGRESS", raising=False)
+    monkeypatch.setattr(progress, "EVERY_S", 0.0)
+    train_model(default_demos[:3], 1, 0)
+    assert "model training epochs: 1/1 (100 %)" in capsys.readouterr().err
+    labels = []
+
+    def record(demos, epochs, seed, params=None, show=False, label="model training"):
+        labels.append(label)
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(V, "train_model", record)
+    with pytest.raises(RuntimeError):
+        V.verify_behavior(default_plan, default_plan.behaviors[0], default_demos, 1, 0, runs=1)
+    assert labels == [f"demonstration check ({default_plan.behaviors[0].name}) training"]
