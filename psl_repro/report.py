@@ -672,12 +672,26 @@ def explore_links(r) -> dict[str, list[str]]:
     if ex is not None:
         tid = int(ex["trial_id"])
         row = t[t["trial_id"] == tid]
-        partner = t[(t["mode"] == "overt") & (t["condition"] == row["condition"].iloc[0])
-                    & (t["repetition"] == int(row["repetition"].iloc[0]))] if len(row) else t.iloc[:0]
-        other = int(partner["trial_id"].iloc[0]) if len(partner) else None
-        out["fig11_bed_elevator"] = [f"covert trial {tid}" + (f" beside overt trial {other}" if other is not None else "")
+        partner = overt_partner(t, row.iloc[0]) if len(row) else None
+        other = None if partner is None else int(partner["trial_id"])
+        said = lambda r: f" ({r['outcome']})" if "outcome" in r else ""  # noqa: E731
+        out["fig11_bed_elevator"] = [f"covert trial {tid}{said(row.iloc[0]) if len(row) else ''}"
+                                     + (f" beside overt trial {other}{said(partner)}" if other is not None else "")
                                      + f": {view_url(tid, compare=other)}"]
     return out
+
+
+def overt_partner(trials, covert):
+    """The overt run to compare a covert run with: one of its condition that reached the goal
+    (the route the covert run should have imagined), its own repetition's when that one did,
+    else the nearest repetition's; any overt run of the condition when none reached it."""
+    same = trials[(trials["mode"] == "overt") & (trials["condition"] == covert["condition"])]
+    if not len(same):
+        return None
+    good = same[same["outcome"] == "correct"] if "outcome" in same else same
+    pool = good if len(good) else same
+    order = (pool["repetition"] - int(covert["repetition"])).abs()
+    return pool.assign(_d=order).sort_values(["_d", "trial_id"]).iloc[0]
 
 
 def section_lambda(d: Doc, r, plan, figures, timing) -> None:

@@ -476,3 +476,19 @@ def test_the_two_trainings_have_their_own_progress_labels(capsys, monkeypatch, d
     with pytest.raises(RuntimeError):
         V.verify_behavior(default_plan, default_plan.behaviors[0], default_demos, 1, 0, runs=1)
     assert labels == [f"demonstration check ({default_plan.behaviors[0].name}) training"]
+
+
+def test_figure_11s_link_pairs_the_covert_run_with_an_overt_run_that_reached_the_goal():
+    import pandas as pd
+
+    from psl_repro.report import overt_partner
+
+    t = pd.DataFrame({"trial_id": [1, 2, 3, 4, 5], "mode": ["covert", "overt", "overt", "overt", "overt"],
+                      "condition": ["bed-elevator"] * 4 + ["bed-tv"], "repetition": [2, 2, 0, 5, 2],
+                      "outcome": ["failed", "other_goal", "correct", "correct", "correct"]})
+    assert int(overt_partner(t, t.iloc[0])["trial_id"]) == 3  # rep 2 went elsewhere; rep 0 is nearer than 5
+    t.loc[1, "outcome"] = "correct"
+    assert int(overt_partner(t, t.iloc[0])["trial_id"]) == 2  # its own repetition's, when it reached the goal
+    t.loc[[1, 2, 3], "outcome"] = "failed"
+    assert int(overt_partner(t, t.iloc[0])["trial_id"]) == 2  # none reached it: the same repetition's
+    assert overt_partner(t[t["condition"] == "bed-tv"], t.iloc[0]) is None
