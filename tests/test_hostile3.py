@@ -485,7 +485,7 @@ def test_figure_11s_link_pairs_the_covert_run_with_an_overt_run_that_reached_the
 
     t = pd.DataFrame({"trial_id": [1, 2, 3, 4, 5], "mode": ["covert", "overt", "overt", "overt", "overt"],
                       "condition": ["bed-elevator"] * 4 + ["bed-tv"], "repetition": [2, 2, 0, 5, 2],
-                      "outcome": ["failed", "other_goal", "correct", "correct", "correct"]})
+                      "outcome": ["failed", "wrong_goal", "correct", "correct", "correct"]})
     assert int(overt_partner(t, t.iloc[0])["trial_id"]) == 3  # rep 2 went elsewhere; rep 0 is nearer than 5
     t.loc[1, "outcome"] = "correct"
     assert int(overt_partner(t, t.iloc[0])["trial_id"]) == 2  # its own repetition's, when it reached the goal
