@@ -24,6 +24,7 @@ FILENAME = "fig10_storage_room.png"
 MODE_COLOR = {"overt": "#333333", "covert": "#CC79A7"}  # modes, not contexts: neutral and reddish purple
 ROOM_FACE = "#fbe3b5"
 PLACE_COLOR = "#0072B2"  # blue: the imagined places, apart from both modes' paths
+SMALL = style.SMALL_SIZE * style.DENSE  # legible at the report's width
 
 
 def draw(con_or_db_path, out_dir) -> Path:
@@ -41,9 +42,9 @@ def render(f: dict, out_dir) -> Path:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Polygon
     res, plan = f["result"], f["plan"]
-    with style.context():
-        fig = style.figure(11.5, 6.4)
-        gs = fig.add_gridspec(2, 2, width_ratios=[1.25, 1.0])
+    with style.context(style.DENSE):
+        fig = style.figure(12.0, 7.4)
+        gs = fig.add_gridspec(2, 2, width_ratios=[1.1, 1.0])
         am, an, ad = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[0, 1]), fig.add_subplot(gs[1, 1])
         room = res.get("room")
         if room in plan.rooms:
@@ -67,7 +68,7 @@ def render(f: dict, out_dir) -> Path:
                                   label=f"{m} ({n.get(m, 0)} runs; {'true' if m == 'overt' else 'dead-reckoned'} path)")
                            for m in ("overt", "covert")] +
                   [Line2D([], [], color=PLACE_COLOR, **common.PLACE_MARKER, label="covert imagined places")],
-                  loc="upper left", frameon=True, fontsize=style.SMALL_SIZE + 1)
+                  loc="upper left", frameon=True, fontsize=SMALL)
         am.set_title("paths")
         # matching hypotheses over time
         mt = res["matching"]
@@ -78,18 +79,16 @@ def render(f: dict, out_dir) -> Path:
                 continue
             c = MODE_COLOR[mode]
             an.fill_between(g["bin"], g["q25"], g["q75"], color=c, alpha=0.15, lw=0)
-            an.plot(g["bin"], g["mean"], color=c, ls=style.MODE_STYLES[mode], lw=1.4, label=f"{mode}: mean (band: quartiles)")
+            an.plot(g["bin"], g["mean"], color=c, ls=style.MODE_STYLES[mode], lw=1.4, label=f"{mode}: mean, quartile band")
             e = ex[ex["mode"] == mode]["exit_s"].dropna()
-            if len(e):
-                an.axvline(e.median(), color=c, ls=":", lw=1.2)
-                an.text(e.median(), 0.97 if mode == "overt" else 0.78, f" {mode} exit {e.median():.1f} s", color=c, va="top",
-                        fontsize=style.SMALL_SIZE, transform=an.get_xaxis_transform())
+            if len(e):  # named in the legend: a label beside the line would cross the curves
+                an.axvline(e.median(), color=c, ls=":", lw=1.2, label=f"{mode}: median exit {e.median():.1f} s")
         an.set_yscale("symlog", linthresh=10)
         an.set_ylim(bottom=0)
         an.set_xlabel("time [s]")
         an.set_ylabel("matching hypotheses [count]")
-        an.set_title("matching hypotheses; dotted: median time of exit from the room")
-        an.legend(loc="lower right", fontsize=style.SMALL_SIZE)
+        an.set_title("matching hypotheses; dotted: exit from the room")
+        an.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=SMALL, ncols=2, frameon=False)
         # δ in the room against elsewhere
         tests = res["tests"].set_index("mode")
         pos, vals, cols, labels = [], [], [], []
@@ -98,7 +97,7 @@ def render(f: dict, out_dir) -> Path:
             for j, (inside, name) in enumerate(((True, "in room"), (False, "elsewhere"))):
                 v = g.loc[g["in_room"] == inside, "delta"].to_numpy()
                 if len(v):
-                    pos.append(k * 2.6 + j)
+                    pos.append(k * 3.0 + j * 1.3)
                     vals.append(v)
                     cols.append(MODE_COLOR[mode])
                     labels.append(f"{mode}\n{name}")
@@ -106,10 +105,10 @@ def render(f: dict, out_dir) -> Path:
                 t = tests.loc[mode]
                 ref = paper.STORAGE_DELTA_P.get(mode, ("", np.nan))
                 way = "larger" if t["delta_in"] > t["delta_out"] else "smaller"
-                ad.text(k * 2.6 + 0.5, 0.97, f"{way} in the room\npaired p = {p_text(t['paired_p'])} ({int(t['runs_paired'])} runs)\n"
+                ad.text(k * 3.0 + 0.65, 0.98, f"{way} in the room\npaired p = {p_text(t['paired_p'])} ({int(t['runs_paired'])} runs)\n"
                         f"Welch p = {p_text(t['welch_p'])} (steps)\npaper: p {ref[0]} {ref[1]}"
-                        f"{', larger in the room' if ref[0] == '<' else ''}",
-                        ha="center", va="top", fontsize=style.SMALL_SIZE, transform=ad.get_xaxis_transform())
+                        f"{' (larger)' if ref[0] == '<' else ''}",
+                        ha="center", va="top", fontsize=SMALL, transform=ad.get_xaxis_transform())
         if vals:
             bp = ad.boxplot(vals, positions=pos, widths=0.7, patch_artist=True, showfliers=False,
                             medianprops=dict(color="black"))
@@ -120,9 +119,9 @@ def render(f: dict, out_dir) -> Path:
             ad.set_xticks(pos, labels)
         else:
             common.note(ad, "no prediction errors logged for these runs")
-        ad.set_ylim(-0.02, 1.02)
+        ad.set_ylim(-0.02, 1.25)  # room above the boxes for the tests' text
         ad.set_ylabel("prediction error δ [0–1]")
-        ad.set_title("δ of the most confident context (◆ mean), room against elsewhere")
+        ad.set_title("δ of the most confident context (◆ mean)")
         return style.save(fig, Path(out_dir) / FILENAME)
 
 

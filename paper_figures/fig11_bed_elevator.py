@@ -54,7 +54,7 @@ def render(f: dict, out_dir) -> Path:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Rectangle
     res, plan = f["result"], f["plan"]
-    with style.context():
+    with style.context(style.DENSE):
         fig = style.figure(12.0, 7.6)
         gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1.0], height_ratios=[1.5, 1.0])
         am, az, ar = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[0, 1]), fig.add_subplot(gs[1, 1])
@@ -101,7 +101,7 @@ def render(f: dict, out_dir) -> Path:
                 pad = 1.5
                 az.set_xlim(min(fx, tx) - pad, max(fx, tx) + pad)
                 az.set_ylim(min(fy, ty) - pad, max(fy, ty) + pad)
-                az.set_title(f"magnified: jump ahead at {ex['skip_s']:.1f} s (median-time run)\n"
+                az.set_title(f"jump ahead at {ex['skip_s']:.1f} s (median-time run)\n"
                              f"from ({fx:.1f}, {fy:.1f}) ({ex['skip_from_room'] or 'no room'}), "
                              f"{ex['skip_m']:.1f} m along the route")
                 x0, x1 = az.get_xlim()
@@ -117,7 +117,7 @@ def render(f: dict, out_dir) -> Path:
             az.set_ylabel("y [m]")
         else:
             common.note(az, "no covert run to magnify")
-        am.legend(handles=handles, loc="lower left", frameon=True, framealpha=0.9, fontsize=style.SMALL_SIZE)
+        am.legend(handles=handles, loc="lower left", frameon=True, framealpha=0.9, fontsize=style.SMALL_SIZE * style.DENSE)
         am.set_title("paths (all runs)")
         # resemblance over time
         for _, r in runs.iterrows():
@@ -128,7 +128,7 @@ def render(f: dict, out_dir) -> Path:
         ar.set_ylim(-0.02, 1.05)
         ar.set_xlabel("time [s]")
         ar.set_ylabel("membership [0–1]")
-        ar.set_title(f"resemblance to the elevator-approach percepts (ε = {distortions.WIDTH} m; dotted: {distortions.THRESHOLD})")
+        ar.set_title(f"resemblance to the elevator-approach percepts\n(ε = {distortions.WIDTH} m; dotted: {distortions.THRESHOLD})")
         return style.save(fig, Path(out_dir) / FILENAME)
 
 

@@ -61,11 +61,16 @@ def preload() -> None:
         importlib.import_module(name)
 
 
-def context():
-    """A matplotlib rc context with the house style."""
+#: Figures 10 and 11 are wide (three panels) and shown at the report's width (1200 px for
+#: about 1750): their text is drawn this much larger to stay legible there
+DENSE = 1.35
+
+
+def context(scale: float = 1.0):
+    """A matplotlib rc context with the house style; ``scale`` enlarges every font size."""
     import matplotlib
 
-    return matplotlib.rc_context(RC)
+    return matplotlib.rc_context({k: v * scale if k.endswith("size") else v for k, v in RC.items()})
 
 
 def context_color(name: str, known: tuple[str, ...] = ()) -> str:

@@ -492,3 +492,42 @@ def test_figure_11s_link_pairs_the_covert_run_with_an_overt_run_that_reached_the
     t.loc[[1, 2, 3], "outcome"] = "failed"
     assert int(overt_partner(t, t.iloc[0])["trial_id"]) == 2  # none reached it: the same repetition's
     assert overt_partner(t[t["condition"] == "bed-tv"], t.iloc[0]) is None
+
+
+@pytest.mark.parametrize("name", ["fig10_storage_room", "fig11_bed_elevator"])
+def test_figures_10_and_11_have_legible_text_that_crosses_no_curve(name, quick_log, tmp_path, monkeypatch):
+    """Shown at the report's width (1200 px), 7-pt text was too small to read; and Figure 10's
+    "covert exit" label lay over the overt curve."""
+    import importlib
+
+    import numpy as np
+
+    from paper_figures import style
+
+    figs = []
+    real = style.save
+    monkeypatch.setattr(style, "save", lambda fig, path: figs.append(fig) or real(fig, path))
+    importlib.import_module(f"paper_figures.{name}").draw(quick_log, tmp_path)
+    fig = figs[0]
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    charts = [ax for ax in fig.axes if ax.get_aspect() != 1.0 and ax.get_label() != "<colorbar>"]  # not the maps
+    assert charts
+    for ax in charts:
+        texts = [ax.title, ax.xaxis.label, ax.yaxis.label, *ax.texts, *ax.get_xticklabels(), *ax.get_yticklabels()]
+        if ax.get_legend():
+            texts += ax.get_legend().get_texts()
+        small = [(t.get_text(), t.get_fontsize()) for t in texts if t.get_text() and t.get_fontsize() < 9]
+        assert not small, small
+        boxes = [t.get_window_extent(renderer) for t in ax.texts if t.get_text().strip()]
+        if ax.get_legend():
+            boxes.append(ax.get_legend().get_window_extent(renderer))
+        for line in ax.get_lines():
+            xy = line.get_transform().transform(np.column_stack(line.get_data()).astype(float))
+            xy = xy[np.isfinite(xy).all(axis=1)]
+            for b in boxes:
+                inside = (xy[:, 0] > b.x0) & (xy[:, 0] < b.x1) & (xy[:, 1] > b.y0) & (xy[:, 1] < b.y1)
+                if line.get_linestyle() != "None" and len(xy) > 2:  # a curve, not a marker or a rule
+                    assert not inside.any(), (ax.get_title(), line.get_label())
