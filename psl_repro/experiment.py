@@ -112,9 +112,10 @@ def start_verification(con, run_id: str, plan, demos, profile: Profile, config: 
     if (workers < 2 or profile.verify_runs < 1 or config.strict_verify or V.read_verifications(con, run_id)
             or eventlog.one(con, "SELECT model_id FROM models WHERE run_id = ?", [run_id]) is not None):
         return None
-    from psl_repro.workers import signals_deferred
+    from psl_repro.workers import exit_with_parent, signals_deferred
 
-    pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    # like every pool worker: Ctrl-C left to the parent, gone with it, no semaphore to leak
+    pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"), initializer=exit_with_parent)
     with signals_deferred():
         fut = pool.submit(_check_in_worker, plan.source, plan.name, list(demos), profile.epochs, config.seed,
                           profile.verify_runs, config.settings, run_psl_params(config))
