@@ -244,11 +244,11 @@ def _add_trial(sub) -> None:
         from psl_repro import eventlog
         from psl_repro.single import logged_settings, run_single
 
+        if args.out is not None:
+            paths.new_file(args.out)
         # missing, truncated, corrupt, not a log, no demonstrations or map: one line, before the trial
         eventlog.open_checked(args.db, "trial", ("demonstrations", "map")).close()
         settings = _settings(args, logged_settings(args.db))
-        if args.out is not None:
-            paths.new_file(args.out)
         with _removed_on_failure(args.out, args.out and Path(f"{args.out}.wal")):
             run_single(args.db, args.condition, args.mode, args.seed, settings, model=args.model,
                        trial_id=args.trial_id, out=args.out)
