@@ -168,10 +168,11 @@ def _add_run_all(sub) -> None:
 def _add_training_options(p) -> None:
     option(p, "train_skip")
     option(p, "train_order")
+    option(p, "parent_choice")
 
 
 def _train_overrides(args) -> tuple:
-    o = [("train_order", args.train_order), ("train_skip", args.train_skip)]
+    o = [("parent_choice", args.parent_choice), ("train_order", args.train_order), ("train_skip", args.train_skip)]
     return tuple((k, v) for k, v in o if v is not None)
 
 

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 from psl_repro.errors import UsageError
 from psl_repro.events import default_widths
 from psl_repro.learner import LEARNERS
-from psl_repro.psl.params import CONFIDENCE_FORMS, SELECTIONS, TRAIN_ORDERS, PSLParams
+from psl_repro.psl.params import CONFIDENCE_FORMS, PARENT_CHOICES, SELECTIONS, TRAIN_ORDERS, PSLParams
 from psl_repro.settings import MAX_COUNT, SEED_MAX, Setting, check_fields, of, result_differences, setting
 from psl_repro.trials.conditions import Profile, get_profile
 from psl_repro.trials.runner import TrialSettings
@@ -46,6 +46,12 @@ class PSLOverrides:
                                       "the paper's Section 5 describes it", "docs/psl.md, Paper versus reference, "
                                       "row 6", kind=str, choices=TRAIN_ORDERS, optional=True, cli="--train-order",
                                       grid="list")
+    parent_choice: str | None = setting(None, "which qualifying hypothesis training extends: best, the longest, then "
+                                        "highest α, then highest C~, then lowest id (ours, the default), or last, "
+                                        "the last in the authors' match order: the longest, then the last in "
+                                        "depth-first order, then the newest (FPrediction.teachIncorrect)",
+                                        "docs/psl.md, Paper versus reference, row 14", kind=str,
+                                        choices=PARENT_CHOICES, optional=True, cli="--parent-choice", grid="list")
 
 
 #: PSL parameters a run (or a sweep point) may change from the paper's, sorted by name.

@@ -659,10 +659,7 @@ class PSL(kernels.Backed):
     def _extend(self, m: Match, cand: np.ndarray, hist: np.ndarray, tgt: np.ndarray, c: int, src) -> None:
         ahat = self.params.alpha_hat
         H = m.ids
-        conf = self.context_confidence(H[cand])[:, c]
-        # the longest, then highest alpha, then highest C~, then lowest id (docs/psl.md, Learning)
-        order = np.lexsort((H[cand], -conf, -m.alpha[cand], -m.length[cand]))
-        j = int(cand[order[0]])
+        j = self._parent_of(m, cand, c)
         parent = int(H[j])
         Lp, ap = int(m.length[j]), float(m.alpha[j])
         others = np.ones(m.n_matching, dtype=bool)
@@ -690,6 +687,30 @@ class PSL(kernels.Backed):
         if node < 0:
             node = self._add_node(older, pnode)
         self._add_hypothesis(node, tgt, parent, c, src)
+
+    def _parent_of(self, m: Match, cand: np.ndarray, c: int) -> int:
+        """The index (into the match) of the parent among the qualifying ``cand``
+        (``params.parent_choice``; docs/psl.md, Learning and "Paper versus reference", row 14)."""
+        H = m.ids
+        if self.params.parent_choice == "best":
+            conf = self.context_confidence(H[cand])[:, c]
+            # the longest, then highest alpha, then highest C~, then lowest id
+            order = np.lexsort((H[cand], -conf, -m.alpha[cand], -m.length[cand]))
+            return int(cand[order[0]])
+        # "last": the reference keeps the last qualifying hypothesis of its match order, which
+        # runs by length, within a length in depth-first order of the forest (roots and
+        # children in creation order), within a node over its hypotheses in creation order
+        L = int(m.length[cand].max())
+        top = cand[m.length[cand] == L]
+        if top.size == 1:
+            return int(top[0])
+        chain = np.empty((L, top.size), dtype=np.int64)  # row 0: the roots, row L-1: the nodes
+        node = self._hyp_node.buf[H[top]]
+        for k in range(L - 1, -1, -1):
+            chain[k] = node
+            node = self._node_parent.buf[node]
+        order = np.lexsort((H[top],) + tuple(chain[::-1]))  # the last key (the roots) sorts first
+        return int(top[order[-1]])
 
     def _add_length_one(self, m: Match, hist: np.ndarray, tgt: np.ndarray, c: int, src) -> None:
         ahat = self.params.alpha_hat

@@ -11,6 +11,10 @@ import numpy as np
 CONFIDENCE_FORMS = ("squared", "linear")
 TRAIN_ORDERS = ("shuffled", "rounds")
 SELECTIONS = ("roulette", "max")
+#: How training picks the hypothesis to extend (docs/psl.md, "Paper versus reference", row 14).
+PARENT_CHOICES = ("best", "last")
+#: The parent choice of files written before the setting existed (left out of ``to_json``).
+LEGACY_PARENT_CHOICE = "best"
 
 
 @dataclass(frozen=True)
@@ -36,6 +40,13 @@ class PSLParams:
         Events after e_1 of each training sequence that are not taught as targets (they still
         form the history). 0 (default) teaches every event, as the paper's text does; the
         reference trainer skipped 20 (docs/psl.md, "Paper versus reference").
+    train_order
+        ``"shuffled"`` (default) or ``"rounds"`` (the reference trainer's epoch).
+    parent_choice
+        Among the matching hypotheses that qualify as the parent of a new, longer one:
+        ``"best"`` (default) the longest, then highest alpha, then highest C~, then lowest id;
+        ``"last"`` the last one in the reference's match order (``FPrediction.teachIncorrect``):
+        the longest, then the last in depth-first order of the LHS forest, then the newest.
     """
 
     widths: tuple[float, ...]
@@ -47,6 +58,7 @@ class PSLParams:
     max_length: int | None = None
     train_skip: int = 0
     train_order: str = "shuffled"
+    parent_choice: str = "best"
 
     def __post_init__(self) -> None:
         try:
@@ -82,18 +94,24 @@ class PSLParams:
         object.__setattr__(self, "train_skip", int(self.train_skip))
         if self.train_order not in TRAIN_ORDERS:
             raise ValueError(f"train_order: unknown order {self.train_order!r} (known: {', '.join(TRAIN_ORDERS)})")
+        if self.parent_choice not in PARENT_CHOICES:
+            raise ValueError(f"parent_choice: unknown rule {self.parent_choice!r} (known: {', '.join(PARENT_CHOICES)})")
 
     @property
     def n_dims(self) -> int:
         return len(self.widths)
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self), sort_keys=True)
+        d = asdict(self)
+        if d["parent_choice"] == LEGACY_PARENT_CHOICE:
+            del d["parent_choice"]  # files of this choice stay byte-identical to those written before it existed
+        return json.dumps(d, sort_keys=True)
 
     @classmethod
     def from_json(cls, text: str) -> "PSLParams":
         d = json.loads(text)
         d["widths"] = tuple(d["widths"])
+        d.setdefault("parent_choice", LEGACY_PARENT_CHOICE)
         return cls(**d)
 
 
