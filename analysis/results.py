@@ -40,6 +40,7 @@ class Results:
     verifications: pd.DataFrame = field(default_factory=pd.DataFrame)  # the demonstration check's rows
     time_test_all: dict = field(default_factory=dict)  # metrics.duration_tests: the paper's sample (Section 7.1)
     claims: list = field(default_factory=list)  # analysis.claims.compute: one row per claim of Sections 7, 7.1, 8
+    takeover: dict = field(default_factory=dict)  # analysis.takeover.diagnose: lost runs of the demonstrated conditions
 
     @property
     def has_trials(self) -> bool:
@@ -50,13 +51,14 @@ def figure_parts(con, tr: pd.DataFrame | None = None, plan=None) -> dict:
     """The parts of :func:`compute` that figures draw (the floor plan, storage room, abbreviation,
     first losses), on their own: the report computes them first and draws those figures while the
     rest is computed, then hands them to compute (docs/performance.md, Report)."""
-    from analysis import lost_match
+    from analysis import lost_match, takeover
 
     tr = data.trials(con) if tr is None else tr
     plan = data.plan_from_log(con) if plan is None else plan  # read once for every part
     return {"plan": plan, "storage": distortions.storage_room(con, plan=plan),
             "abbreviation": distortions.abbreviation(con, plan=plan),
-            "losses": lost_match.from_log(con) if len(tr) else pd.DataFrame()}
+            "losses": lost_match.from_log(con) if len(tr) else pd.DataFrame(),
+            "takeover": takeover.diagnose_or_why(con)}
 
 
 def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) -> Results:
@@ -116,6 +118,7 @@ def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) ->
                            for j in metrics.JUDGEMENTS} if len(tr) else {},
         places=distortions.place_diagnostics(con, plan=parts["plan"]),
         **_control(con, tr, parts["losses"], parts["plan"]),
+        takeover=parts.get("takeover", {}),
     )
 
 

@@ -87,6 +87,14 @@ class Log:
 
         return self._once("abbreviation", lambda: distortions.abbreviation(self.con))
 
+    def takeover(self) -> dict:
+        """analysis.takeover.diagnose_or_why: the lost runs of the demonstrated conditions."""
+        if self.results is not None and self.results.takeover:
+            return self.results.takeover
+        from analysis import takeover
+
+        return self._once("takeover", lambda: takeover.diagnose_or_why(self.con))
+
     def losses(self):
         """analysis.lost_match.from_log: the first loss of each overt run (the diagnostic)."""
         if self.results is not None:

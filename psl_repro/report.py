@@ -42,7 +42,14 @@ CAPTIONS = {
     "diag_lost_matches": "Diagnostic (not in the paper): where overt runs first lose their match, joined to the "
                          "nearest demonstrated event, and which dimensions that event missed (docs/world.md).",
 }
-DIAGNOSTICS = ("diag_lost_matches",)
+CAPTIONS["diag_takeover"] = (
+    "Diagnostic (not in the paper): the demonstrated condition with the most lost overt runs. Left: its route "
+    "(first demonstration) coloured by the power share of hypotheses whose targets come from other behaviours' "
+    "demonstrations, for a robot driving it exactly; where each lost run's take-over began (open circles) and where "
+    "it turned away from the route (crosses, by the goal reached); where the demonstration check's failed runs turned "
+    "away (triangles). Middle: matching hypotheses per origin along the route. Right: who drew the targets in the 2 s "
+    "before each lost run turned away (analysis/takeover.py).")
+DIAGNOSTICS = ("diag_lost_matches", "diag_takeover")
 #: drawn when the log holds recognize results (docs/recognition.md)
 RECOGNITION_FIGURES = ("fig12_recognition_gamma", "fig13_recognition_sigma")
 CAPTIONS.update({
@@ -71,11 +78,11 @@ def figure_names(con) -> tuple[str, ...]:
 #: two drawers for two cores, and one worker to start (docs/performance.md, Report).
 FIGURE_WORKERS = 1
 #: Figures drawn from analysis.results.figure_parts, and from the whole analysis (the others need only the log).
-FROM_PARTS = ("fig10_storage_room", "fig11_bed_elevator", "diag_lost_matches")
+FROM_PARTS = ("fig10_storage_room", "fig11_bed_elevator", "diag_lost_matches", "diag_takeover")
 FROM_RESULTS = ("fig07_goal_rates",)  # its goal rates are the analysis' (paper_figures/fig07_goal_rates.py)
 #: Slowest first, so that the last figures to start are short ones (about 0.4-1 s each on the paper profile).
 DRAW_ORDER = ("fig10_storage_room", "fig05_laser_scans", "fig11_bed_elevator", "fig08_covert_failures",
-              "fig06_context_signals", "diag_lost_matches", "fig04_environment", "fig09_execution_times",
+              "fig06_context_signals", "diag_lost_matches", "diag_takeover", "fig04_environment", "fig09_execution_times",
               "fig07_goal_rates")
 
 
@@ -622,6 +629,70 @@ def section_control(d: Doc, r, plan, figures, timing) -> None:
     d.img(path, CAPTIONS["diag_lost_matches"], err)
 
 
+def section_takeover(d: Doc, r, plan, figures, timing) -> None:
+    """Why overt runs of the demonstrated conditions miss their goal (analysis/takeover.py)."""
+    from analysis import takeover as T
+    from analysis.text import pct
+
+    diag = getattr(r, "takeover", None) or {}
+    d.h(2, "The take-over of demonstrated routes")
+    if not diag.get("available"):
+        d.p(f"Not diagnosed: {diag.get('why') or 'no diagnosis in the results'}.")
+        return
+    d.p(f"Each lost overt run of a demonstrated condition (start → goal of a behaviour, every context trained, "
+        f"λ as logged) is read step by step. Its course *turns away* from the route at the first step from which "
+        f"it stays over {T.OFF_ROUTE_M} m from every demonstrated pose of the behaviour for "
+        f"{T.OFF_ROUTE_STEPS * 0.05:.0f} s. A hypothesis's *origin* is the behaviour whose demonstration recorded its "
+        f"target: a target of another origin drives the robot as that demonstration drove. In the "
+        f"{T.WINDOW_STEPS * 0.05:.0f} s before the turn-away the log gives the drawn origins; the matching set and "
+        "the powers of each draw are recomputed from the model and the logged events through the engine's own rules "
+        "(the runner's history, `PSL.powers`: eq. 8 under the logged λ), and checked against the logged number of "
+        "matches at every step. A run is *taken over* when at least half of those draws were of another origin; its "
+        "take-over *began* at the start of the last stretch of mostly other-origin draws (over 1 s).")
+    if not diag.get("model"):
+        d.p("The model file of this log is missing, so the powers were not recomputed.")
+    t = T.behaviour_table(diag)
+    if len(t):
+        show = t.copy()
+        for c in ("drawn other origins (2 s before)", "other origins' power share", "steps without a route candidate",
+                  "others' power via the route's record"):
+            show[c] = show[c].map(pct)
+        for c in ("take-over began (m along)", "turned away (m along)"):
+            show[c] = show[c].map(lambda v: "–" if pd.isna(v) else f"{v:.1f}")
+        d.table(show)
+        mism = int(diag["runs"].get("recompute_mismatches", pd.Series(dtype=float)).fillna(0).sum())
+        d.p(f"Recomputation: {mism} step(s) where the recomputed matching set differs from the log's "
+            "(number of matches or the drawn hypothesis).")
+    else:
+        d.p("No overt run of a demonstrated condition was lost.")
+    for b, route in diag.get("routes", {}).items():
+        st = T.shared_stretch(route)
+        if st is not None and len(t) and b in set(t["behaviour"]):
+            d.p(f"**{b}, driven exactly along its first demonstration**: the other origins hold at least 20 % of the "
+                f"draw's power from {st[0]:.1f} to {st[1]:.1f} m along the route (at most {pct(st[2])}); there the "
+                "route's views are shared with the other behaviours' routes.")
+    notes = diag.get("check_notes", {})
+    ch = diag.get("check")
+    if notes:
+        d.p("**The demonstration check's failed runs** (PSL trained on the behaviour alone, no other origin exists), "
+            "rerun from the log's seed: " + "; ".join(f"{b}: {n}" for b, n in notes.items()) + ".")
+    if ch is not None and len(ch):
+        show = ch.assign(turned_away_at=[_where(x, y) for x, y in zip(ch["turn_x"], ch["turn_y"])],
+                         ended_at=[_where(x, y) for x, y in zip(ch["end_x"], ch["end_y"])],
+                         along=ch["turn_along_m"].map(lambda v: f"{v:.1f}"),
+                         fallback=ch["window_fallback"].map(pct))
+        d.table(show[["behavior", "repetition", "outcome", "verdict", "along", "turned_away_at", "ended_at",
+                      "end_reason", "n_collisions", "fallback"]].rename(
+            columns={"along": "turned away (m along)", "fallback": "fallback (2 s before)",
+                     "n_collisions": "contact steps"}))
+    path, err = figures.get("diag_takeover", (None, "not drawn"))
+    d.img(path, CAPTIONS["diag_takeover"], err)
+
+
+def _where(x, y) -> str:
+    return "–" if pd.isna(x) else f"({x:.1f}, {y:.1f})"
+
+
 def captions(r) -> dict[str, str]:
     """The captions, with how typical each example is, computed from the log (issue 17, items 6 and 8)."""
     from paper_figures import common
@@ -825,7 +896,7 @@ def section_figures(d: Doc, r, plan, figures, timing) -> None:
 
 
 SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
-            section_storage, section_abbreviation, section_control, section_differences, section_model_and_run,
+            section_storage, section_abbreviation, section_control, section_takeover, section_differences, section_model_and_run,
             section_figures, section_recognition, section_some_figures]
 #: a log of λ mode all or recognition (docs/recognition.md)
 GOALLESS_SECTIONS = [section_goalless_title, section_lambda, section_recognition, section_model_and_run,

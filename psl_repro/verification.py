@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -24,7 +24,8 @@ from psl_repro.seeding import verification_seed
 from psl_repro.learners import train_model
 from psl_repro.trials.conditions import PROFILES, Condition, TrialSpec
 from psl_repro.trials.perturb import unperturbed
-from psl_repro.trials.runner import TrialContext, TrialSettings, run_trial
+from psl_repro.trials.runner import TrialContext, TrialResult, TrialSettings, run_trial
+from psl_repro.trials.from_demos import demo_places
 from psl_repro.trials.goals import SensoryClassifier
 
 DEFAULT_RUNS = PROFILES["paper"].verify_runs
@@ -59,24 +60,32 @@ def required(runs: int) -> int:
 def verify_behavior(plan, behavior, demos: Sequence, epochs: int, run_seed: int, runs: int = DEFAULT_RUNS,
                     settings: TrialSettings | None = None, params=None) -> Verification:
     """Train on ``behavior``'s demonstrations alone and drive its own condition ``runs`` times."""
-    own = [d for d in demos if d.behavior == behavior.name]
-    if not own:
-        raise UsageError(f"demonstration check: behaviour {behavior.name!r} has no demonstrations")
     t0 = time.perf_counter()
-    seed = verification_seed(run_seed, behavior.name, None)
-    psl, _, _ = train_model(own, epochs, seed, params=params)
-    ctx = TrialContext(plan, psl, SensoryClassifier({}), unperturbed(settings or TrialSettings()))  # test trials only
-    cond = Condition(behavior.start, behavior.goal, behavior.context)
     correct = fallback = steps = collided = 0
-    for rep in range(runs):
-        spec = TrialSpec(rep, cond, "overt", rep, verification_seed(run_seed, behavior.name, rep))
-        row = run_trial(spec, ctx).row
+    for result in check_trials(plan, behavior, demos, epochs, run_seed, runs, settings, params):
+        row = result.row
         correct += row["outcome"] == "correct"
         fallback += row["fallback_steps"]
         steps += row["n_steps"]
         collided += row["n_collisions"] > 0
     return Verification(behavior.name, runs, int(correct), fallback / max(steps, 1), int(collided),
                         time.perf_counter() - t0)
+
+
+def check_trials(plan, behavior, demos: Sequence, epochs: int, run_seed: int, runs: int = DEFAULT_RUNS,
+                 settings: TrialSettings | None = None, params=None, places: bool = False) -> Iterator[TrialResult]:
+    """The check's overt runs of ``behavior``, one result each (row and steps), in order; with
+    ``places`` the steps also carry the imagined place (it changes no draw)."""
+    own = [d for d in demos if d.behavior == behavior.name]
+    if not own:
+        raise UsageError(f"demonstration check: behaviour {behavior.name!r} has no demonstrations")
+    seed = verification_seed(run_seed, behavior.name, None)
+    psl, _, _ = train_model(own, epochs, seed, params=params)
+    ctx = TrialContext(plan, psl, SensoryClassifier({}), unperturbed(settings or TrialSettings()),  # test trials only
+                       places=demo_places(own) if places else None)
+    cond = Condition(behavior.start, behavior.goal, behavior.context)
+    for rep in range(runs):
+        yield run_trial(TrialSpec(rep, cond, "overt", rep, verification_seed(run_seed, behavior.name, rep)), ctx)
 
 
 def verify_demonstrations(plan, demos: Sequence, epochs: int, run_seed: int, runs: int = DEFAULT_RUNS,

@@ -482,6 +482,13 @@ class PSL(kernels.Backed):
         lv = self._lam(lam)
         return self._predict(self._match(hist), lv, self._rng(rng))
 
+    def powers(self, history, lam) -> tuple[Match, np.ndarray]:
+        """The matching hypotheses of ``history`` and the power ``p(h) = alpha^2 |h| C~(h)``
+        of each under ``lam`` (eq. 8), the weights of :meth:`predict`'s draw."""
+        hist = self._check_history(history)
+        m = self._match(hist)
+        return m, self._power(m, self._combined(self._lam(lam))[m.ids])
+
     def _all_confidence(self) -> np.ndarray:
         """``C_C(h)`` for every hypothesis, cached until the library changes."""
         if self._conf_cache is None or self._conf_cache[0] != self._version:

@@ -26,6 +26,12 @@ def next_event_has_motor(overt_history: str, fallback_step: bool) -> bool:
     return overt_history != "sensors" and not fallback_step
 
 
+def history_window(events: np.ndarray, t: int, length: int) -> np.ndarray:
+    """The history a prediction at step t sees: the newest ``length`` events up to ``e_t``
+    (``length``: the learner's ``history_length``)."""
+    return events[max(0, t + 1 - length) : t + 1]
+
+
 def overt_events_from_log(u_lin, u_ang, laser, fallback, overt_history: str = "events",
                           overt_first_event: str = "no_command") -> np.ndarray:
     """The PSL events an overt runner built from its logged columns: ``e_t = (u[t-1], laser[t])``

@@ -28,7 +28,7 @@ from psl_repro.settings import check_fields, setting
 from psl_repro.trials import perturb
 from psl_repro.trials.conditions import TrialSpec, trial_generators
 from psl_repro.trials.fallback import make_fallback
-from psl_repro.trials.history import first_event_has_motor, next_event_has_motor
+from psl_repro.trials.history import first_event_has_motor, history_window, next_event_has_motor
 from psl_repro.trials.goals import GoalWatch, RestWatch, SensoryClassifier, first_goal, outcome
 from psl_repro.trials.places import PlaceTable
 from psl_repro.world.kinematics import DT, Unicycle, clip_command
@@ -243,7 +243,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
             if follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)
                 lam_map = dict(zip(contexts, log.gamma[t].tolist()))
                 log.lam[t] = log.gamma[t]
-        pred, cpreds = psl.predict_with_contexts(hist[max(0, t + 1 - window) : t + 1], lam_map, psl_rng)
+        pred, cpreds = psl.predict_with_contexts(history_window(hist, t, window), lam_map, psl_rng)
         prev_cpreds = cpreds
         log.n_matching[t] = pred.n_matching
         log.laser[t] = e_t[E.LASER]
