@@ -366,13 +366,16 @@ AS_RUN = {
     "train_order": (6, "rounds", "one demonstration of every behaviour per round, as the authors' trainer",
                     "the text shuffles all 12"),
     "fallback": (7, "reference", "the authors' obstacle avoidance plus straight on", "the text describes none"),
+    "parent_choice": (14, "last", "training extends the last qualifying hypothesis in the authors' match order",
+                      "the text gives no rule"),
 }
 #: What a log written before a setting existed used.
-AS_RUN_LEGACY = {"overt_history": "events", "train_skip": 0, "train_order": "shuffled", "fallback": "straight"}
+AS_RUN_LEGACY = {"overt_history": "events", "train_skip": 0, "train_order": "shuffled", "fallback": "straight",
+                 "parent_choice": "best"}
 
 
 def as_run_facts(settings: dict, params: dict) -> list[str]:
-    """One line per text-versus-code choice of the run (rows 4-7 of docs/psl.md's table)."""
+    """One line per text-versus-code choice of the run (rows 4-7 and 14 of docs/psl.md's table)."""
     values = {**AS_RUN_LEGACY, **{k: v for k, v in {**params, **settings}.items() if k in AS_RUN}}
     lines = []
     for key, (row, code, means, text) in AS_RUN.items():

@@ -85,11 +85,14 @@ def test_bad_input_exits_2_and_writes_nothing(case, quick_log, tmp_path):
 def test_as_run_facts_name_each_text_versus_code_choice():
     from psl_repro.report import as_run_facts
 
-    code = as_run_facts({"overt_history": "sensors", "fallback": "reference"}, {"train_skip": 20, "train_order": "rounds"})
-    assert len(code) == 4 and all("(the authors' code;" in line for line in code)
-    assert [line.split(" **")[0] for line in code] == ["overt_history", "train_skip", "train_order", "fallback"]
+    code = as_run_facts({"overt_history": "sensors", "fallback": "reference"},
+                        {"train_skip": 20, "train_order": "rounds", "parent_choice": "last"})
+    assert len(code) == 5 and all("(the authors' code;" in line for line in code)
+    assert [line.split(" **")[0] for line in code] == ["overt_history", "train_skip", "train_order", "fallback",
+                                                        "parent_choice"]
     text = as_run_facts({"overt_history": "events", "fallback": "search"}, {"train_skip": 0, "train_order": "shuffled"})
     assert all("not the authors' code" in line for line in text) and "row 4" in text[0] and "row 7" in text[3]
+    assert text[4].startswith("parent_choice **best**") and "row 14" in text[4]  # ours, left out of params_json
     # a log from before the settings existed: what that code ran
     legacy = as_run_facts({}, {})
     assert legacy[0].startswith("overt_history **events**") and legacy[1].startswith("train_skip **0**")
