@@ -212,6 +212,7 @@ def run_diagnosis(steps: pd.DataFrame, laser: np.ndarray, route: Route, origin_o
            "onset_step": onset, "onset_along_m": float(along[onset]) if onset is not None else float("nan"),
            "onset_x": float(steps["x"].iloc[onset]) if onset is not None else float("nan"),
            "onset_y": float(steps["y"].iloc[onset]) if onset is not None else float("nan"),
+           "end_x": float(steps["x"].iloc[-1]), "end_y": float(steps["y"].iloc[-1]),
            "window_steps": int(len(win)), "window_fallback": float(fb.mean()) if len(fb) else float("nan"),
            "drawn_other": other, **{f"drawn_{c}": v for c, v in share.items()}}
     row["verdict"] = verdict(t_off is not None, 0.0 if np.isnan(other) else other,
@@ -313,8 +314,7 @@ def _check_runs(con, plan, behavior, demos, route: Route, settings: dict, origin
         st["source_demo_id"] = np.ma.filled(np.ma.asarray(e["source_demo_id"]).astype(float), np.nan)
         r = run_diagnosis(st, np.asarray(e["laser"], float), route, origin_of_demo, None, None, settings)
         rows.append({"repetition": rep, "outcome": res.row["outcome"], "reached_goal": res.row["reached_goal"],
-                     "end_reason": res.row["end_reason"], "n_collisions": int(res.row["n_collisions"]),
-                     "end_x": float(st["x"].iloc[-1]), "end_y": float(st["y"].iloc[-1]), **r})
+                     "end_reason": res.row["end_reason"], "n_collisions": int(res.row["n_collisions"]), **r})
     note = (f"rerun of the check: {correct} of {runs} correct, as logged" if correct == logged_correct else
             f"rerun of the check: {correct} of {runs} correct, the log says {logged_correct}: the rerun differs")
     return pd.DataFrame(rows), note
@@ -431,7 +431,7 @@ def behaviour_table(diag: dict) -> pd.DataFrame:
             "turned away at": _where(med("turn_x"), med("turn_y")),
             "drawn other origins (2 s before)": med("drawn_other"),
             "other origins' power share": med("p_leave"),
-            "steps without a route candidate": med("steps_without_route_candidate") / WINDOW_STEPS
+            "other drawn, no route candidate": med("steps_without_route_candidate") / WINDOW_STEPS
             if len(t) and "steps_without_route_candidate" in t else float("nan"),
             "others' power via the route's record": med("other_power_via_route_record"),
         })
@@ -450,3 +450,68 @@ def shared_stretch(route: pd.DataFrame, share: float = 0.2) -> tuple[float, floa
         return None
     a = route["along_m"].to_numpy(float)
     return float(a[hit[0]]), float(a[hit[-1]]), float(np.nanmax(s))
+
+
+def control_table(diag: dict) -> pd.DataFrame:
+    """The lost runs that were not taken over (all context trained) beside the check's failed runs
+    (the behaviour alone), by verdict: how many, where they turned away and where they ended
+    (medians). The same places in both say the control fails on the route, not the take-over."""
+    parts = []
+    runs, check = diag.get("runs"), diag.get("check")
+    if runs is not None and len(runs):
+        parts.append(runs[runs["verdict"] != VERDICTS[0]].assign(source="overt trials, every context"))
+    if check is not None and len(check):
+        parts.append(check.assign(source="the check, the behaviour alone"))
+    if not parts:
+        return pd.DataFrame()
+    df = pd.concat(parts, ignore_index=True)
+    if not len(df):
+        return pd.DataFrame()
+    rows = []
+    for (b, src, v), g in df.groupby(["behavior", "source", "verdict"], sort=False):
+        rows.append({"behaviour": b, "runs of": src, "verdict": v, "runs": len(g),
+                     "turned away (m along)": float(g["turn_along_m"].median()),
+                     "turned away at": _where(g["turn_x"].median(), g["turn_y"].median()),
+                     "ended at": _where(g["end_x"].median(), g["end_y"].median()),
+                     "fallback (2 s before)": float(g["window_fallback"].median())})
+    return pd.DataFrame(rows)
+
+
+def focus(diag: dict) -> str | None:
+    """The behaviour the figure shows: the one with the most lost overt runs (ties: plan order)."""
+    runs = diag.get("runs")
+    if not diag.get("available") or runs is None or not len(runs):
+        return next(iter(diag.get("routes") or {}), None)
+    return str(runs.groupby("behavior", sort=False).size().idxmax())
+
+
+def statement(diag: dict) -> str | None:
+    """The take-over of the focus behaviour in one paragraph, from the numbers; None without one."""
+    b = focus(diag)
+    runs = diag.get("runs")
+    if b is None or runs is None or not len(runs):
+        return None
+    g = runs[runs["behavior"] == b]
+    t = g[g["verdict"] == VERDICTS[0]]
+    pc = (lambda v: "–" if pd.isna(v) else f"{100 * v:.0f} %")
+    text = f"**The take-over ({b})**: {len(t)} of its {len(g)} lost overt runs were taken over"
+    if not len(t):
+        return text + "; the others were lost on the route (below)."
+    st = shared_stretch(diag.get("routes", {}).get(b))
+    text += (f". The take-over began a median {t['onset_along_m'].median():.1f} m along the route, at "
+             f"{_where(t['onset_x'].median(), t['onset_y'].median())}")
+    if st is not None:
+        text += (f", on the stretch where an exact drive along the route already gives the other behaviours' "
+                 f"hypotheses up to {pc(st[2])} of the draw's power ({st[0]:.1f}-{st[1]:.1f} m along it)")
+    text += (f"; the course turned away a median {t['turn_along_m'].median():.1f} m along, at "
+             f"{_where(t['turn_x'].median(), t['turn_y'].median())}. In the 2 s before, {pc(t['drawn_other'].median())} "
+             f"of the drawn targets came from other behaviours' demonstrations")
+    if "p_leave" in t and t["p_leave"].notna().any():
+        text += (f"; recomputed, the other origins held {pc(t['p_leave'].median())} of the draw's power, in "
+                 f"{pc(t['steps_without_route_candidate'].median() / WINDOW_STEPS)} of the steps another origin's "
+                 f"target was drawn while no hypothesis of {b}'s origin had any power, and {pc(t['other_power_via_route_record'].median())} of the others' "
+                 f"power came through their {b} records (λ of the goal), the rest through their own contexts' "
+                 f"records at the smaller λ. A drawn winner of another origin had a median "
+                 f"{t['winner_vs_best_route'].median():.2f} times the power of the best {b} candidate: many weak "
+                 "matches outweigh a few strong ones in the roulette draw")
+    return text + "."

@@ -24,6 +24,7 @@ if __name__ == "__main__" and not __package__:  # run as a script: import this c
 import numpy as np  # noqa: E402
 
 from paper_figures import common, style  # noqa: E402
+from analysis import takeover  # noqa: E402
 from paper_figures.fig04_environment import draw_plan  # noqa: E402
 
 FILENAME = "diag_takeover.png"
@@ -35,15 +36,6 @@ def draw(con_or_db_path, out_dir) -> Path:
         return render(frames(common.Log(con)), out_dir)
 
 
-def focus(diag: dict) -> str | None:
-    """The behaviour shown: the one with the most lost overt runs (ties: plan order)."""
-    runs = diag.get("runs")
-    if not diag.get("available") or runs is None or not len(runs):
-        return next(iter(diag.get("routes") or {}), None)
-    counts = runs.groupby("behavior", sort=False).size()
-    return str(counts.idxmax())
-
-
 def frames(log) -> dict:
     """The floor plan and analysis.takeover.diagnose of the log."""
     return {"plan": log.plan(), "takeover": log.takeover()}
@@ -52,7 +44,7 @@ def frames(log) -> dict:
 def render(f: dict, out_dir) -> Path:
     """The diagnostic from ``frames``' result alone."""
     plan, diag = f["plan"], f["takeover"]
-    b = focus(diag)
+    b = takeover.focus(diag)
     with style.context():
         fig = style.figure(14.0, 6.0)
         ax, bx, cx = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.25, 1.2, 1]})

@@ -657,7 +657,7 @@ def section_takeover(d: Doc, r, plan, figures, timing) -> None:
     t = T.behaviour_table(diag)
     if len(t):
         show = t.copy()
-        for c in ("drawn other origins (2 s before)", "other origins' power share", "steps without a route candidate",
+        for c in ("drawn other origins (2 s before)", "other origins' power share", "other drawn, no route candidate",
                   "others' power via the route's record"):
             show[c] = show[c].map(pct)
         for c in ("take-over began (m along)", "turned away (m along)"):
@@ -674,26 +674,23 @@ def section_takeover(d: Doc, r, plan, figures, timing) -> None:
             d.p(f"**{b}, driven exactly along its first demonstration**: the other origins hold at least 20 % of the "
                 f"draw's power from {st[0]:.1f} to {st[1]:.1f} m along the route (at most {pct(st[2])}); there the "
                 "route's views are shared with the other behaviours' routes.")
+    said = T.statement(diag)
+    if said:
+        d.p(said)
     notes = diag.get("check_notes", {})
     ch = diag.get("check")
     if notes:
         d.p("**The demonstration check's failed runs** (PSL trained on the behaviour alone, no other origin exists), "
             "rerun from the log's seed: " + "; ".join(f"{b}: {n}" for b, n in notes.items()) + ".")
-    if ch is not None and len(ch):
-        show = ch.assign(turned_away_at=[_where(x, y) for x, y in zip(ch["turn_x"], ch["turn_y"])],
-                         ended_at=[_where(x, y) for x, y in zip(ch["end_x"], ch["end_y"])],
-                         along=ch["turn_along_m"].map(lambda v: f"{v:.1f}"),
-                         fallback=ch["window_fallback"].map(pct))
-        d.table(show[["behavior", "repetition", "outcome", "verdict", "along", "turned_away_at", "ended_at",
-                      "end_reason", "n_collisions", "fallback"]].rename(
-            columns={"along": "turned away (m along)", "fallback": "fallback (2 s before)",
-                     "n_collisions": "contact steps"}))
+    c = T.control_table(diag)
+    if len(c):
+        d.p("**Lost on the route, not taken over**: the lost overt runs of another verdict beside the check's "
+            "failed runs. Where both turn away and end at the same places, the control fails there on the "
+            "behaviour's own hypotheses (docs/world.md), whatever the other contexts do.")
+        d.table(c.assign(**{"turned away (m along)": c["turned away (m along)"].map(lambda v: f"{v:.1f}"),
+                            "fallback (2 s before)": c["fallback (2 s before)"].map(pct)}))
     path, err = figures.get("diag_takeover", (None, "not drawn"))
     d.img(path, CAPTIONS["diag_takeover"], err)
-
-
-def _where(x, y) -> str:
-    return "–" if pd.isna(x) else f"({x:.1f}, {y:.1f})"
 
 
 def captions(r) -> dict[str, str]:
