@@ -158,7 +158,7 @@ def test_figures_drawn_beside_the_analysis_give_the_serial_report(quick_run, tmp
     finally:
         con.close()
     pngs = sorted(p.name for p in (quick_run / "figures").glob("*.png"))
-    assert pngs == sorted(p.name for p in (tmp_path / "figures").glob("*.png")) and len(pngs) == 9
+    assert pngs == sorted(p.name for p in (tmp_path / "figures").glob("*.png")) and len(pngs) == 10
     for name in pngs:
         assert (quick_run / "figures" / name).read_bytes() == (tmp_path / "figures" / name).read_bytes(), name
     ours, serial = ([x for x in p.read_text(encoding="utf-8").splitlines() if not x.startswith("Run time:")]
@@ -182,7 +182,7 @@ def test_reading_every_figures_frames_needs_no_matplotlib(quick_log):
             "        __import__(f'paper_figures.{name}', fromlist=['frames']).frames(log)\n"
             "print(len(report.figure_names(con)), 'matplotlib' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["9", "False"]
+    assert out == ["10", "False"]
 
 
 def test_the_figure_worker_let_go_early_is_gone_when_the_report_is(quick_log, tmp_path):

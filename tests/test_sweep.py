@@ -215,6 +215,7 @@ EXPECTED = {  # shipped grid -> (profile, swept keys, number of points)
     "ablation-lam-other.toml": ("paper", {"lam_other", "seed"}, 9),
     "ablation-learner.toml": ("paper", {"learner", "seed"}, 6),
     "quick.toml": ("quick", {"seed"}, 2),
+    "takeover-study.toml": ("paper", {"parent_choice", "selection", "lam_other", "seed"}, 24),
 }
 
 
