@@ -167,12 +167,13 @@ def _db_path(con) -> Path:
 def _model(con, demos):
     """The log's model with its origins, or None (no model file, or not PSL)."""
     from psl_repro.config import logged_trial_settings
-    from psl_repro.single import context_from_log
+    from psl_repro.errors import UsageError
+    from psl_repro.single import context_from_connection
     from psl_repro.trials.runner import TrialSettings
 
-    try:
-        ctx = context_from_log(_db_path(con), TrialSettings(**logged_trial_settings(con)))
-    except Exception:  # the model file may be gone; the diagnosis then says so
+    try:  # through this connection: run-all's report holds the log open for writing
+        ctx = context_from_connection(con, _db_path(con).parent, TrialSettings(**logged_trial_settings(con)))
+    except UsageError:  # no model, or its file is gone; the diagnosis then says so
         return None
     if not hasattr(ctx.psl, "powers") or ctx.places is None:
         return None
@@ -494,7 +495,8 @@ def statement(diag: dict) -> str | None:
     g = runs[runs["behavior"] == b]
     t = g[g["verdict"] == VERDICTS[0]]
     pc = (lambda v: "–" if pd.isna(v) else f"{100 * v:.0f} %")
-    text = f"**The take-over ({b})**: {len(t)} of its {len(g)} lost overt runs were taken over"
+    text = (f"**The take-over ({b})**: {len(t)} of its {len(g)} lost overt runs "
+            f"{'was' if len(t) == 1 else 'were'} taken over")
     if not len(t):
         return text + "; the others were lost on the route (below)."
     st = shared_stretch(diag.get("routes", {}).get(b))

@@ -26,38 +26,41 @@ def logged_settings(db: Path) -> dict:
 
 def context_from_log(db: Path, settings: TrialSettings, model: Path | None = None) -> TrialContext:
     """The map, goal percepts and model a log's run used, as a trial context."""
-    from psl_repro.demos.record import load_demos
-    from psl_repro.learners import model_id_of
-    from psl_repro.trials.from_demos import demo_classifier, demo_places
-    from psl_repro.world.floorplan import load_map_from_source
-
     con = eventlog.open_log(db, read_only=True)
     try:
-        maps = con.execute("SELECT name, source FROM maps").fetchall()
-        if len(maps) != 1:
-            raise UsageError(f"{db}: expected one floor plan in the log, found {len(maps)}")
-        plan = load_map_from_source(maps[0][1], maps[0][0])
-        demos = load_demos(con)
-        if model is None:
-            row = eventlog.one(con, "SELECT model_file FROM models ORDER BY rowid DESC LIMIT 1")
-            if row is None:
-                raise UsageError(f"{db}: holds no model; pass --model")
-            model = Path(row[0]) if Path(row[0]).is_absolute() else db.parent / row[0]
-        meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+        return context_from_connection(con, Path(db).parent, settings, model, what=str(db))
     finally:
         con.close()
+
+
+def context_from_connection(con, log_dir: Path, settings: TrialSettings, model: Path | None = None,
+                            what: str = "the log") -> TrialContext:
+    """:func:`context_from_log` on an open connection to the log (``log_dir``: its folder, where a
+    relative model file lies)."""
+    import json
+
+    from psl_repro.demos.record import load_demos
+    from psl_repro.learners import load_model, model_id_of
+    from psl_repro.trials.from_demos import demo_classifier, demo_places, used_demos
+    from psl_repro.world.floorplan import load_map_from_source
+
+    maps = con.execute("SELECT name, source FROM maps").fetchall()
+    if len(maps) != 1:
+        raise UsageError(f"{what}: expected one floor plan in the log, found {len(maps)}")
+    plan = load_map_from_source(maps[0][1], maps[0][0])
+    demos = load_demos(con)
+    if model is None:
+        row = eventlog.one(con, "SELECT model_file FROM models ORDER BY rowid DESC LIMIT 1")
+        if row is None:
+            raise UsageError(f"{what}: holds no model; pass --model")
+        model = Path(row[0]) if Path(row[0]).is_absolute() else Path(log_dir) / row[0]
+    meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
     if not Path(model).is_file():
         raise UsageError(f"--model {model}: no such file")
-    from psl_repro.learners import load_model
-
     try:
         psl = load_model(model)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    import json
-
-    from psl_repro.trials.from_demos import used_demos
-
     demos = used_demos(demos, json.loads(meta.get("config_json", "{}")).get("demos_per_behavior", 4))
     return TrialContext(plan, psl, demo_classifier(demos, plan), settings, meta.get("run_id", ""), model_id_of(Path(model)),
                         demo_places(demos))

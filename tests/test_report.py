@@ -41,7 +41,7 @@ def test_report_holds_paper_and_our_numbers(quick_run):
     run_time = next(x for x in lines if x.startswith("Run time:"))
     labels = [part.split(":")[0] for part in run_time[len("Run time: "):].split("; ")]
     assert len(labels) == len(set(labels))
-    assert html.count("data:image/png;base64,") == 9  # Figures 4-11 and the lost-match diagnostic
+    assert html.count("data:image/png;base64,") == 10  # Figures 4-11, the lost-match and take-over diagnostics
     assert "<table>" in html and "Welch" in html
 
 

@@ -141,8 +141,16 @@ def test_powers_recomputed_from_the_log_match_the_run(quick_log):
         con.close()
 
 
-def test_diagnose_a_quick_log(quick_log):
-    con = duckdb.connect(str(quick_log), read_only=True)
+def test_diagnose_a_quick_log(quick_log, tmp_path):
+    """On a connection open for writing too, as run-all's report holds it (the model is read
+    through that connection's log, not by opening the file again)."""
+    import shutil
+
+    from psl_repro import eventlog
+
+    for f in ("log.duckdb", "model.npz"):
+        shutil.copy(quick_log.parent / f, tmp_path / f)
+    con = eventlog.open_log(tmp_path / "log.duckdb")
     try:
         d = T.diagnose(con)
     finally:
