@@ -46,7 +46,7 @@ def render(f: dict, out_dir) -> Path:
     plan, diag = f["plan"], f["takeover"]
     b = takeover.focus(diag)
     with style.context():
-        fig = style.figure(14.0, 6.0)
+        fig = style.figure(14.0, 5.4)
         ax, bx, cx = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.25, 1.2, 1]})
         draw_plan(ax, plan, area_names=False)
         common.map_axes(ax, plan, pad=0.8)
@@ -78,7 +78,7 @@ def render(f: dict, out_dir) -> Path:
         if len(check):
             ax.plot(check["turn_x"], check["turn_y"], "^", color="black", ms=5, zorder=8,
                     label=f"check run turned away ({len(check)})")
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, frameon=False, fontsize=style.SMALL_SIZE)
+        ax.legend(loc="lower right", frameon=False, fontsize=style.SMALL_SIZE)  # the empty south-east of the plan
         ax.set_title(f"{b}: {len(runs)} lost overt runs of its own condition")
         if route is not None and len(route):
             for c in contexts:
