@@ -41,7 +41,7 @@ def test_report_holds_paper_and_our_numbers(quick_run):
     run_time = next(x for x in lines if x.startswith("Run time:"))
     labels = [part.split(":")[0] for part in run_time[len("Run time: "):].split("; ")]
     assert len(labels) == len(set(labels))
-    assert html.count("data:image/png;base64,") == 9  # Figures 4-11 and the lost-match diagnostic
+    assert html.count("data:image/png;base64,") == 10  # Figures 4-11, the lost-match and take-over diagnostics
     assert "<table>" in html and "Welch" in html
 
 
@@ -85,11 +85,14 @@ def test_bad_input_exits_2_and_writes_nothing(case, quick_log, tmp_path):
 def test_as_run_facts_name_each_text_versus_code_choice():
     from psl_repro.report import as_run_facts
 
-    code = as_run_facts({"overt_history": "sensors", "fallback": "reference"}, {"train_skip": 20, "train_order": "rounds"})
-    assert len(code) == 4 and all("(the authors' code;" in line for line in code)
-    assert [line.split(" **")[0] for line in code] == ["overt_history", "train_skip", "train_order", "fallback"]
+    code = as_run_facts({"overt_history": "sensors", "fallback": "reference"},
+                        {"train_skip": 20, "train_order": "rounds", "parent_choice": "last"})
+    assert len(code) == 5 and all("(the authors' code;" in line for line in code)
+    assert [line.split(" **")[0] for line in code] == ["overt_history", "train_skip", "train_order", "fallback",
+                                                        "parent_choice"]
     text = as_run_facts({"overt_history": "events", "fallback": "search"}, {"train_skip": 0, "train_order": "shuffled"})
     assert all("not the authors' code" in line for line in text) and "row 4" in text[0] and "row 7" in text[3]
+    assert text[4].startswith("parent_choice **best**") and "row 14" in text[4]  # ours, left out of params_json
     # a log from before the settings existed: what that code ran
     legacy = as_run_facts({}, {})
     assert legacy[0].startswith("overt_history **events**") and legacy[1].startswith("train_skip **0**")
@@ -155,7 +158,7 @@ def test_figures_drawn_beside_the_analysis_give_the_serial_report(quick_run, tmp
     finally:
         con.close()
     pngs = sorted(p.name for p in (quick_run / "figures").glob("*.png"))
-    assert pngs == sorted(p.name for p in (tmp_path / "figures").glob("*.png")) and len(pngs) == 9
+    assert pngs == sorted(p.name for p in (tmp_path / "figures").glob("*.png")) and len(pngs) == 10
     for name in pngs:
         assert (quick_run / "figures" / name).read_bytes() == (tmp_path / "figures" / name).read_bytes(), name
     ours, serial = ([x for x in p.read_text(encoding="utf-8").splitlines() if not x.startswith("Run time:")]
@@ -179,7 +182,7 @@ def test_reading_every_figures_frames_needs_no_matplotlib(quick_log):
             "        __import__(f'paper_figures.{name}', fromlist=['frames']).frames(log)\n"
             "print(len(report.figure_names(con)), 'matplotlib' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["9", "False"]
+    assert out == ["10", "False"]
 
 
 def test_the_figure_worker_let_go_early_is_gone_when_the_report_is(quick_log, tmp_path):

@@ -27,7 +27,7 @@ from psl_repro.psl import ContextConfidence, prediction_errors
 from psl_repro.settings import check_fields, setting
 from psl_repro.trials.conditions import TrialSpec, trial_generators
 from psl_repro.trials.fallback import make_fallback
-from psl_repro.trials.history import first_event_has_motor, next_event_has_motor
+from psl_repro.trials.history import first_event_has_motor, history_window, next_event_has_motor
 from psl_repro.trials.episode import TrialWorld, start_pose  # noqa: F401 (start_pose: re-exported)
 from psl_repro.trials.goals import GoalWatch, RestWatch, SensoryClassifier, first_goal, outcome
 from psl_repro.trials.places import PlaceTable
@@ -215,7 +215,7 @@ class _PSLStep:
             if self.follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)
                 self.lam_map = dict(zip(contexts, log.gamma[t].tolist()))
                 log.lam[t] = log.gamma[t]
-        pred, self.prev_cpreds = self.psl.predict_with_contexts(hist[max(0, t + 1 - self.window): t + 1],
+        pred, self.prev_cpreds = self.psl.predict_with_contexts(history_window(hist, t, self.window),
                                                                 self.lam_map, self.rng)
         log.n_matching[t] = pred.n_matching
         if pred.event is not None:
