@@ -271,3 +271,99 @@ def duration_tests(trials: pd.DataFrame) -> dict:
     "two-tailed t-test over all runs" (Section 7.1), which needs no judgement of the goal."""
     d = trials["n_steps"].astype(float) * 0.05
     return ttests(d[trials["mode"] == "overt"], d[trials["mode"] == "covert"])
+
+
+# ------------------------------------------------------------------ the paper as a second sample (issue 30)
+def share_difference(k, n, paper_share: float, paper_n: int, rng: np.random.Generator, level: float = LEVEL,
+                     n_resamples: int = N_RESAMPLES) -> tuple[float, float, float]:
+    """Our share minus the paper's, the paper's share taken as a second sample of ``paper_n`` runs.
+
+    ``k``, ``n``: successes and runs per cluster (within one run every trial is a cluster of
+    one; over a sweep every seed is one). Our side: the clusters resampled with replacement and
+    pooled (Σk / Σn); the paper's side: Binomial(paper_n, paper_share) / paper_n. Percentile
+    interval of the difference. Fewer than one run on our side gives nans."""
+    k, n = np.asarray(k, float), np.asarray(n, float)
+    if not len(n) or n.sum() == 0:
+        return float("nan"), float("nan"), float("nan")
+    est = float(k.sum() / n.sum() - paper_share)
+    if np.all(n == 1):  # one run a cluster: resampling the runs is a binomial draw
+        ours = rng.binomial(len(n), k.sum() / len(n), n_resamples) / len(n)
+    else:
+        idx = rng.integers(0, len(n), (n_resamples, len(n)))
+        ours = k[idx].sum(axis=1) / np.maximum(n[idx].sum(axis=1), 1)
+    theirs = rng.binomial(int(paper_n), paper_share, n_resamples) / paper_n
+    a = (1 - level) / 2
+    lo, hi = np.quantile(ours - theirs, [a, 1 - a])
+    return est, float(lo), float(hi)
+
+
+def cluster_mean_ci(values, rng: np.random.Generator, level: float = LEVEL,
+                    n_resamples: int = N_RESAMPLES) -> tuple[float, float, float]:
+    """Mean of per-cluster (per-seed) values with a percentile cluster-bootstrap interval; nan
+    values dropped; fewer than two clusters give (mean or nan, nan, nan)."""
+    x = np.asarray(values, float)
+    x = x[np.isfinite(x)]
+    est = float(x.mean()) if len(x) else float("nan")
+    if len(x) < 2:
+        return est, float("nan"), float("nan")
+    boot = x[rng.integers(0, len(x), (n_resamples, len(x)))].mean(axis=1)
+    a = (1 - level) / 2
+    lo, hi = np.quantile(boot, [a, 1 - a])
+    return est, float(lo), float(hi)
+
+
+def tost(a, b=None, margin_sd: float = 0.5, alpha: float = 0.05) -> dict:
+    """Two one-sided t-tests (TOST) of equivalence within ± ``margin_sd`` standard deviations.
+
+    Two samples (Welch) when ``b`` is given, else one sample of paired differences ``a``. The
+    margin is standardised: ``margin_sd`` times the pooled sd (two samples) or the sd of the
+    differences (paired), so it is Cohen's d (d_z). Returns n_a, n_b, diff (a − b), sd, margin
+    (raw units), d (diff / sd), p_diff (the two-sided test), p_tost (the larger one-sided p),
+    eq_lo / eq_hi (the 1 − 2α interval, inside ± margin exactly when p_tost < α) and lo / hi
+    (the 1 − α interval). nan with fewer than two values on a side or no spread."""
+    from scipy import stats  # here, not at the top: figure workers never load scipy
+
+    a = np.asarray(a, float)
+    a = a[np.isfinite(a)]
+    bb = None if b is None else np.asarray(b, float)
+    if bb is not None:
+        bb = bb[np.isfinite(bb)]
+    out = {"n_a": len(a), "n_b": 0 if bb is None else len(bb)}
+    nan = dict.fromkeys(("diff", "sd", "margin", "d", "p_diff", "p_tost", "eq_lo", "eq_hi", "lo", "hi"), float("nan"))
+    if len(a) < 2 or (bb is not None and len(bb) < 2):
+        return {**out, **nan}
+    if bb is None:
+        diff, sd = float(a.mean()), float(a.std(ddof=1))
+    else:
+        diff, sd = float(a.mean() - bb.mean()), float(np.sqrt((a.var(ddof=1) + bb.var(ddof=1)) / 2))
+    if not sd > 0:
+        return {**out, **nan, "diff": diff}
+    m = margin_sd * sd
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if bb is None:
+            two = stats.ttest_1samp(a, 0.0)
+            up, down = stats.ttest_1samp(a, -m, alternative="greater"), stats.ttest_1samp(a, m, alternative="less")
+        else:
+            two = stats.ttest_ind(a, bb, equal_var=False)
+            up = stats.ttest_ind(a + m, bb, equal_var=False, alternative="greater")
+            down = stats.ttest_ind(a - m, bb, equal_var=False, alternative="less")
+    eq = two.confidence_interval(1 - 2 * alpha)
+    ci = two.confidence_interval(1 - alpha)
+    return {**out, "diff": diff, "sd": sd, "margin": m, "d": diff / sd, "p_diff": float(two.pvalue),
+            "p_tost": float(max(up.pvalue, down.pvalue)), "eq_lo": float(eq.low), "eq_hi": float(eq.high),
+            "lo": float(ci.low), "hi": float(ci.high)}
+
+
+def holm(p) -> np.ndarray:
+    """Holm's step-down adjustment of a family of p-values (nan left out of the family, kept nan)."""
+    p = np.asarray(p, float)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    if not len(ok):
+        return out
+    order = ok[np.argsort(p[ok], kind="stable")]
+    m = len(order)
+    adj = np.maximum.accumulate(np.minimum(1.0, (m - np.arange(m)) * p[order]))
+    out[order] = adj
+    return out

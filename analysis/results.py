@@ -105,7 +105,7 @@ def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) ->
         storage=storage,
         abbreviation=abbreviation,
         time_test_all=metrics.duration_tests(tr) if len(tr) else {},
-        claims=claims.compute(tr, storage, abbreviation, seed),
+        claims=claims.compute(tr, storage, abbreviation, seed, facts=claims.log_facts(con) if len(tr) else None),
         model=data.model_facts(con),
         run=data.run_facts(con),
         seed=seed,

@@ -30,45 +30,145 @@ CLOSEST_METHOD_WHY = (
 
 
 # ------------------------------------------------------------------ pure verdicts
-REPRODUCES, PARTLY, DOES_NOT, NOT_MEASURABLE = "reproduces", "partly", "does not", "not measurable"
-VERDICTS = (REPRODUCES, PARTLY, DOES_NOT, NOT_MEASURABLE)
+REPRODUCES, PARTLY, NOT_SHOWN, DOES_NOT, NOT_MEASURABLE = (
+    "reproduces", "partly", "not shown", "does not", "not measurable")
+VERDICTS = (REPRODUCES, PARTLY, NOT_SHOWN, DOES_NOT, NOT_MEASURABLE)
 
+#: Equivalence margin of a share (ours): a published share reproduces when the whole 95 %
+#: interval of ours minus the paper's, the paper's 180 runs a second sample, lies within ± this.
+#: ±10 points is about the paper's own 95 % half-width for 65 % of 180 runs (±7) plus ours;
+#: the report also shows the verdicts at SHARE_MARGINS.
+SHARE_MARGIN = 0.10
+SHARE_MARGINS = (0.05, 0.10, 0.15)
+#: The paper's runs per mode (Section 7: 9 conditions × 20 runs), its shares' sample size.
+PAPER_RUNS = paper.REPETITIONS * paper.N_CONDITIONS
+#: Equivalence margin of a null claim (ours), in standard deviations (Cohen's d, or d_z for
+#: paired data): a "no difference" reproduces only when TOST shows the effect within ± this.
+NULL_MARGIN_SD = 0.5
 #: Our threshold for H1 (the paper states none): a condition counts as reenacted when at least
 #: this share of its covert runs reaches the correct goal.
 H1_THRESHOLD = 0.5
-#: The level below which a difference counts as significant when the paper gives no level.
+#: The level of every test and interval (ours where the paper gives none).
 ALPHA = 0.05
 #: Issue 16's target for the storage prolongation: the covert exit at least this many times
 #: the overt one (the paper: 17.5 s against 4.0 s, Section 7.1).
 PROLONGATION_RATIO = 2.0
 #: Fewest runs on a side for comparing two modes' times (ours): a median of fewer is no sample.
 MIN_RUNS = 5
+#: A pattern claim (every condition, the two largest differences, every behaviour verified) is
+#: judged over seeds by the share of seeds at which it holds: it reproduces when the cluster
+#: bootstrap interval of that share lies above this, does not when below.
+SEED_MAJORITY = 0.5
+
+RULE_TEXT = {
+    "share": (f"a share: ours − the paper's (its {PAPER_RUNS} runs a second sample), reproduces when the whole "
+              f"95 % interval lies within ±{100 * SHARE_MARGIN:.0f} points, does not when it lies wholly beyond, "
+              "else not shown"),
+    "directional": ("a direction: reproduces when the 95 % interval of the effect lies wholly on the paper's side "
+                    "of 0, does not when wholly on the other side, else not shown"),
+    "null": (f"no difference: reproduces when TOST shows equivalence within ±{NULL_MARGIN_SD:g} sd at "
+             f"{ALPHA:g} (the {100 * (1 - 2 * ALPHA):.0f} % interval inside the margin); does not when the "
+             f"{100 * (1 - ALPHA):.0f} % interval excludes 0 and equivalence fails; p ≥ {ALPHA:g} alone is not shown"),
+    "pattern": (f"a pattern over seeds: reproduces when the 95 % interval of the share of seeds at which it holds "
+                f"lies above {SEED_MAJORITY:.0%}, does not when below, else not shown"),
+}
 
 
 def _sign(x) -> int:
     return 0 if pd.isna(x) or x == 0 else (1 if x > 0 else -1)
 
 
-def split_rule(ours: dict[str, tuple[float, float, float]], reference: dict[str, float]) -> tuple[str, str]:
-    """A split of runs into outcomes (correct / other goal / failed, Section 7).
+def _pp(x) -> str:
+    return f"{100 * x:+.0f}"
 
-    ``ours`` maps each outcome to (share, low, high) of its 95 % interval. Reproduces when
-    every share's interval covers the paper's; partly when some do (the others are named);
-    does not when none does; not measurable without intervals.
-    """
-    inside, outside = [], []
-    for o, ref in reference.items():
-        v, lo, hi = ours.get(o, (np.nan, np.nan, np.nan))
-        if pd.isna(lo) or pd.isna(hi):
-            return NOT_MEASURABLE, f"no interval for {o.replace('_', ' ')}"
-        (inside if lo <= ref <= hi else outside).append(o.replace("_", " "))
-    if not outside:
-        return REPRODUCES, "every share's 95 % interval covers the paper's"
-    if inside:
-        return PARTLY, (f"the interval of {', '.join(outside)} misses the paper's; "
-                        + (f"that of {inside[0]} covers it" if len(inside) == 1 else
-                           f"those of {', '.join(inside)} cover it"))
-    return DOES_NOT, "no share's 95 % interval covers the paper's"
+
+def share_rule(diff: float, lo: float, hi: float, margin: float = SHARE_MARGIN) -> tuple[str, str]:
+    """A published share against ours: ``diff`` = ours − the paper's with its 95 % interval
+    (lo, hi), the paper's runs a second sample (metrics.share_difference).
+
+    Reproduces when the whole interval lies within ± ``margin``; does not when it lies wholly
+    beyond it (the two differ by more than the margin); not shown otherwise."""
+    if pd.isna(diff) or pd.isna(lo) or pd.isna(hi):
+        return NOT_MEASURABLE, "no interval"
+    d = f"ours − paper {_pp(diff)} points [{_pp(lo)}, {_pp(hi)}]"
+    m = f"±{100 * margin:.0f}"
+    if -margin <= lo and hi <= margin:
+        return REPRODUCES, f"{d}: within {m}"
+    if lo > margin or hi < -margin:
+        return DOES_NOT, f"{d}: wholly beyond {m}"
+    return NOT_SHOWN, f"{d}: reaches past {m}"
+
+
+def every(verdicts) -> str:
+    """Parts of one claim that must all hold (a split's shares): reproduces when every part
+    does, does not when any does not, not measurable when any is, else not shown."""
+    v = list(verdicts)
+    if not v or NOT_MEASURABLE in v:
+        return NOT_MEASURABLE
+    if DOES_NOT in v:
+        return DOES_NOT
+    return REPRODUCES if all(x == REPRODUCES for x in v) else NOT_SHOWN
+
+
+def split_rule(parts: dict[str, tuple[float, float, float]], margin: float = SHARE_MARGIN) -> tuple[str, str]:
+    """A split of runs into outcomes (correct / other goal / failed, Section 7): ``parts`` maps
+    each outcome to (ours − paper's, lo, hi); ``share_rule`` on each, combined by ``every``."""
+    if not parts:
+        return NOT_MEASURABLE, "no runs"
+    each = {o: share_rule(*x, margin=margin) for o, x in parts.items()}
+    return every(v for v, _ in each.values()), "; ".join(f"{o.replace('_', ' ')}: {w}" for o, (_, w) in each.items())
+
+
+def directional_rule(effect: float, lo: float, hi: float, paper_sign: int,
+                     extra: tuple[bool, str] | None = None) -> tuple[str, str]:
+    """A direction (a difference, an ordering of times): ``effect`` with its 95 % interval.
+
+    ``paper_sign``: +1, -1, or 0 when the paper states a difference but no direction (then
+    either side counts). Reproduces when the interval lies wholly on the paper's side of 0 (and
+    ``extra``, a further condition (holds, text), holds: partly when it does not); does not when
+    it lies wholly on the other side; not shown when it reaches 0."""
+    if pd.isna(effect) or pd.isna(lo) or pd.isna(hi):
+        return NOT_MEASURABLE, "too few runs for an interval"
+    e = f"effect {effect:+.3g} [{lo:+.3g}, {hi:+.3g}]"
+    clear = _sign(lo) == _sign(hi) != 0
+    if clear and (paper_sign == 0 or _sign(lo) == paper_sign):
+        if extra is not None and not extra[0]:
+            return PARTLY, f"{e}: the paper's direction, but {extra[1]}"
+        return REPRODUCES, f"{e}: excludes 0" + (" on the paper's side" if paper_sign else "") + (
+            f", and {extra[1]}" if extra is not None else "")
+    if clear:
+        return DOES_NOT, f"{e}: runs the other way"
+    return NOT_SHOWN, f"{e}: reaches 0"
+
+
+def null_rule(effect: float, eq_lo: float, eq_hi: float, lo: float, hi: float,
+              margin: float = NULL_MARGIN_SD, unit: str = "sd") -> tuple[str, str]:
+    """A claim of no difference (Section 7.1: p = 0.24, p = 0.14), by equivalence.
+
+    ``effect`` with its 1 − 2α interval (eq_lo, eq_hi; TOST at α is this interval inside ±
+    ``margin``) and its 1 − α interval (lo, hi). Reproduces when equivalent; does not when the
+    1 − α interval excludes 0 and equivalence fails; not shown otherwise (absence of evidence)."""
+    if any(pd.isna(x) for x in (effect, eq_lo, eq_hi, lo, hi)):
+        return NOT_MEASURABLE, "too few runs for the test"
+    e = f"effect {effect:+.2g} {unit}, {100 * (1 - 2 * ALPHA):.0f} % interval [{eq_lo:+.2g}, {eq_hi:+.2g}]"
+    if -margin < eq_lo and eq_hi < margin:
+        return REPRODUCES, f"{e}: equivalent within ±{margin:g} {unit} (TOST p < {ALPHA:g})"
+    if _sign(lo) == _sign(hi) != 0:
+        return DOES_NOT, f"{e}: not equivalent, and the {100 * (1 - ALPHA):.0f} % interval excludes 0"
+    return NOT_SHOWN, f"{e}: neither equivalent within ±{margin:g} {unit} nor different"
+
+
+def pattern_rule(share: float, lo: float, hi: float, n: int) -> tuple[str, str]:
+    """A claim judged at each seed by its own rule, over seeds: ``share`` of the ``n`` seeds at
+    which it holds, with its cluster-bootstrap interval."""
+    if n < 2 or pd.isna(lo):
+        return NOT_MEASURABLE, "fewer than two seeds"
+    s = f"holds at {share * n:.0f} of {n} seeds [{100 * lo:.0f} %, {100 * hi:.0f} %]"
+    if lo > SEED_MAJORITY:
+        return REPRODUCES, f"{s}: above {SEED_MAJORITY:.0%}"
+    if hi < SEED_MAJORITY:
+        return DOES_NOT, f"{s}: below {SEED_MAJORITY:.0%}"
+    return NOT_SHOWN, f"{s}: reaches {SEED_MAJORITY:.0%}"
 
 
 def threshold_rule(rates: dict[str, float], threshold: float = H1_THRESHOLD) -> tuple[str, str]:
@@ -84,104 +184,6 @@ def threshold_rule(rates: dict[str, float], threshold: float = H1_THRESHOLD) -> 
     if len(low) < len(r):
         return PARTLY, f"{len(r) - len(low)} of {len(r)} at or above {threshold:.0%} (our threshold); below: {', '.join(low)}"
     return DOES_NOT, f"none of {len(r)} reaches {threshold:.0%} (our threshold)"
-
-
-def difference_rule(effect: float, p: float, paper_sign: int, paper_p_below: float | None,
-                    alpha: float = ALPHA) -> tuple[str, str]:
-    """A test the paper reports as a significant difference (two-tailed).
-
-    ``effect`` is ours (its sign is the direction, e.g. covert minus overt, or in room minus
-    elsewhere), ``p`` our two-tailed p. ``paper_sign`` is the paper's direction (0: the paper
-    states none). A test agrees only when its sign agrees. Reproduces: the sign agrees and p
-    is below the paper's bound (``paper_p_below``, else ``alpha``); partly: the sign agrees
-    and p < ``alpha`` but not below the paper's bound; does not: otherwise.
-    """
-    if pd.isna(effect) or pd.isna(p):
-        return NOT_MEASURABLE, "too few runs for the test"
-    bound = paper_p_below if paper_p_below is not None else alpha
-    s = _sign(effect)
-    if paper_sign and s != paper_sign:
-        return DOES_NOT, f"the effect runs the other way (p = {p:.2g})"
-    if p < bound:
-        return REPRODUCES, f"p = {p:.2g} < {bound:g}" + (", same direction" if paper_sign else "")
-    if p < alpha:
-        return PARTLY, f"p = {p:.2g}: below {alpha:g} but not below the paper's {bound:g}"
-    return DOES_NOT, f"p = {p:.2g} ≥ {alpha:g}: no significant difference"
-
-
-def no_difference_rule(effect: float, p: float, alpha: float = ALPHA) -> tuple[str, str]:
-    """A test the paper reports as not significant (p = 0.24, p = 0.14, Section 7.1): reproduces
-    when ours is not significant at ``alpha`` either, does not when it is (its direction named)."""
-    if pd.isna(effect) or pd.isna(p):
-        return NOT_MEASURABLE, "too few runs for the test"
-    if p >= alpha:
-        return REPRODUCES, f"p = {p:.2g} ≥ {alpha:g}: no significant difference, as in the paper"
-    return DOES_NOT, f"p = {p:.2g} < {alpha:g}: a significant difference ({'positive' if effect > 0 else 'negative'})"
-
-
-def ordering_rule(diff: float, lo: float, hi: float, paper_sign: int, ratio: float | None = None,
-                  min_ratio: float | None = None, n: tuple[int, int] | None = None) -> tuple[str, str]:
-    """One mode's times longer (``paper_sign`` +1) or shorter (-1) than the other's.
-
-    ``diff`` is ours (e.g. the covert median minus the overt median) with its 95 % interval
-    (lo, hi); ``ratio`` covert over overt, checked against ``min_ratio`` when given.
-    Reproduces: the interval lies wholly on the paper's side of 0 (and the ratio reaches
-    ``min_ratio``); partly: the estimate is on the paper's side but the interval reaches 0 or
-    the ratio falls short; does not: the estimate is 0 or on the other side; not measurable with
-    fewer than MIN_RUNS runs on a side (``n``: the two sample sizes).
-    """
-    if pd.isna(diff):
-        return NOT_MEASURABLE, "no runs on one side"
-    if n is not None and min(n) < MIN_RUNS:
-        return NOT_MEASURABLE, f"only {min(n)} runs on one side (fewer than {MIN_RUNS}, our minimum)"
-    if _sign(diff) != paper_sign:
-        return DOES_NOT, "the difference is zero or runs the other way"
-    clear = pd.notna(lo) and pd.notna(hi) and (lo > 0 if paper_sign > 0 else hi < 0)
-    big = min_ratio is None or (pd.notna(ratio) and (ratio >= min_ratio if paper_sign > 0 else ratio <= min_ratio))
-    if clear and big:
-        return REPRODUCES, "the interval excludes 0 on the paper's side" + (
-            f" and the ratio {ratio:.2f} reaches {min_ratio:g}" if min_ratio is not None else "")
-    why = [] if clear else ["the interval reaches 0"]
-    if not big:
-        why.append(f"the ratio {ratio:.2f} falls short of {min_ratio:g}")
-    return PARTLY, "the paper's direction, but " + " and ".join(why)
-
-
-def paired_shares_rule(ours: dict[str, tuple[float, float, float]], reference: dict[str, float],
-                       lower: str) -> tuple[str, str]:
-    """Two shares and their order (Section 8: any goal, covert 82 % below overt 94 %).
-
-    Reproduces: both 95 % intervals cover the paper's values and ``lower`` is the lower of our
-    two; partly: one of the two holds; does not: neither."""
-    vals = {k: ours.get(k, (np.nan,) * 3) for k in reference}
-    if any(pd.isna(v[1]) for v in vals.values()):
-        return NOT_MEASURABLE, "no interval"
-    cover = all(lo <= reference[k] <= hi for k, (_, lo, hi) in vals.items())
-    other = next(k for k in reference if k != lower)
-    order = vals[lower][0] < vals[other][0]
-    if cover and order:
-        return REPRODUCES, f"both intervals cover the paper's, and {lower} is lower"
-    if cover or order:
-        return PARTLY, (f"{lower} is lower, but an interval misses the paper's" if order else
-                        f"both intervals cover the paper's, but {lower} is not lower")
-    return DOES_NOT, f"an interval misses the paper's and {lower} is not lower"
-
-
-def better_rule(a: tuple[int, int], b: tuple[int, int], alpha: float = ALPHA) -> tuple[str, str, float]:
-    """Share a = k/n significantly larger than share b (Section 8: covert better at the correct
-    goal). Fisher's exact test, two-sided (ours: the paper names no test). Reproduces: a is
-    larger and p < ``alpha``; partly: larger, not significant; does not: not larger."""
-    from scipy import stats
-
-    (ka, na), (kb, nb) = a, b
-    if na == 0 or nb == 0:
-        return NOT_MEASURABLE, "no runs on one side", np.nan
-    p = float(stats.fisher_exact([[ka, na - ka], [kb, nb - kb]]).pvalue)
-    if ka / na <= kb / nb:
-        return DOES_NOT, f"not larger (Fisher p = {p:.2g})", p
-    if p < alpha:
-        return REPRODUCES, f"larger, Fisher p = {p:.2g} < {alpha:g}", p
-    return PARTLY, f"larger, but Fisher p = {p:.2g} ≥ {alpha:g}", p
 
 
 def top_differences_rule(diffs: dict[str, float], expected: dict[str, int]) -> tuple[str, str]:
@@ -201,21 +203,22 @@ def top_differences_rule(diffs: dict[str, float], expected: dict[str, int]) -> t
     return DOES_NOT, f"largest: {desc}"
 
 
-def specific_rule(a: tuple[int, int], b: tuple[int, int], alpha: float = ALPHA) -> tuple[str, str, float]:
-    """An effect seen in mode a only, not in mode b (Section 7.1: a lost segment in covert runs).
-    Reproduces: a's share is larger, Fisher p < ``alpha``, and b's share is at most half of a's;
-    partly: a's share is larger but not by both; does not: a's share is not larger."""
-    verdict, why, p = better_rule(a, b, alpha)
-    if verdict == NOT_MEASURABLE or verdict == DOES_NOT:
-        return verdict, why, p
-    (ka, na), (kb, nb) = a, b
-    if verdict == REPRODUCES and kb / nb <= 0.5 * ka / na:
-        return REPRODUCES, f"{ka}/{na} against {kb}/{nb}, Fisher p = {p:.2g}", p
-    return PARTLY, f"{ka}/{na} against {kb}/{nb}, Fisher p = {p:.2g}: not specific", p
+def all_passed_rule(passed: dict[str, bool]) -> tuple[str, str]:
+    """Section 5: every behaviour's demonstrations passed the check. Reproduces when all pass,
+    partly when some do, does not when none does."""
+    if not passed:
+        return NOT_MEASURABLE, "the log holds no demonstration check"
+    bad = sorted(k for k, v in passed.items() if not v)
+    if not bad:
+        return REPRODUCES, f"all {len(passed)} behaviours passed"
+    if len(bad) < len(passed):
+        return PARTLY, f"{len(passed) - len(bad)} of {len(passed)} passed; failed: {', '.join(bad)}"
+    return DOES_NOT, f"none of {len(passed)} passed"
 
 
 def all_of(*verdicts: str) -> str:
-    """A claim made of parts: reproduces when every part does, does not when none does even partly."""
+    """A claim made of parts that are each a fact (both modes): reproduces when every part does,
+    does not when every part does not, partly when some part reproduces, else not shown."""
     v = [x for x in verdicts if x != NOT_MEASURABLE]
     if not v:
         return NOT_MEASURABLE
@@ -223,7 +226,7 @@ def all_of(*verdicts: str) -> str:
         return REPRODUCES
     if all(x == DOES_NOT for x in v):
         return DOES_NOT
-    return PARTLY
+    return PARTLY if REPRODUCES in v else NOT_SHOWN
 
 
 # ------------------------------------------------------------------ hypotheses
@@ -293,21 +296,32 @@ def _headline(name: str, per_judgement: dict[str, tuple[str, str]], method: str)
     return name, v, f"{method}: {why}. {others[:1].upper() + others[1:]}"
 
 
+def h2_from_claim(c) -> tuple[str, str]:
+    """H2's verdict from the claims table's time-to-goal row (a two-tailed difference)."""
+    if c.verdict == REPRODUCES:
+        return "rejected, as in the paper: the times to goal differ (95 % interval of the difference excludes 0)", c.ours
+    if c.verdict == NOT_SHOWN:
+        return "not rejected (unlike the paper): the interval of the difference reaches 0", c.ours
+    return "not testable", c.rule
+
+
 def hypotheses(r: Results) -> list[tuple[str, str, str]]:
     """(name, verdict, reasoning) for H1 and H2. H1: the judgement closest to the paper's method,
-    the others beside it. H2: the paper's sample (the durations of all runs, Section 7.1), the
-    tests over the runs that reached a goal beside it, labelled as ours."""
+    the others beside it. H2: the time to goal of both modes (claims table); the durations of all
+    runs, which our end rules set, as a second line."""
     label = JUDGEMENT_LABELS[CLOSEST_METHOD]
     h1 = {j: h1_verdict(df[df["mode"] == "covert"]) for j, df in r.judged_condition.items()}
     out = [_headline("H1", h1, f"judged by the {label} with our criterion (a condition counts as reenacted when at "
                                f"least {H1_THRESHOLD:.0%} of its covert runs reach its goal; the paper states no number)")]
-    if not r.has_trials:
+    cl = {c.key: c for c in r.claims}
+    if not r.has_trials or "h2_times" not in cl:
         return out + [("H2", "not testable", "the log holds no trials")]
-    v, why = h2_verdict(r.time_test_all)
-    ours = "; ".join(f"covert by the {JUDGEMENT_LABELS[j]}: {h2_verdict(t['reached'])[1]}"
-                     for j, t in r.time_tests_judged.items())
-    out.append(("H2", v, f"the paper's test (two-tailed, over the durations of all runs): {why}. Ours, over the runs "
-                         f"that reached a goal only: {ours}"))
+    v, why = h2_from_claim(cl["h2_times"])
+    ta = r.time_test_all
+    dur = (f"Second line, the durations of all runs (the paper's words \"over all runs\", but our end rules set them: a "
+           f"covert simulation runs on to rest or the step limit): overt {ta['mean_a']:.1f} s, covert {ta['mean_b']:.1f} s, "
+           f"Welch p = {p_text(ta['welch_p'])}") if ta and pd.notna(ta.get("welch_p")) else ""
+    out.append(("H2", v, f"time to goal, {cl['h2_times'].sample}: {why}. {dur}"))
     return out
 
 
@@ -338,18 +352,42 @@ def _storage_differs(r: Results) -> str:
 
 
 def tally(claims) -> dict[str, int]:
-    """How many claims have each verdict."""
+    """How many claims have each verdict (pass the counted ones: analysis.claims.tally)."""
     return {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
+
+
+#: The sweep that judges the claims with the seed as the unit (README, docs/sweeps.md).
+SEED_SWEEP = "docs/sweeps/paper-10-seeds.toml"
+
+
+def one_seed_line(r: Results) -> str:
+    seed = (r.run or {}).get("seed", "?")
+    return (f"**These verdicts are one seed's (seed {seed}).** Seeds differ in their demonstrations and training, "
+            f"which moves several verdicts; the claims judged with the seed as the unit (a verdict per seed, a "
+            f"cluster-bootstrap interval over seeds and one verdict from them) come from `python -m psl_repro sweep "
+            f"--grid {SEED_SWEEP} --out DIR` (its `sweep.md`, \"Claims over seeds\"), quoted in the README.")
+
+
+def _judgement_line(c, what: str) -> str:
+    return f"{what} **{c.verdict}** ({c.role}): {c.ours}; sample: {c.sample}. Rule: {c.rule}."
 
 
 def summary_lines(r: Results) -> list[str]:
     """What reproduced and what did not, by the claims table's rules, with a measured reason for each gap."""
+    from analysis import claims as C
+
     out = []
     cl = {c.key: c for c in r.claims}
     if r.claims:
-        n = tally(r.claims)
-        out.append(f"Claims of Sections 7, 7.1 and 8 (table below): {n[REPRODUCES]} reproduce, {n[PARTLY]} partly, "
-                   f"{n[DOES_NOT]} do not, {n[NOT_MEASURABLE]} not measurable, of {len(r.claims)}.")
+        n = C.tally(r.claims)
+        k = sum(n.values())
+        ch = C.margin_changes([c for c in r.claims if c.counted])
+        out.append(f"Counted claims of Sections 5, 7, 7.1 and 8 (table below; derived and alternative rows are shown, "
+                   f"not counted): {n[REPRODUCES]} reproduce, {n[PARTLY]} partly, {n[NOT_SHOWN]} not shown, "
+                   f"{n[DOES_NOT]} do not, {n[NOT_MEASURABLE]} not measurable, of {k}. Shares are judged within "
+                   f"±{100 * SHARE_MARGIN:.0f} points of the paper's; "
+                   + (f"at other margins: {'; '.join(ch)}." if ch else
+                      f"no counted verdict changes at ±{100 * SHARE_MARGINS[0]:.0f} or ±{100 * SHARE_MARGINS[-1]:.0f}."))
     if "overt_split" in cl:
         c = cl["overt_split"]
         why = ""
@@ -357,30 +395,46 @@ def summary_lines(r: Results) -> list[str]:
         if c.verdict != REPRODUCES and "overt" in ctl.index:
             why = (f"; measured: the {_fallback_name(r)} fallback drove {pct(ctl.loc['overt', 'fallback_share'])} of the "
                    f"steps and {int(ctl.loc['overt', 'runs_with_collisions'])} runs touched an obstacle")
-        out.append(f"Overt goal reaching {c.verdict} ({c.rule}): {c.ours} against the paper's {c.paper}{why}.")
+        out.append(f"Overt goal reaching **{c.verdict}**: {c.ours} against the paper's {c.paper}{why}.")
+    if "covert_split_path" in cl:
+        out.append(_judgement_line(cl["covert_split_path"], "Covert goal reaching by the paper's instrument, the "
+                                                            "dead-reckoned path (correct / other goal / failed):"))
     if "covert_split" in cl:
         c = cl["covert_split"]
         cov = r.trials[r.trials["mode"] == "covert"]
         same = int((cov["place_goal"].fillna("") == cov["sensory_goal"].fillna("")).sum())
-        out.append(f"Covert goal reaching by the imagined place (closest to the paper's by-eye method) {c.verdict} "
-                   f"({c.rule}): {c.ours} against the paper's {c.paper}. The sensory classifier names the same goal "
-                   f"in {same} of {len(cov)} covert runs, by construction (a place in a goal circle is a percept "
-                   "recorded there), so it is no independent check.")
+        ag = r.agreement.set_index("mode") if len(r.agreement) else pd.DataFrame()
+        path_sens = (f"; the sensory classifier and the dead-reckoned path, which are independent, agree in "
+                     f"{int(ag.loc['covert', 'agree'])} of {int(ag.loc['covert', 'n'])} (Classifier agreement)"
+                     if "covert" in ag.index else "")
+        out.append(_judgement_line(c, "Beside it, by the imagined place:")
+                   + f" The imagined place and the sensory classifier name the same goal in {same} of {len(cov)} covert "
+                     "runs by construction (a place in a goal circle is a percept recorded there), so the classifier is "
+                     f"no independent check of the place{path_sens}.")
+    if "covert_coherent" in cl:
+        out.append(_judgement_line(cl["covert_coherent"], "Coherent reenactment (correct by the imagined place, and the "
+                                                          "place never jumps, i.e. a route rather than a replay):"))
+    if any(k in cl for k in ("covert_split_path", "covert_split")):
+        out.append("So the covert result is not called reproduced on the imagined place alone: by the paper's own "
+                   "instrument it " + ("reproduces" if cl.get("covert_split_path") and
+                                        cl["covert_split_path"].verdict == REPRODUCES else "does not reproduce")
+                   + " in this run.")
     splits = covert_splits(r)
     if "path" in splits:
-        s = splits["path"]
         pl = r.places.get("pooled") if r.places.get("available") else None
-        why = ""
         if pl is not None and (pl["mode"] == "covert").any():
             q = pl[pl["mode"] == "covert"].iloc[0]
-            why = (f"; measured: the dead-reckoned path and the imagined place lie a median {q['gap_median']:.1f} m "
-                   f"apart, and part ways (> {1.0:g} m for 1 s) after a median {q['part_ways_s_median']:.1f} s, so the "
-                   "imagined commands do not carry the simulation where its percepts go")
-        out.append(f"Covert judged by the dead-reckoned path alone: {pct(s['correct'])} correct{why}.")
+            runs = r.places["runs"]
+            cr = runs[runs["mode"] == "covert"]
+            at0 = int((cr["part_ways_s"] == 0).sum())
+            out.append(f"Why the dead-reckoned path misses: it and the imagined place lie a median {q['gap_median']:.1f} m "
+                       f"apart; in {at0} of {len(cr)} covert runs they are more than {distortions_part_m():g} m apart from "
+                       "the first step on (the first matched percept was recorded elsewhere), so the imagined commands "
+                       "do not carry the simulation where its percepts go.")
     if "storage_exit" in cl:
         c = cl["storage_exit"]
         shown = c.verdict == REPRODUCES
-        line = (f"Storage-room prolongation (Section 7.1, Figure 10) {'shows' if shown else 'does not show'}: "
+        line = (f"Storage-room prolongation (Section 7.1, Figure 10), exit much later covert: **{c.verdict}**: "
                 f"exit {c.ours}, against the paper's {c.paper}")
         if not shown:
             differs = _storage_differs(r)
@@ -388,13 +442,19 @@ def summary_lines(r: Results) -> list[str]:
         out.append(line + ".")
     if "lost_segment" in cl and "elevator_total" in cl:
         a, b = cl["lost_segment"], cl["elevator_total"]
-        shown = a.verdict == REPRODUCES and b.verdict == REPRODUCES
-        out.append(f"Bed → elevator abbreviation (Figure 11) {'shows' if shown else 'does not show'} as the paper's "
-                   f"(a covert-specific lost segment and shorter covert runs): {a.ours} ({a.verdict}); times to the "
-                   f"correct goal {b.ours} ({b.verdict}: {b.rule}), against the paper's {b.paper}.")
+        whole = all_of(a.verdict, b.verdict)
+        out.append(f"Bed → elevator abbreviation (Figure 11) has two parts: covert runs shorter **{b.verdict}** "
+                   f"(times to goal {b.ours}, against the paper's {b.paper}); a segment lost in covert runs only "
+                   f"**{a.verdict}** ({a.ours}). The abbreviation as a whole: **{whole}**.")
     for name, v, why in hypotheses(r):
         out.append(f"{name} (Section 6): {v}; the paper's own conclusion (Section 8): {paper.CONCLUSIONS[name]}.")
     return out
+
+
+def distortions_part_m() -> float:
+    from analysis import distortions
+
+    return distortions.PART_M
 
 
 def differences(r: Results) -> list[str]:

@@ -331,6 +331,8 @@ def section_title(d: Doc, r, plan, figures, timing) -> None:
 
     run = r.run
     d.h(1, f"psl_repro report: {run.get('run_id') or 'run'}")
+    if r.claims:
+        d.p(verdicts.one_seed_line(r))
     d.p("**Summary.**")
     d.ul(verdicts.summary_lines(r))
     d.p(f"Reproduction of {paper.CITATION}. Every number below is computed from the run's log "
@@ -383,16 +385,21 @@ def section_claims(d: Doc, r, plan, figures, timing) -> None:
     if not r.claims:
         d.p("**Not available:** the log holds no trials.")
         return
-    d.p("One row per quantitative claim of the paper's results and discussion; the paper's values come from "
-        "`analysis/paper.py`, ours from this log. Each verdict follows one rule of `analysis/verdicts.py`, named in "
-        f"the last column: **{V.REPRODUCES}**, **{V.PARTLY}**, **{V.DOES_NOT}** or **{V.NOT_MEASURABLE}**. A share "
-        "reproduces when its 95 % interval covers the paper's value; a test only when its effect has the paper's "
-        f"direction and its p meets the paper's bound (else {V.ALPHA:g}); an ordering of times only when the "
-        "bootstrap interval of the difference of medians lies on the paper's side of zero. H2 is tested on the "
-        "durations of all runs (the paper's sample, Section 7.1); the per-condition times are the times the correct "
-        "goal was first reached in the correct runs (the paper's typical runs of Figures 10 and 11 end at the goal, "
-        "while our covert simulations run on until they rest or reach the step limit). Intervals are 95 % bootstrap "
-        "intervals.")
+    d.p("One row per quantitative claim of the paper's Sections 5, 7, 7.1 and 8; the paper's values come from "
+        "`analysis/paper.py`, ours from this log. Each verdict follows the rule of its kind in `analysis/verdicts.py`, "
+        f"named in the last columns: **{V.REPRODUCES}**, **{V.PARTLY}** (a claim of parts, some of which hold), "
+        f"**{V.NOT_SHOWN}** (the data decide neither way), **{V.DOES_NOT}** or **{V.NOT_MEASURABLE}**. "
+        + " ".join(f"**{k.capitalize()}**: {t}." for k, t in V.RULE_TEXT.items() if k != "pattern")
+        + " A claim of the paper's text (every condition, every behaviour, the two largest differences) is judged "
+        "by its own rule, named in its row. Times are the time to goal (the correct goal first reached, overt by the "
+        "true path, covert by the imagined place) in the correct runs, for both modes; durations, which our end rules "
+        "set, are a second, labelled line. **Counted** rows are independent facts; **derived** rows recombine the "
+        "same tables (H1 and Section 8 read the splits' trials) and **alternative** rows judge a counted claim "
+        "another way (another covert judgement, the goal context's δ): both are shown and never counted. The "
+        f"share margin ±{100 * V.SHARE_MARGIN:.0f} points is ours (the paper's 180 runs alone give about ±7 for "
+        f"65 %); the verdicts at ±{100 * V.SHARE_MARGINS[0]:.0f} and ±{100 * V.SHARE_MARGINS[-1]:.0f} are in the summary. "
+        "Intervals: 95 % bootstrap (the paper's side a binomial draw of its 180 runs); their generators come from "
+        "`psl_repro/seeding.py`.")
     d.table(R.claims_table(r))
 
 

@@ -16,6 +16,7 @@ train_seed           (0x7EA1,)                                                  
 recognition_seed     (0x2EC0, 0 for all demonstrations / 1 + held-out demo_id)     ``u64 >> 1``
 novel_drive_seed     (0x40D7, crc32(route name))                                   ``u64 >> 1``
 perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
+bootstrap_rng        SeedSequence(analysis seed, spawn_key=(0xB007, crc32(name)))  a Generator
 ===================  ==========================================================  ===========
 
 A derived seed is then split into a thing's own generators by :func:`generators`.
@@ -31,6 +32,7 @@ import numpy as np
 MODES = ("overt", "covert")  # the order of the mode index in trial seeds
 
 _TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION, _PERTURB, _NOVEL_DRIVE = 0x7419, 0x5EF1, 0x7EA1, 0x2EC0, 0x9E27, 0x40D7
+_BOOTSTRAP = 0xB007
 _MASK63 = (1 << 63) - 1
 
 
@@ -91,3 +93,9 @@ def perturbation_rng(seed: int, name: str) -> np.random.Generator:
     """A trial's own stream for perturbation ``name`` (docs/perturbations.md): independent of the
     trial's jitter, laser and PSL generators, of the perturbation's level and of the learner."""
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_PERTURB, crc_key(name))))
+
+
+def bootstrap_rng(seed: int, name: str) -> np.random.Generator:
+    """The analysis's own stream for resampling ``name`` (a claim part, a study level): the seed
+    (cluster) bootstraps of analysis/verdicts.py and analysis/paired.py. Never used by a trial."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_BOOTSTRAP, crc_key(name))))

@@ -108,88 +108,133 @@ from analysis import verdicts as V  # noqa: E402
 REF = {"correct": 0.65, "wrong_goal": 0.29, "failed": 0.06}
 
 
-def test_split_reproduces_only_when_every_share_covers_the_paper():
-    ok = {"correct": (0.6, 0.55, 0.7), "wrong_goal": (0.3, 0.2, 0.35), "failed": (0.08, 0.04, 0.12)}
-    assert V.split_rule(ok, REF)[0] == V.REPRODUCES
-    # seed 1 of issue 17: the correct share covers the paper's, failed (15 %) does not
-    bad_failed = {**ok, "failed": (0.15, 0.11, 0.2)}
-    v, why = V.split_rule(bad_failed, REF)
-    assert v == V.PARTLY and "failed misses" in why
-    none = {"correct": (0.1, 0.05, 0.15), "wrong_goal": (0.8, 0.75, 0.85), "failed": (0.1, 0.07, 0.14)}
-    assert V.split_rule(none, REF)[0] == V.DOES_NOT
-    assert V.split_rule({**ok, "failed": (0.1, np.nan, np.nan)}, REF)[0] == V.NOT_MEASURABLE
+def test_share_rule_needs_the_whole_interval_within_the_margin():
+    assert V.share_rule(-0.07, -0.09, -0.01)[0] == V.REPRODUCES  # within ±10 points
+    v, why = V.share_rule(-0.07, -0.17, 0.04)  # seed 0 overt correct: the interval reaches past −10
+    assert v == V.NOT_SHOWN and "reaches past ±10" in why
+    assert V.share_rule(-0.69, -0.76, -0.62)[0] == V.DOES_NOT  # covert by the path: wholly beyond
+    assert V.share_rule(0.16, 0.11, 0.21)[0] == V.DOES_NOT  # beyond on the upper side too
+    assert V.share_rule(-0.07, -0.17, 0.04, margin=0.20)[0] == V.REPRODUCES  # the margin is a parameter
+    assert V.share_rule(-0.07, -0.09, -0.01, margin=0.05)[0] == V.NOT_SHOWN
+    assert V.share_rule(np.nan, np.nan, np.nan)[0] == V.NOT_MEASURABLE
 
 
-def test_threshold_rule_needs_every_condition():
+def test_split_rule_needs_every_share():
+    ok = {"correct": (0.02, -0.05, 0.08), "wrong_goal": (0.0, -0.06, 0.06), "failed": (0.01, -0.03, 0.05)}
+    assert V.split_rule(ok)[0] == V.REPRODUCES
+    assert V.split_rule({**ok, "failed": (0.09, 0.04, 0.15)})[0] == V.NOT_SHOWN
+    v, why = V.split_rule({**ok, "correct": (-0.69, -0.76, -0.62)})
+    assert v == V.DOES_NOT and "correct: ours − paper -69 points" in why
+    assert V.split_rule({**ok, "failed": (np.nan, np.nan, np.nan)})[0] == V.NOT_MEASURABLE
+    assert V.split_rule({})[0] == V.NOT_MEASURABLE
+
+
+def test_share_difference_takes_the_papers_runs_as_a_second_sample():
+    rng = np.random.default_rng(1)
+    hits = np.r_[np.ones(117), np.zeros(63)]  # 65 % of 180, the paper's own overt correct
+    d, lo, hi = metrics.share_difference(hits, np.ones(180), 0.65, 180, rng)
+    assert d == pytest.approx(0.0)
+    # two samples of 180: the interval of the difference is about sqrt(2) × 1.96 × sqrt(.65 · .35 / 180) ≈ ±0.098
+    assert -0.12 < lo < -0.08 and 0.08 < hi < 0.12
+    # the same share from 10 000 runs: only the paper's sampling error is left (≈ ±0.07)
+    big = np.r_[np.ones(6500), np.zeros(3500)]
+    _, lo2, hi2 = metrics.share_difference(big, np.ones(len(big)), 0.65, 180, np.random.default_rng(1))
+    assert -0.085 < lo2 < -0.055 and 0.055 < hi2 < 0.085
+    # clusters (seeds): resampled whole, so two identical seeds give no seed-to-seed spread on our side
+    d3, lo3, hi3 = metrics.share_difference([117, 117], [180, 180], 0.65, 180, np.random.default_rng(1))
+    assert d3 == pytest.approx(0.0) and -0.09 < lo3 < -0.05
+
+
+def test_directional_rule_sign_and_interval():
+    assert V.directional_rule(-7.8, -13.6, -1.1, -1)[0] == V.REPRODUCES
+    v, why = V.directional_rule(-4.1, -6.5, -2.7, +1)  # storage → TV at seed 0: covert shorter, not longer
+    assert v == V.DOES_NOT and "other way" in why
+    assert V.directional_rule(0.25, 0.0, 0.55, +1)[0] == V.NOT_SHOWN  # reaches 0
+    assert V.directional_rule(-3.3, -5.1, -1.4, 0)[0] == V.REPRODUCES  # two-tailed: either side
+    assert V.directional_rule(3.3, 1.4, 5.1, 0)[0] == V.REPRODUCES
+    assert V.directional_rule(0.1, -0.9, 0.4, 0)[0] == V.NOT_SHOWN
+    v, why = V.directional_rule(13.5, 10.0, 16.0, +1, extra=(False, "the ratio 1.5 falls short of 2"))
+    assert v == V.PARTLY and "falls short" in why
+    assert V.directional_rule(13.5, 10.0, 16.0, +1, extra=(True, "the ratio 4.4 reaches 2"))[0] == V.REPRODUCES
+    assert V.directional_rule(np.nan, np.nan, np.nan, +1)[0] == V.NOT_MEASURABLE
+
+
+def test_null_rule_is_equivalence_not_absence_of_evidence():
+    assert V.null_rule(0.05, -0.2, 0.3, -0.25, 0.35)[0] == V.REPRODUCES  # the 90 % interval inside ±0.5 sd
+    # issue 30 item 2: p = 0.052 but the interval [0.003, 0.12] is no evidence of no difference
+    v, why = V.null_rule(0.45, -0.01, 0.9, -0.05, 0.95)
+    assert v == V.NOT_SHOWN and "neither" in why
+    v, why = V.null_rule(1.0, 0.64, 1.4, 0.55, 1.5)  # seed 0, overt δ in the room
+    assert v == V.DOES_NOT and "excludes 0" in why
+    # a significant but tiny difference is still equivalent
+    assert V.null_rule(0.1, 0.05, 0.15, 0.04, 0.16)[0] == V.REPRODUCES
+    assert V.null_rule(np.nan, 0, 0, 0, 0)[0] == V.NOT_MEASURABLE
+
+
+def test_tost_by_hand_and_against_scipy():
+    from scipy import stats
+
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(0, 1, 400), rng.normal(0.02, 1, 400)
+    t = metrics.tost(a, b, margin_sd=0.5)
+    assert t["p_tost"] < 0.05 and -0.5 * t["sd"] < t["eq_lo"] < t["eq_hi"] < 0.5 * t["sd"]
+    assert t["p_diff"] == pytest.approx(stats.ttest_ind(a, b, equal_var=False).pvalue)
+    m = 0.5 * t["sd"]
+    p_lower = stats.ttest_ind(a + m, b, equal_var=False, alternative="greater").pvalue
+    assert t["p_tost"] >= p_lower
+    far = metrics.tost(a + 1.0, b, margin_sd=0.5)
+    assert far["p_tost"] > 0.5 and far["p_diff"] < 1e-6
+    few = metrics.tost(a[:5], b[:5], margin_sd=0.5)  # five runs cannot show equivalence
+    assert few["p_tost"] > 0.05
+    paired = metrics.tost(np.array([0.1, -0.1, 0.05, -0.05, 0.0] * 20), None)
+    assert paired["p_tost"] < 0.05 and paired["d"] == pytest.approx(0.0)
+    assert np.isnan(metrics.tost([1.0], [2.0, 3.0])["p_tost"])
+
+
+def test_pattern_rule_over_seeds():
+    assert V.pattern_rule(1.0, 1.0, 1.0, 10)[0] == V.REPRODUCES
+    assert V.pattern_rule(0.0, 0.0, 0.0, 10)[0] == V.DOES_NOT
+    assert V.pattern_rule(0.5, 0.2, 0.8, 10)[0] == V.NOT_SHOWN
+    assert V.pattern_rule(1.0, np.nan, np.nan, 1)[0] == V.NOT_MEASURABLE
+
+
+def test_threshold_and_all_passed_rules():
     assert V.threshold_rule({"a": 0.9, "b": 0.5}, 0.5)[0] == V.REPRODUCES
-    v, why = V.threshold_rule({"a": 0.9, "b": 0.05}, 0.5)  # one run of 20 is not enough
+    v, why = V.threshold_rule({"a": 0.9, "b": 0.05}, 0.5)
     assert v == V.PARTLY and "below: b" in why and "our threshold" in why
     assert V.threshold_rule({"a": 0.1, "b": 0.05}, 0.5)[0] == V.DOES_NOT
     assert V.threshold_rule({}, 0.5)[0] == V.NOT_MEASURABLE
+    assert V.all_passed_rule({"ToKitchen": True, "ToTV": True})[0] == V.REPRODUCES
+    v, why = V.all_passed_rule({"ToKitchen": True, "GoOut": False})  # seed 0: GoOut 7 of 10
+    assert v == V.PARTLY and "GoOut" in why
+    assert V.all_passed_rule({"GoOut": False})[0] == V.DOES_NOT
+    assert V.all_passed_rule({})[0] == V.NOT_MEASURABLE
 
 
-def test_difference_counts_only_with_the_papers_sign():
-    assert V.difference_rule(0.2, 1e-4, +1, 0.005)[0] == V.REPRODUCES
-    # issue 17, item 4: p = 1.5e-5 with δ lower in the room does not agree with "larger in the room"
-    v, why = V.difference_rule(-0.02, 1.5e-5, +1, 0.005)
-    assert v == V.DOES_NOT and "other way" in why
-    assert V.difference_rule(0.2, 0.01, +1, 0.005)[0] == V.PARTLY
-    assert V.difference_rule(0.2, 0.3, +1, 0.005)[0] == V.DOES_NOT
-    assert V.difference_rule(-3.0, 1e-3, 0, 0.005)[0] == V.REPRODUCES  # two-tailed, no direction claimed
-    assert V.difference_rule(np.nan, np.nan, 0, 0.005)[0] == V.NOT_MEASURABLE
-
-
-def test_no_difference_rule():
-    assert V.no_difference_rule(0.01, 0.24)[0] == V.REPRODUCES
-    v, why = V.no_difference_rule(0.22, 5.5e-8)
-    assert v == V.DOES_NOT and "positive" in why
-    assert V.no_difference_rule(np.nan, np.nan)[0] == V.NOT_MEASURABLE
-
-
-def test_ordering_rule_needs_a_clear_interval_and_the_ratio():
-    assert V.ordering_rule(13.5, 10.0, 16.0, +1, ratio=4.4, min_ratio=2.0)[0] == V.REPRODUCES
-    v, why = V.ordering_rule(0.1, -0.3, 0.5, +1, ratio=1.03, min_ratio=2.0)  # seed 0: 3.0 s against 2.9 s
-    assert v == V.PARTLY and "reaches 0" in why and "falls short" in why
-    assert V.ordering_rule(-1.8, -4.0, 0.5, -1)[0] == V.PARTLY  # shorter, interval reaches 0
-    assert V.ordering_rule(-11.0, -14.0, -8.0, -1)[0] == V.REPRODUCES
-    assert V.ordering_rule(7.1, 3.0, 10.0, -1)[0] == V.DOES_NOT  # covert longer where the paper has shorter
-    assert V.ordering_rule(np.nan, np.nan, np.nan, -1)[0] == V.NOT_MEASURABLE
-    v, why = V.ordering_rule(-8.5, -13.8, -4.2, -1, n=(2, 12))  # seed 0: 2 correct overt bed → elevator runs
-    assert v == V.NOT_MEASURABLE and "only 2 runs" in why
-    assert V.ordering_rule(-8.5, -13.8, -4.2, -1, n=(5, 12))[0] == V.REPRODUCES
-
-
-def test_paired_shares_need_the_values_and_the_order():
-    ref = {"overt": 0.94, "covert": 0.82}
-    good = {"overt": (0.93, 0.9, 0.96), "covert": (0.84, 0.78, 0.89)}
-    assert V.paired_shares_rule(good, ref, "covert")[0] == V.REPRODUCES
-    same = {"overt": (0.89, 0.85, 0.93), "covert": (0.89, 0.84, 0.93)}  # issue 17 item 12, seed 0
-    assert V.paired_shares_rule(same, ref, "covert")[0] == V.DOES_NOT
-    lowish = {"overt": (0.89, 0.85, 0.93), "covert": (0.84, 0.79, 0.89)}
-    assert V.paired_shares_rule(lowish, ref, "covert")[0] == V.PARTLY
-
-
-def test_better_and_specific_rules():
-    assert V.better_rule((150, 180), (110, 180))[0] == V.REPRODUCES
-    assert V.better_rule((120, 180), (117, 180))[0] == V.PARTLY
-    assert V.better_rule((100, 180), (117, 180))[0] == V.DOES_NOT
-    assert V.better_rule((1, 0), (1, 1))[0] == V.NOT_MEASURABLE
-    assert V.specific_rule((20, 20), (1, 20))[0] == V.REPRODUCES
-    v, why, _ = V.specific_rule((20, 20), (11, 20))  # issue 17 item 6: the detector fires on overt runs too
-    assert v == V.PARTLY and "not specific" in why
-    assert V.specific_rule((10, 20), (16, 20))[0] == V.DOES_NOT
-
-
-def test_top_differences_and_all_of():
+def test_top_differences_every_and_all_of():
     exp = {"storage-tv": +1, "bed-elevator": -1}
     assert V.top_differences_rule({"storage-tv": 12.0, "bed-elevator": -11.0, "x": 2.0}, exp)[0] == V.REPRODUCES
     assert V.top_differences_rule({"storage-tv": 12.0, "bed-elevator": 1.0, "x": 5.0}, exp)[0] == V.PARTLY
     assert V.top_differences_rule({"storage-tv": -12.0, "bed-elevator": 1.0, "x": 5.0}, exp)[0] == V.DOES_NOT
     assert V.top_differences_rule({"x": 1.0}, exp)[0] == V.NOT_MEASURABLE
+    assert V.every([V.REPRODUCES, V.REPRODUCES]) == V.REPRODUCES
+    assert V.every([V.REPRODUCES, V.NOT_SHOWN]) == V.NOT_SHOWN
+    assert V.every([V.REPRODUCES, V.DOES_NOT]) == V.DOES_NOT
     assert V.all_of(V.REPRODUCES, V.REPRODUCES) == V.REPRODUCES
     assert V.all_of(V.REPRODUCES, V.DOES_NOT) == V.PARTLY
+    assert V.all_of(V.NOT_SHOWN, V.DOES_NOT) == V.NOT_SHOWN
     assert V.all_of(V.DOES_NOT, V.DOES_NOT) == V.DOES_NOT
-    assert V.all_of(V.REPRODUCES, V.NOT_MEASURABLE) == V.PARTLY
+
+
+def test_holm_and_cluster_mean():
+    adj = metrics.holm([0.01, 0.04, 0.03, np.nan])
+    assert adj[0] == pytest.approx(0.03) and adj[2] == pytest.approx(0.06) and adj[1] == pytest.approx(0.06)
+    assert np.isnan(adj[3])
+    # issue 30 item 6: p = 0.0037 of 18 levels does not pass at Holm
+    assert metrics.holm([0.0037] + [0.5] * 17)[0] > 0.05
+    e, lo, hi = metrics.cluster_mean_ci([1.0, 2.0, 3.0], np.random.default_rng(0))
+    assert e == 2.0 and 1.0 <= lo < 2.0 < hi <= 3.0
+    assert np.isnan(metrics.cluster_mean_ci([1.0], np.random.default_rng(0))[1])
 
 
 def test_window_and_room_means_by_hand():
@@ -231,19 +276,48 @@ def test_claims_follow_the_log_not_todays_numbers():
     from analysis import claims
 
     none = {"available": False, "note": "not in this log"}
-    tr = hand_trials({"correct": 65, "wrong_goal": 29, "failed": 6}, {"correct": 75, "wrong_goal": 7, "failed": 18},
+    # the paper's own split over 400 runs a mode (judged covert by the place; the path fails them all)
+    tr = hand_trials({"correct": 260, "wrong_goal": 116, "failed": 24}, {"correct": 300, "wrong_goal": 28, "failed": 72},
                      n_steps=(400, 600))
     c = {x.key: x for x in claims.compute(tr, none, none)}
     assert c["overt_split"].verdict == V.REPRODUCES and c["covert_split"].verdict == V.REPRODUCES
+    assert c["covert_split_path"].verdict == V.DOES_NOT  # the paper's instrument first: it counts, the place does not
+    assert c["covert_split_path"].counted and not c["covert_split"].counted and not c["h1"].counted
     assert c["h2_times"].verdict == V.REPRODUCES and "covert longer" in c["h2_times"].ours
+    assert "durations" in c["h2_times"].ours  # the second, labelled line
     assert c["storage_exit"].verdict == V.NOT_MEASURABLE and "not in this log" in c["storage_exit"].rule
-    assert c["covert_better"].verdict == V.PARTLY  # 75 against 65 of 100: higher, Fisher p > 0.05
+    assert c["covert_better"].verdict == V.REPRODUCES  # 75 % against 65 % of 400
     assert c["elevator_total"].verdict == V.NOT_MEASURABLE  # no bed-elevator runs in this log
-    # the same claims fail on another log: failed 15 % overt, equal durations, covert worse
+    assert c["verification"].verdict == V.NOT_MEASURABLE  # no check in a hand-made log
+    # the same claims fail on another log: failed 15 % overt, equal times, covert worse
     tr = hand_trials({"correct": 61, "wrong_goal": 24, "failed": 15}, {"correct": 50, "wrong_goal": 30, "failed": 20})
     c = {x.key: x for x in claims.compute(tr, none, none)}
-    assert c["overt_split"].verdict == V.PARTLY and "failed" in c["overt_split"].rule
-    assert c["h2_times"].verdict == V.DOES_NOT
-    assert c["covert_better"].verdict == V.DOES_NOT
+    assert c["overt_split"].verdict == V.NOT_SHOWN and "failed" in c["overt_split"].rule
+    assert c["covert_split"].verdict == V.DOES_NOT  # other goal 30 % against 7 %
+    assert c["h2_times"].verdict == V.NOT_SHOWN
+    assert c["covert_better"].verdict == V.NOT_SHOWN  # 50 against 61 of 100: lower, but the interval reaches 0
     assert c["h1"].verdict == V.REPRODUCES  # 50 % correct meets our threshold
     assert claims.compute(tr.iloc[0:0], none, none) == []
+
+
+def test_seed_table_judges_with_the_seed_as_the_unit():
+    from analysis import claims
+
+    none = {"available": False, "note": "not in this log"}
+    good = hand_trials({"correct": 130, "wrong_goal": 58, "failed": 12}, {"correct": 150, "wrong_goal": 14, "failed": 36},
+                       n_steps=(400, 600))
+    bad = hand_trials({"correct": 80, "wrong_goal": 60, "failed": 60}, {"correct": 150, "wrong_goal": 14, "failed": 36},
+                      n_steps=(400, 600))
+    per = {s: claims.compute(good, none, none) for s in range(4)}
+    tab = claims.seed_table(per).set_index("key")
+    assert list(tab.columns[3:7]) == ["seed 0", "seed 1", "seed 2", "seed 3"]
+    assert tab.loc["overt_split", "seed-level verdict"] == V.REPRODUCES
+    assert tab.loc["h2_times", "seed-level verdict"] == V.REPRODUCES
+    assert tab.loc["verification", "seed-level verdict"] == V.NOT_MEASURABLE
+    mixed = {0: per[0], 1: per[1], 2: claims.compute(bad, none, none), 3: claims.compute(bad, none, none)}
+    t2 = claims.seed_table(mixed).set_index("key")
+    assert t2.loc["overt_split", "seed 2"] == V.DOES_NOT and t2.loc["overt_split", "seed-level verdict"] != V.REPRODUCES
+    one = claims.seed_table({0: per[0]}).set_index("key")
+    assert one.loc["overt_split", "seed-level verdict"] == V.NOT_MEASURABLE  # one seed is no seed distribution
+    n = claims.seed_tally(tab)
+    assert sum(n.values()) == sum(c.counted for c in per[0])

@@ -230,22 +230,39 @@ def fig_parameter(h: pd.DataFrame, key: str, path: Path) -> Path:
 
 
 # ------------------------------------------------------------------ claims over seeds
-def point_claims(out: Path, points: pd.DataFrame) -> pd.DataFrame:
-    """The claims table's verdicts (analysis.claims) of every finished point, from its own log.
-    Columns point_id, key, claim, section, verdict."""
+def point_claims(out: Path, points: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    """The claims table (analysis.claims) of every finished point, from its own log: a frame
+    (point_id, key, claim, section, paper, verdict) and point_id -> its Claim objects."""
     from analysis import claims
     from psl_repro.eventlog import open_log
 
-    rows = []
+    rows, objs = [], {}
     for pid, rel in points.loc[points["status"] == "finished", ["point_id", "log_path"]].itertuples(index=False):
         con = open_log(Path(out) / rel, read_only=True)
         try:
-            for c in claims.from_log(con):
-                rows.append({"point_id": pid, "key": c.key, "claim": c.claim, "section": c.section, "paper": c.paper,
-                             "verdict": c.verdict})
+            objs[pid] = claims.from_log(con)
         finally:
             con.close()
-    return pd.DataFrame(rows, columns=["point_id", "key", "claim", "section", "paper", "verdict"])
+        for c in objs[pid]:
+            rows.append({"point_id": pid, "key": c.key, "claim": c.claim, "section": c.section, "paper": c.paper,
+                         "verdict": c.verdict})
+    return pd.DataFrame(rows, columns=["point_id", "key", "claim", "section", "paper", "verdict"]), objs
+
+
+def seed_level_tables(objs: dict, points: pd.DataFrame, var: list[str]) -> list[tuple[str, pd.DataFrame]]:
+    """Per variant (the non-seed grid values): the claims table with the seed as the unit
+    (analysis.claims.seed_table over the variant's points, keyed by their seed)."""
+    from analysis import claims
+
+    fin = points[(points["status"] == "finished") & points["point_id"].isin(list(objs))]
+    groups = fin.groupby(var, sort=False, dropna=False) if var else [((), fin)]
+    out = []
+    for key, g in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        label = ", ".join(f"{v} = {format_value(x)}" for v, x in zip(var, key))
+        per_seed = {int(s): objs[pid] for pid, s in zip(g["point_id"], g["seed"])}
+        out.append((label, claims.seed_table(per_seed)))
+    return out
 
 
 def claims_over_seeds(pc: pd.DataFrame, points: pd.DataFrame, var: list[str]) -> pd.DataFrame:
@@ -311,12 +328,28 @@ def build(out: Path):
         d.p(f"**{len(bad)} point(s) did not finish:**")
         d.ul(f"`{r.point_id}`: {r.status}{' — ' + r.error if isinstance(r.error, str) else ''}" for r in bad.itertuples())
 
-    pc = point_claims(out, points)
+    pc, objs = point_claims(out, points)
     if len(pc):
-        d.h(2, "Claims of Sections 7, 7.1 and 8 over seeds")
+        from analysis import claims as C, verdicts as V
+
+        d.h(2, "Claims over seeds")
         d.p("Each point's claims table (the run report's, computed from the point's own `log.duckdb` by the rules of "
-            "`analysis/verdicts.py`); per claim, at how many points (seeds) each verdict was reached.")
-        d.table(claims_over_seeds(pc, points, [k for k in keys if k != "seed"]))
+            "`analysis/verdicts.py`), judged again with the **seed as the unit**: the verdict at every seed, then per "
+            "claim part the seed-level estimate with a 95 % cluster-bootstrap interval over seeds (seeds resampled "
+            f"with replacement, {metrics.N_RESAMPLES} resamples, generators from `psl_repro/seeding.py`) judged by the "
+            "same rule of its kind: " + "; ".join(f"{k}: {t}" for k, t in V.RULE_TEXT.items()) + ". A share's seed "
+            f"level pools the seeds' runs (Σk / Σn, resampled by seed) against the paper's {V.PAPER_RUNS} runs drawn "
+            "binomially; a direction or a null judges the mean of the seeds' effects (a null: Cohen's d). Derived and "
+            "alternative rows are shown and not counted. With few seeds the percentile interval cannot reach past the "
+            "seeds' own range, so it is narrow: read it beside the seed columns.")
+        for label, tab in seed_level_tables(objs, points, [k for k in keys if k != "seed"]):
+            if label:
+                d.h(3, label)
+            n = C.seed_tally(tab)
+            seeds = [c for c in tab.columns if c.startswith("seed ")]
+            d.p(f"Seed-level verdicts of the {sum(n.values())} counted claims over {len(seeds)} seeds: "
+                + ", ".join(f"{n[v]} {v}" for v in V.VERDICTS) + ".")
+            d.table(tab.drop(columns="key"))
 
     d.h(2, "Goal-reach rates per point")
     tab = pd.DataFrame({"point": h["point_id"], "status": h["status"], "trials": h["n"],
