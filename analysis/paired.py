@@ -124,3 +124,89 @@ def mcnemar(a, b) -> McNemar:
     chi2 = (abs(n10 - n01) - 1) ** 2 / m
     return McNemar(n10, n01, n11, n00, float(chi2), float(stats.chi2.sf(chi2, 1)),
                    float(stats.binomtest(n10, m, 0.5).pvalue))
+
+
+# ------------------------------------------------------------------ seeds as clusters (issue 30)
+@dataclass(frozen=True)
+class MantelHaenszel:
+    strata: int
+    statistic: float  # the continuity-corrected Cochran-Mantel-Haenszel χ² (1 df)
+    p: float
+    odds_ratio: float  # the Mantel-Haenszel common odds ratio (a's odds of success over b's)
+
+
+def mantel_haenszel(tables: Sequence[tuple[int, int, int, int]]) -> MantelHaenszel:
+    """Cochran-Mantel-Haenszel test over strata (seeds): each stratum's 2 × 2 table is
+    (a successes, a failures, b successes, b failures). A stratum with one margin empty carries
+    no information and is left out; none left gives p = 1."""
+    num = var = orn = ord_ = 0.0
+    k = 0
+    for a1, a0, b1, b0 in tables:
+        r1, r2, c1, c2 = a1 + a0, b1 + b0, a1 + b1, a0 + b0
+        n = r1 + r2
+        if n < 2 or 0 in (r1, r2, c1, c2):
+            continue
+        k += 1
+        num += a1 - r1 * c1 / n
+        var += r1 * r2 * c1 * c2 / (n * n * (n - 1))
+        orn += a1 * b0 / n
+        ord_ += a0 * b1 / n
+    if not k or var == 0:
+        return MantelHaenszel(k, float("nan"), 1.0, float("nan"))
+    x2 = max(abs(num) - 0.5, 0.0) ** 2 / var
+    return MantelHaenszel(k, float(x2), float(stats.chi2.sf(x2, 1)), float(orn / ord_) if ord_ else float("inf"))
+
+
+def cluster_difference(a: Mapping, b: Mapping, level: float = LEVEL, n_resamples: int = N_RESAMPLES,
+                       seed: int = DEFAULT_SEED, name: str = "difference") -> Interval:
+    """Pooled success rate of a minus that of b, clusters (seeds, the keys both have) resampled
+    with replacement; each value a 0/1 array of the cluster's runs. Percentile interval; an
+    explicit Generator from psl_repro/seeding.py."""
+    from psl_repro.seeding import bootstrap_rng
+
+    keys = [k for k in a if k in b and len(a[k]) and len(b[k])]
+    if not keys:
+        return Interval(float("nan"), float("nan"), float("nan"), 0)
+    ka = np.array([np.sum(a[k]) for k in keys], float)
+    na = np.array([len(a[k]) for k in keys], float)
+    kb = np.array([np.sum(b[k]) for k in keys], float)
+    nb = np.array([len(b[k]) for k in keys], float)
+    est = float(ka.sum() / na.sum() - kb.sum() / nb.sum())
+    if len(keys) < 2:
+        return Interval(est, float("nan"), float("nan"), int(na.sum()))
+    idx = bootstrap_rng(seed, name).integers(0, len(keys), (n_resamples, len(keys)))
+    boot = ka[idx].sum(1) / na[idx].sum(1) - kb[idx].sum(1) / nb[idx].sum(1)
+    q = (1 - level) / 2
+    lo, hi = np.quantile(boot, [q, 1 - q])
+    return Interval(est, float(lo), float(hi), int(na.sum()))
+
+
+def cluster_rate(a: Mapping, level: float = LEVEL, n_resamples: int = N_RESAMPLES, seed: int = DEFAULT_SEED,
+                 name: str = "rate") -> Interval:
+    """Pooled success rate of ``a`` (cluster -> 0/1 runs) with a cluster-bootstrap interval."""
+    return _cluster_rate(a, level, n_resamples, seed, name)
+
+
+def _cluster_rate(a, level, n_resamples, seed, name) -> Interval:
+    from psl_repro.seeding import bootstrap_rng
+
+    keys = [k for k in a if len(a[k])]
+    if not keys:
+        return Interval(float("nan"), float("nan"), float("nan"), 0)
+    k_ = np.array([np.sum(a[k]) for k in keys], float)
+    n_ = np.array([len(a[k]) for k in keys], float)
+    est = float(k_.sum() / n_.sum())
+    if len(keys) < 2:
+        return Interval(est, float("nan"), float("nan"), int(n_.sum()))
+    idx = bootstrap_rng(seed, name).integers(0, len(keys), (n_resamples, len(keys)))
+    boot = k_[idx].sum(1) / n_[idx].sum(1)
+    q = (1 - level) / 2
+    lo, hi = np.quantile(boot, [q, 1 - q])
+    return Interval(est, float(lo), float(hi), int(n_.sum()))
+
+
+def holm(p) -> np.ndarray:
+    """Holm's step-down adjustment over a study's levels (analysis.metrics.holm)."""
+    from analysis.metrics import holm as _holm
+
+    return _holm(p)

@@ -83,3 +83,29 @@ def test_axes_of_a_combined_grid():
     grid = {"grid": {"learner": ["psl", "knn"], "laser_dropout": [0.1], "drive_bias": [0.05], "seed": [0]}}
     assert differ.axes_of(["learner", "laser_dropout", "drive_bias", "seed"], grid) == \
         [("combined", ["laser_dropout", "drive_bias"])]
+
+
+def test_seed_level_tests_holm_and_verdicts():
+    """Issue 30 item 6: seeds as strata, Holm over the report's levels, equivalence for "no difference"."""
+    points, trials = _data()
+    _, pairs = differ.level_rows(trials, points, ["laser_dropout"])
+    p = differ.adjust(pairs).set_index("x")
+    assert p.loc[0.2, "mh"].strata == 2 and p.loc[0.2, "diff"].estimate == pytest.approx(4 / 9)
+    assert p.loc[0.2, "p_holm"] >= p.loc[0.2, "mh"].p  # Holm never lowers a p
+    assert p.loc[0.2, "verdict"] == "PSL better"
+    # at dropout 0 both are always right: no stratum carries information, p = 1, and the seeds agree exactly
+    assert p.loc[0.0, "mh"].p == 1.0 and p.loc[0.0, "verdict"] == "equivalent within ±10 points"
+    t = differ.pairs_table(p.reset_index()).set_index("level")
+    assert t.loc["laser_dropout = 0.2", "verdict"] == "PSL better" and "CMH p, Holm" in t.columns
+    label, ct = differ.condition_table(trials, points, ["laser_dropout"])
+    assert label == "laser_dropout = 0" and len(ct) == 9 and set(ct["seeds"]) == {2}
+
+
+def test_verdict_needs_equivalence_not_a_large_p():
+    from analysis.paired import Interval
+
+    wide = Interval(-0.05, -0.2, 0.12, 90)
+    assert differ.verdict(0.15, wide, wide) == "not shown"  # p = 0.15 is no "as good as"
+    tight = Interval(0.01, -0.04, 0.06, 900)
+    assert differ.verdict(0.6, tight, tight) == "equivalent within ±10 points"
+    assert differ.verdict(0.001, Interval(-0.15, -0.2, -0.1, 90), wide) == "kNN better"

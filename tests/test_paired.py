@@ -52,3 +52,27 @@ def test_mcnemar_hand_computed():
     assert same.p_exact == 1.0 and np.isnan(same.chi2)
     with pytest.raises(ValueError):
         P.mcnemar([1, 0], [1])
+
+
+def test_mantel_haenszel_by_hand_and_cluster_intervals():
+    import numpy as np
+
+    from analysis import paired as P
+
+    # one stratum (a: 8/10, b: 2/10): E = 10·10/20 = 5, Var = 10·10·10·10/(400·19), X² = (|8-5| - 0.5)² / Var
+    m = P.mantel_haenszel([(8, 2, 2, 8)])
+    var = 10 * 10 * 10 * 10 / (400 * 19)
+    assert m.statistic == pytest.approx(2.5 ** 2 / var) and m.odds_ratio == pytest.approx(16.0)
+    # two identical strata double the numerator and the variance
+    m2 = P.mantel_haenszel([(8, 2, 2, 8)] * 2)
+    assert m2.statistic == pytest.approx(5.5 ** 2 / (2 * var)) and m2.p < m.p
+    # opposite strata cancel: no common effect
+    assert P.mantel_haenszel([(8, 2, 2, 8), (2, 8, 8, 2)]).p > 0.5
+    assert P.mantel_haenszel([(5, 0, 5, 0)]).p == 1.0  # every run a success: no information
+    a = {0: np.ones(10), 1: np.r_[np.ones(5), np.zeros(5)]}
+    b = {0: np.zeros(10), 1: np.zeros(10)}
+    d = P.cluster_difference(a, b)
+    assert d.estimate == pytest.approx(0.75) and 0.5 <= d.lo <= d.hi <= 1.0
+    r = P.cluster_rate(a)
+    assert r.estimate == pytest.approx(0.75) and r.lo == pytest.approx(0.5) and r.hi == pytest.approx(1.0)
+    assert np.isnan(P.cluster_rate({0: np.ones(3)}).lo)  # one seed: no interval

@@ -25,15 +25,21 @@ def test_report_holds_paper_and_our_numbers(quick_run):
     assert "Classifier agreement" in md and "Differences from the paper" in md
     assert "**H1**" in md and "**H2**" in md and "This run:" in md
     lines = md.splitlines()
+    assert any("verdicts are one seed's" in x and "paper-10-seeds.toml" in x for x in lines[:10])  # issue 30
     k = lines.index("**Summary.**")
     bullets = []
     for x in lines[k + 2:]:
         if not x.startswith("- "):
             break
         bullets.append(x)
-    assert k <= 3 and bullets[0].startswith("- Claims of Sections 7, 7.1 and 8")
+    assert k <= 5 and bullets[0].startswith("- Counted claims of Sections 5, 7, 7.1 and 8")
     assert any("no independent check" in b for b in bullets)  # issue 17, item 10
     assert any(b.startswith("- Storage-room prolongation") for b in bullets)
+    # issue 30 item 4: the covert headline shows the paper's instrument and the coherent judgement beside the place
+    assert any(b.startswith("- Covert goal reaching by the paper's instrument, the dead-reckoned path") for b in bullets)
+    assert any(b.startswith("- Beside it, by the imagined place") for b in bullets)
+    assert any(b.startswith("- Coherent reenactment") for b in bullets)
+    assert not any("part ways after a median 0.0 s" in b or "does not show as the paper's" in b for b in bullets)
     assert any(b.startswith("- Bed → elevator abbreviation") for b in bullets)
     assert "reactive fallback" not in md  # the logged fallback is named instead (item 11)
     assert "imagined place" in md and "sensory classifier" in md and "dead-reckoned path" in md
@@ -105,28 +111,36 @@ def test_claims_table_near_the_top_computed_from_the_log(quick_run):
     k = lines.index("## Claims of Sections 7, 7.1 and 8")
     assert k < lines.index("## The paper's hypotheses (Section 6)")
     head = next(i for i in range(k, len(lines)) if lines[i].startswith("| claim |"))
-    assert lines[head].split(" | ")[1:6] == ["§", "paper", "ours (95 % interval)", "judgement and sample", "verdict"]
+    assert [c.strip() for c in lines[head].strip("|").split("|")][1:8] == ["§", "paper", "ours (95 % interval)", "judgement and sample", "verdict",
+                                             "why (the rule)", "counted?"]
     rows = []
     for x in lines[head + 2:]:
         if not x.startswith("|"):
             break
         rows.append([c.strip() for c in x.strip("|").split("|")])
-    assert len(rows) == 15 and all(r[5] in V.VERDICTS for r in rows)
+    assert all(r[5] in V.VERDICTS for r in rows)
+    roles = [r[7] for r in rows]
+    assert roles.count("counted") == 13 and any(x.startswith("derived") for x in roles)
+    assert any(x.startswith("alternative") for x in roles)
+    assert any(r[0].startswith("all demonstrations passed") for r in rows)  # Section 5's claim (issue 30 item 5)
     text = "\n".join(" ".join(r) for r in rows)
     for v in (paper.STORAGE_EXIT_S["covert"], paper.DELTA_WINDOWS_P, paper.ELEVATOR_TOTAL_S["overt"]):
         assert f"{v:g}" in text
     assert f"covert {paper.ANY_GOAL['covert']:.0%}, overt {paper.ANY_GOAL['overt']:.0%}" in text
-    # H2 on the paper's sample: the durations of all runs, recomputed here by SQL and scipy
+    # H2 on the time to goal of both modes (issue 30 item 3), recomputed here by SQL and scipy
     con = duckdb.connect(str(quick_run / "log.duckdb"), read_only=True)
-    d = con.execute("SELECT mode, CAST(n_steps AS DOUBLE) * 0.05 FROM trials").fetchall()
+    d = con.execute("SELECT mode, CASE mode WHEN 'overt' THEN goal_time_s ELSE place_time_s END FROM trials "
+                    "WHERE CASE mode WHEN 'overt' THEN outcome ELSE place_outcome END = 'correct'").fetchall()
     con.close()
     a = [x for m, x in d if m == "overt"]
     b = [x for m, x in d if m == "covert"]
     from analysis.results import p_text
 
     h2 = next(r for r in rows if r[0].startswith("H2"))
-    assert f"Student p = {p_text(stats.ttest_ind(b, a).pvalue)}" in h2[3]
-    assert ("covert longer" in h2[3]) == (sum(b) / len(b) > sum(a) / len(a))
+    if len(a) >= 2 and len(b) >= 2:
+        assert f"Welch p = {p_text(stats.ttest_ind(b, a, equal_var=False).pvalue)}" in h2[3]
+        assert ("covert longer" in h2[3]) == (sum(b) / len(b) > sum(a) / len(a))
+    assert "durations" in h2[3]
 
 
 def test_figures_link_their_example_runs_to_the_explorer(quick_run):

@@ -5,7 +5,12 @@ Reads only what ``sweep/report.py`` read from ``sweep.duckdb`` (``sweep_points``
 axis and level, each learner's overt outcomes and covert place-correct rate with stratified
 bootstrap intervals (strata: the nine conditions; runs: every seed's repetitions), the
 interquartile mean of the per-(seed, condition) overt-correct rates, rliable's probability of
-improvement P(PSL > kNN), and McNemar's test on the overt outcomes paired by seed and trial.
+improvement P(PSL > kNN), and the paired tests with the seed as the unit (issue 30): the
+Cochran-Mantel-Haenszel test stratified by seed, Holm-adjusted over every level of the report,
+the difference in overt-correct rate with a cluster (seed) bootstrap interval, and "no
+difference" only by equivalence within ± EQUIVALENCE; McNemar on trials pooled over seeds is
+kept for reference. Per condition (the nine × learner): overt-correct rates with cluster
+intervals.
 """
 
 from __future__ import annotations
@@ -25,6 +30,9 @@ AXES = ("start_jitter_xy", "start_jitter_theta", "laser_noise", "laser_dropout",
         "move_obstacles", "demos_per_behavior")
 LEARNERS = LEARNER_NAMES  # PSL first: P(PSL > kNN)
 COLORS = {"psl": "tab:blue", "knn": "tab:orange"}
+#: Equivalence margin of the learners' overt-correct rates (the claims' share margin, ours).
+EQUIVALENCE = 0.10
+ALPHA = 0.05
 
 
 def applies(points: pd.DataFrame) -> bool:
@@ -86,7 +94,16 @@ def level_rows(trials: pd.DataFrame, points: pd.DataFrame, axis_keys: list[str])
             # reaching some goal (correct or another): the learners differ most in how often they fail outright
             reached = P.mcnemar(m["outcome_psl"] != "failed", m["outcome_knn"] != "failed")
             poi = P.probability_of_improvement(_cells(a), _cells(b))
-            pairs.append({"level": label, "x": x, "pairs": mc.n, "poi": poi, "mcnemar": mc, "mcnemar_reached": reached})
+            by_seed = {s: g for s, g in m.groupby("seed_point", sort=True)}
+            tables = [(int((g["outcome_psl"] == "correct").sum()), int((g["outcome_psl"] != "correct").sum()),
+                       int((g["outcome_knn"] == "correct").sum()), int((g["outcome_knn"] != "correct").sum()))
+                      for g in by_seed.values()]
+            ca = {s: (g["outcome_psl"] == "correct").to_numpy(float) for s, g in by_seed.items()}
+            cb = {s: (g["outcome_knn"] == "correct").to_numpy(float) for s, g in by_seed.items()}
+            diff = P.cluster_difference(ca, cb, name=f"differ/{label}")
+            diff90 = P.cluster_difference(ca, cb, level=1 - 2 * ALPHA, name=f"differ/{label}")
+            pairs.append({"level": label, "x": x, "pairs": mc.n, "poi": poi, "mcnemar": mc, "mcnemar_reached": reached,
+                          "mh": P.mantel_haenszel(tables), "diff": diff, "diff90": diff90, "seeds": len(by_seed)})
     return pd.DataFrame(rates), pd.DataFrame(pairs)
 
 
@@ -109,18 +126,81 @@ def rates_table(rates: pd.DataFrame) -> pd.DataFrame:
         "IQM overt correct (seed × condition)": rates["IQM overt correct"].map(_ci)})
 
 
+def verdict(p_holm: float, diff, diff90, margin: float = EQUIVALENCE) -> str:
+    """PSL against kNN at one level: better (Holm-adjusted stratified p < ALPHA, by the sign of the
+    difference), equivalent (the 1 − 2α cluster interval of the difference inside ± margin), or
+    not shown; never "as good as" from a large p alone."""
+    if np.isnan(p_holm) or diff is None or np.isnan(diff.estimate):
+        return "–"
+    if p_holm < ALPHA:
+        return "PSL better" if diff.estimate > 0 else "kNN better"
+    if not np.isnan(diff90.lo) and -margin < diff90.lo and diff90.hi < margin:
+        return f"equivalent within ±{100 * margin:.0f} points"
+    return "not shown"
+
+
+def adjust(pairs: pd.DataFrame) -> pd.DataFrame:
+    """Holm over the levels of ``pairs`` (one family: every level of the report), and the verdicts."""
+    if not len(pairs):
+        return pairs
+    out = pairs.copy()
+    out["p_holm"] = P.holm([m.p for m in out["mh"]])
+    out["verdict"] = [verdict(p, d, d90) for p, d, d90 in zip(out["p_holm"], out["diff"], out["diff90"])]
+    return out
+
+
+def _pp(r) -> str:
+    if r is None or np.isnan(r.estimate):
+        return "–"
+    if np.isnan(r.lo):
+        return f"{100 * r.estimate:+.0f}"
+    return f"{100 * r.estimate:+.0f} [{100 * r.lo:+.0f}, {100 * r.hi:+.0f}]"
+
+
 def pairs_table(pairs: pd.DataFrame) -> pd.DataFrame:
+    if "p_holm" not in pairs:
+        pairs = adjust(pairs)
     return pd.DataFrame({
-        "level": pairs["level"], "paired overt trials": pairs["pairs"],
+        "level": pairs["level"], "paired overt trials": pairs["pairs"], "seeds": pairs["seeds"],
+        "PSL − kNN overt correct (points, 95 % seed-cluster interval)": pairs["diff"].map(_pp),
+        "CMH p (seeds as strata)": pairs["mh"].map(lambda m: _p(m.p)),
+        "CMH p, Holm": pairs["p_holm"].map(_p),
+        "verdict": pairs["verdict"],
         "P(PSL > kNN)": pairs["poi"].map(lambda r: "–" if np.isnan(r.estimate) else
                                          f"{r.estimate:.2f} [{r.lo:.2f}, {r.hi:.2f}]"),
         "PSL only correct": pairs["mcnemar"].map(lambda m: m.a_only),
         "kNN only correct": pairs["mcnemar"].map(lambda m: m.b_only),
-        "McNemar p (exact)": pairs["mcnemar"].map(lambda m: _p(m.p_exact)),
-        "McNemar p (χ², corrected)": pairs["mcnemar"].map(lambda m: _p(m.p_chi2)),
+        "McNemar p, trials pooled (for reference)": pairs["mcnemar"].map(lambda m: _p(m.p_exact)),
         "PSL only reached a goal": pairs["mcnemar_reached"].map(lambda m: m.a_only),
         "kNN only reached a goal": pairs["mcnemar_reached"].map(lambda m: m.b_only),
         "McNemar p, reached (exact)": pairs["mcnemar_reached"].map(lambda m: _p(m.p_exact))})
+
+
+def condition_table(trials: pd.DataFrame, points: pd.DataFrame, axis_keys: list[str]) -> tuple[str, pd.DataFrame]:
+    """The nine conditions × learner at the axis's first level (its lowest, as run or off):
+    overt-correct rates and PSL − kNN, each with a cluster (seed) bootstrap interval."""
+    fin = points[points["status"] == "finished"]
+    tr = trials.merge(fin[["point_id", "learner", "seed"] + axis_keys].rename(columns={"seed": "seed_point"}),
+                      on="point_id", how="inner")
+    tr = tr[tr["mode"] == "overt"]
+    if axis_keys and len(tr):
+        first = tr[axis_keys].drop_duplicates().sort_values(axis_keys).iloc[0]
+        for k in axis_keys:
+            tr = tr[tr[k] == first[k]]
+        label = level_label(axis_keys, [first[k] for k in axis_keys])
+    else:
+        label = "defaults"
+    rows = []
+    for c, g in tr.groupby("condition", sort=True):
+        by = {lr: {s: (h["outcome"] == "correct").to_numpy(float) for s, h in g[g["learner"] == lr].groupby("seed_point")}
+              for lr in LEARNERS}
+        row = {"condition": c}
+        for lr in LEARNERS:
+            row[f"{lr} overt correct"] = _ci(P.cluster_rate(by[lr], name=f"differ/cond/{c}/{lr}"))
+        row["PSL − kNN (points)"] = _pp(P.cluster_difference(by["psl"], by["knn"], name=f"differ/cond/{c}"))
+        row["seeds"] = len(set(by["psl"]) & set(by["knn"]))
+        rows.append(row)
+    return label, pd.DataFrame(rows)
 
 
 def figure(rates: pd.DataFrame, axis: str, path: Path) -> Path:
@@ -165,14 +245,26 @@ def section(d, points: pd.DataFrame, trials: pd.DataFrame, keys: list[str], grid
         "overt outcomes pair by seed and trial. Intervals: 95 % percentile, stratified bootstrap "
         f"({P.N_RESAMPLES} resamples, seed {P.DEFAULT_SEED}) with the nine conditions as strata and every seed's "
         "repetitions as runs. IQM: the interquartile mean of the per-(seed, condition) overt-correct rates. "
-        "P(PSL > kNN): rliable's probability of improvement on those rates, conditions as tasks. McNemar: PSL "
-        "correct against kNN correct on the paired overt trials, and PSL reaching some goal (correct or another) "
-        "against kNN reaching one (analysis/paired.py).")
-    for axis, axis_keys in axes_of(keys, grid):
-        rates, pairs = level_rows(trials, points, axis_keys)
+        "P(PSL > kNN): rliable's probability of improvement on those rates, conditions as tasks. The seed is the "
+        "unit of the tests (the demonstrations and training differ between seeds, not between a seed's trials): "
+        "**CMH**, the Cochran-Mantel-Haenszel test of PSL correct against kNN correct with the seeds as strata, its p "
+        "**Holm**-adjusted over every level in this report (one family); the difference of the overt-correct rates "
+        "with a 95 % cluster bootstrap interval (seeds resampled whole, generators from `psl_repro/seeding.py`). "
+        f"**Verdict**: a learner is better when the Holm p < {ALPHA:g}; equivalent only when the 90 % cluster interval "
+        f"lies within ±{100 * EQUIVALENCE:.0f} points (TOST at {ALPHA:g}); otherwise not shown, never \"as good as\" "
+        "from a large p. McNemar on the trials pooled over seeds (as if independent) is kept for reference, with the "
+        "trials only one learner reached a goal in (analysis/paired.py).")
+    done = [(axis, axis_keys, *level_rows(trials, points, axis_keys)) for axis, axis_keys in axes_of(keys, grid)]
+    allp = adjust(pd.concat([p.assign(_axis=axis) for axis, _, _, p in done if len(p)], ignore_index=True)) \
+        if any(len(p) for *_, p in done) else pd.DataFrame()
+    for axis, axis_keys, rates, pairs in done:
         d.h(3, axis)
         d.table(rates_table(rates))
         if len(pairs):
-            d.table(pairs_table(pairs))
+            d.table(pairs_table(allp[allp["_axis"] == axis]))
+        label, ct = condition_table(trials, points, axis_keys)
+        if len(ct):
+            d.p(f"Per condition at {label} (overt runs; intervals: 95 % cluster bootstrap over seeds):")
+            d.table(ct)
         d.img(figure(rates, axis, figdir / f"sweep_differ_{axis.replace(' ', '_')}.png"),
               f"Success against {axis}: a line per learner, 95 % stratified bootstrap bands.")
