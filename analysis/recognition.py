@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import metrics
-from psl_repro.recognition import confusion, time_to_recognition, winners
+from psl_repro.recognition import EARLY, confusion, right_at, time_to_recognition, winners
 from psl_repro.world.kinematics import DT
 
 #: judgement -> the trials column naming the goal it found (docs/psl.md, Goals)
@@ -141,6 +141,37 @@ def sigma_table(runs: pd.DataFrame, st: pd.DataFrame, kind: str = "holdout") -> 
                          "recognised": int(s["recognition_step"].notna().sum()),
                          "best": bool(np.isclose(sigma, run["best_sigma"]))})
     return pd.DataFrame(rows)
+
+
+def early_table(con, runs: pd.DataFrame) -> pd.DataFrame:
+    """Early recognition (issue 30): per learner and σ, how many held-out demonstrations have the
+    true behaviour's γ largest at each share of EARLY of the stream (``recognition_signals``)."""
+    rows = []
+    for _, run in runs.iterrows():
+        sig = con.execute("SELECT s.sigma, s.stream_id, s.step, s.context, s.gamma, r.truth FROM recognition_signals s "
+                          "JOIN recognition_streams r ON r.recognition_id = s.recognition_id AND r.stream_id = s.stream_id "
+                          "AND r.sigma = s.sigma WHERE s.recognition_id = ? ORDER BY s.sigma, s.stream_id, s.step, "
+                          "s.context", [run["recognition_id"]]).df()
+        for sigma, g in sig.groupby("sigma", sort=True):
+            hits = {f: 0 for f in EARLY}
+            n = 0
+            for _, h in g.groupby("stream_id", sort=True):
+                ctx = sorted(h["context"].unique())
+                r = right_at(h["gamma"].to_numpy(float).reshape(-1, len(ctx)), ctx, h["truth"].iloc[0])
+                n += 1
+                for f in EARLY:
+                    hits[f] += r[f]
+            rows.append({"learner": run["learner"], "σ": float(sigma),
+                         **{f"right at {f:.0%}": f"{hits[f]} of {n}" for f in EARLY}})
+    return pd.DataFrame(rows)
+
+
+def nested_of(run) -> dict | None:
+    """recognize --nested's result of a run (its ``config_json``), or None."""
+    try:
+        return json.loads(run["config_json"]).get("nested")
+    except (TypeError, ValueError):
+        return None
 
 
 def confusion_table(st: pd.DataFrame, recognition_id: str, sigma: float, kind: str = "holdout") -> pd.DataFrame:

@@ -675,6 +675,7 @@ def _add_recognize(sub) -> None:
     p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (run-all or demonstrate)")
     option(p, "holdout", default="leave-one-out")
     option(p, "sigmas", nargs="+", metavar="SIGMA")
+    option(p, "nested")
     option(p, "learner", help="psl or knn (default: the log's run's learner, else psl)")
     option(p, "knn_k", help="with knn: neighbours per context (default: the log's, else 1)")
     option(p, "epochs", default=8, help="training epochs of each held-out model (psl)")
@@ -692,7 +693,7 @@ def _add_recognize(sub) -> None:
         from psl_repro.progress import heartbeat
         from psl_repro.recognition import recognize
 
-        settings = RecognitionSettings(args.holdout, tuple(args.sigmas or RECOGNITION_SIGMAS))
+        settings = RecognitionSettings(args.holdout, tuple(args.sigmas or RECOGNITION_SIGMAS), args.nested)
         workers = (os.cpu_count() or 1) if args.workers is None else check_workers(args.workers)
         with heartbeat("recognize"):
             recognize(args.db, settings, learner=args.learner, knn_k=args.knn_k, epochs=args.epochs, seed=args.seed,

@@ -128,6 +128,10 @@ class RecognitionSettings:
                            "docs/recognition.md", choices=HOLDOUTS, cli="--holdout")
     sigmas: tuple = setting(RECOGNITION_SIGMAS, "the widths σ of the context-confidence update to sweep (each > 0)",
                             "eq. 15", kind=float, lo=0.0, lo_open=True, cli="--sigma")
+    nested: bool = setting(False, "choose σ without the test set: per held-out demonstration, an inner "
+                                  "leave-one-out over the other demonstrations picks σ, and the held-out result is "
+                                  "reported at that σ (one model per pair of left-out demonstrations)",
+                           "docs/recognition.md", cli="--nested")
 
     def __post_init__(self):
         s = {x.name: x for x in of(RecognitionSettings)}

@@ -122,6 +122,29 @@ def gamma_track(delta: np.ndarray, contexts: Sequence[str], sigma: float) -> np.
     return out
 
 
+#: Early recognition (issue 30): is the largest γ the true behaviour's at these shares of a stream?
+#: Final accuracy is nearly free (the three starts differ); these are not.
+EARLY = (0.10, 0.25)
+
+
+def right_at(gamma: np.ndarray, contexts: Sequence[str], truth: str, fractions=EARLY) -> dict[float, bool]:
+    """Per fraction f: whether the strictly largest γ at step ⌊f · T⌋ is the true context's."""
+    w = winners(gamma)
+    k = list(contexts).index(truth)
+    n = len(w)
+    return {f: bool(n) and bool(w[min(n - 1, int(f * n))] == k) for f in fractions}
+
+
+def nested_sigma(inner_deltas: Sequence[np.ndarray], truths: Sequence[str], contexts: Sequence[str],
+                 sigmas: Sequence[float]) -> float:
+    """The σ an inner leave-one-out chooses: each inner held-out stream's δ (a model without it and
+    without the outer one) judged at every σ, and best_sigma over their summaries. The outer
+    stream is never seen."""
+    by = {float(s): summarize([stream_metrics(gamma_track(d, contexts, float(s)), contexts, t)
+                               for d, t in zip(inner_deltas, truths)]) for s in sigmas}
+    return best_sigma(by)
+
+
 def best_sigma(by_sigma: dict[float, Summary]) -> float:
     """The σ of the highest final accuracy, then the earliest median recognition, then the smallest σ."""
     return min(by_sigma, key=lambda s: (-by_sigma[s].final_accuracy, by_sigma[s].median_recognition_fraction, s))
@@ -271,15 +294,28 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
     jobs = [([d for d in demos if d.demo_id != h.demo_id], recognition_seed(seed, h.demo_id), [h]) for h in holdouts]
     if extra:
         jobs.append((demos, recognition_seed(seed, None), extra))
+    n_outer = len(jobs)
+    pairs: dict[int, tuple[int, int]] = {}  # job index -> the two left-out demos (nested: inner folds)
+    if settings.nested:
+        from psl_repro.seeding import recognition_pair_seed
+
+        for i, a in enumerate(holdouts):
+            for b in holdouts[i + 1:]:
+                pairs[len(jobs)] = (a.demo_id, b.demo_id)
+                jobs.append(([d for d in demos if d.demo_id not in (a.demo_id, b.demo_id)],
+                             recognition_pair_seed(seed, a.demo_id, b.demo_id), [a, b]))
     how = f"{config.learner}, {epochs} epochs each" if config.learner == "psl" else f"{config.learner}, k = {config.knn_k}"
     n_kind = {k: sum(st.kind == k for st in extra) for k in NOVEL_KINDS}
     say(f"recognize: {len(holdouts)} held-out demonstrations ({how})"
         + (f", {n_kind['novel_overt']} overt runs of novel conditions" if n_kind["novel_overt"] else "")
         + (f", {n_kind['novel_teleop']} drives along novel routes" if n_kind["novel_teleop"] else "")
-        + f"; σ = {list(settings.sigmas)}")
+        + f"; σ = {list(settings.sigmas)}"
+        + (f"; nested σ: {len(jobs) - n_outer} more models, one per pair of demonstrations" if settings.nested else ""))
     deltas: dict[int, np.ndarray] = {}
+    inner: dict[tuple[int, int], np.ndarray] = {}  # (outer demo_id, inner demo_id) -> δ of the inner stream
     contexts: tuple = ()
     train_s = 0.0
+    jobs = [j + (pairs[i],) if i in pairs else j for i, j in enumerate(jobs)]
     bar = _bar(len(jobs))
     lines = Lines("recognize: models", len(jobs), enabled=None if bar.disable else False)
 
@@ -289,8 +325,12 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
         if contexts and ctx != contexts:
             raise UsageError(f"recognize: models disagree on the contexts ({contexts} against {ctx})")
         contexts, train_s = ctx, train_s + secs
-        for st, d in zip(job[2], ds):
-            deltas[st.stream_id] = d
+        if len(job) > 3:  # an inner-fold model: without job[3] = (a, b)
+            a, b = job[3]
+            inner[(b, a)], inner[(a, b)] = ds[0], ds[1]
+        else:
+            for st, d in zip(job[2], ds):
+                deltas[st.stream_id] = d
         bar.update(1)
         lines.tick()
 
@@ -317,13 +357,16 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
     rec_id = f"r-{dt.datetime.now().strftime('%Y%m%dT%H%M%S')}-{config.learner}-seed{seed}"
     tables, by_sigma = results_tables(rec_id, streams, deltas, contexts, settings.sigmas)
     best = best_sigma(by_sigma["holdout"])
+    nested = nested_results(holdouts, deltas, inner, contexts, settings.sigmas) if settings.nested else None
+    early = early_shares(holdouts, deltas, contexts, settings.sigmas)
     seconds = time.perf_counter() - t_start
     run = {"recognition_id": [rec_id], "created_at": [dt.datetime.now()], "learner": [config.learner],
            "holdout": [settings.holdout], "epochs": [epochs if config.learner == "psl" else None], "seed": [seed],
            "sigmas_json": [json.dumps(list(map(float, settings.sigmas)))], "best_sigma": [best],
            "n_holdout": [len(holdouts)], "n_novel": [len(extra)], "train_seconds": [train_s], "seconds": [seconds],
            "config_json": [json.dumps({"learner": config.learner, "knn_k": config.knn_k,
-                                       "psl_overrides": [list(x) for x in config.psl_overrides]}, sort_keys=True)]}
+                                       "psl_overrides": [list(x) for x in config.psl_overrides],
+                                       **({"nested": nested} if nested is not None else {})}, sort_keys=True)]}
     con = eventlog.open_log(db)
     try:
         with eventlog.transaction(con):
@@ -335,7 +378,15 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
     for sigma, sm in by_sigma["holdout"].items():
         say(f"  σ = {sigma:g}: final {sm.n_final_correct} of {sm.n} held-out demonstrations right, "
             f"{sm.mean_fraction_right:.0%} of steps right, median time to recognition "
-            f"{sm.median_recognition_fraction:.1%} of the demonstration{'  <- best' if sigma == best else ''}")
+            f"{sm.median_recognition_fraction:.1%} of the demonstration, right at "
+            + ", ".join(f"{f:.0%}: {early[sigma][f]} of {sm.n}" for f in EARLY)
+            + ("  <- best on the held-out results (chosen on the test set)" if sigma == best else ""))
+    if nested is not None:
+        say(f"  nested σ (chosen by the inner leave-one-out, the held-out demonstration unseen): "
+            + ", ".join(f"{k:g} in {v} folds" for k, v in sorted(nested["sigma_counts"].items()))
+            + f"; at it: final {nested['final_right']} of {nested['n']} right, median time to recognition "
+              f"{nested['median_recognition_fraction']:.1%}, right at "
+            + ", ".join(f"{float(f):.0%}: {k} of {nested['n']}" for f, k in nested["right_at"].items()))
     for kind, what in NOVEL_KINDS.items():
         for sigma, sm in by_sigma.get(kind, {}).items():
             say(f"  {kind} σ = {sigma:g}: final {sm.n_final_correct} of {sm.n} {what} on the goal's context, "
@@ -345,6 +396,35 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
         say(row)
     say(f"recognize: {rec_id} written to {db} in {seconds:.1f} s")
     return rec_id
+
+
+def early_shares(holdouts: list[Stream], deltas: dict, contexts: tuple, sigmas) -> dict[float, dict[float, int]]:
+    """Per σ: how many held-out demonstrations are right at each fraction of EARLY."""
+    out = {}
+    for sigma in map(float, sigmas):
+        r = [right_at(gamma_track(deltas[h.stream_id], contexts, sigma), contexts, h.truth) for h in holdouts]
+        out[sigma] = {f: int(sum(x[f] for x in r)) for f in EARLY}
+    return out
+
+
+def nested_results(holdouts: list[Stream], deltas: dict, inner: dict, contexts: tuple, sigmas) -> dict:
+    """Per outer fold the σ of its inner leave-one-out, and the outer results at those σ (JSON-ready)."""
+    chosen, ms, early = {}, [], []
+    for h in holdouts:
+        others = [j for j in holdouts if j.demo_id != h.demo_id]
+        s = nested_sigma([inner[(h.demo_id, j.demo_id)] for j in others], [j.truth for j in others], contexts, sigmas)
+        chosen[int(h.demo_id)] = s
+        g = gamma_track(deltas[h.stream_id], contexts, s)
+        ms.append(stream_metrics(g, contexts, h.truth))
+        early.append(right_at(g, contexts, h.truth))
+    sm = summarize(ms)
+    counts: dict[float, int] = {}
+    for v in chosen.values():
+        counts[v] = counts.get(v, 0) + 1
+    return {"sigma_by_demo": {str(k): v for k, v in chosen.items()}, "sigma_counts": counts,
+            "n": sm.n, "final_right": sm.n_final_correct, "median_recognition_fraction": sm.median_recognition_fraction,
+            "mean_fraction_right": sm.mean_fraction_right,
+            "right_at": {f"{f:g}": int(sum(e[f] for e in early)) for f in EARLY}}
 
 
 #: the kinds of novel streams and what the printed summary calls them (docs/recognition.md)

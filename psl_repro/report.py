@@ -744,19 +744,40 @@ def section_recognition(d: Doc, r, plan, figures, timing) -> None:
     d.p("Each demonstration is held out, a model is trained on the others and the held-out events are fed in order; "
         "γ (eq. 15) follows each context's prediction error. **Final accuracy**: the largest γ at the end is the "
         "true behaviour's; **steps right**: the share of steps where it is; **time to recognition**: the first step "
-        "from which it stays right, as a share of the demonstration (never: 100 %). A tie names no behaviour. "
-        "Targets (issue 21): final accuracy ≥ 11 of 12, median time to recognition ≤ 40 % at the best σ.")
+        "from which it stays right, as a share of the demonstration (never: 100 %); **right at 10 % / 25 %**: the "
+        "largest γ is the true behaviour's at that share of the stream (early recognition: the final guess is nearly "
+        "free, since the three behaviours start in different rooms). A tie names no behaviour. Targets (issue 21): "
+        "final accuracy ≥ 11 of 12, median time to recognition ≤ 40 %. The σ marked best is chosen on the held-out "
+        "results themselves, so its numbers are optimistic; `recognize --nested` chooses σ per held-out "
+        "demonstration by an inner leave-one-out over the other eleven, and the targets are judged there.")
     tab = AR.sigma_table(runs, st)
+    early = timing.get("_recognition_early")
+    if early is not None and len(early):
+        tab = tab.merge(early, on=["learner", "σ"], how="left")
     show = tab.assign(**{"final accuracy": tab["final accuracy"].map(R_pct), "steps right": tab["steps right"].map(R_pct),
                          "median time to recognition": tab["median time to recognition"].map(R_pct)})
     d.table(show)
     for _, run in runs.iterrows():
         best = float(run["best_sigma"])
         b = tab[(tab["learner"] == run["learner"]) & tab["best"]]
+        nest = AR.nested_of(run)
+        if nest:
+            n = nest["n"]
+            ok = nest["final_right"] >= n - 1 and nest["median_recognition_fraction"] <= 0.4
+            d.p(f"**{run['learner']}, nested σ** (no test-set selection): the inner leave-one-out chose "
+                + ", ".join(f"σ = {float(k):g} in {v} of {n} folds" for k, v in sorted(nest["sigma_counts"].items(),
+                                                                                     key=lambda kv: float(kv[0])))
+                + f"; at each fold's own σ, {nest['final_right']} of {n} recognised at the end, median time to "
+                  f"recognition {R_pct(nest['median_recognition_fraction'])}, right at "
+                + ", ".join(f"{float(f):.0%}: {k} of {n}" for f, k in nest["right_at"].items())
+                + f": accuracy and recognition targets **{'met' if ok else 'missed'}** at the nested σ.")
+        elif len(b):
+            d.p(f"**{run['learner']}**: σ chosen on the held-out results (no `--nested` run in this log), so the "
+                "targets below are judged on the test set.")
         if len(b):
             b = b.iloc[0]
             ok = b["final right"] >= b["streams"] - 1 and b["median time to recognition"] <= 0.4
-            d.p(f"**{run['learner']}** (`{run['recognition_id']}`, {run['seconds']:.0f} s): at the best σ = {best:g}, "
+            d.p(f"**{run['learner']}** (`{run['recognition_id']}`, {run['seconds']:.0f} s): at the σ best on the held-out results, {best:g}, "
                 f"{b['final right']} of {b['streams']} held-out demonstrations recognised at the end, median time to "
                 f"recognition {R_pct(b['median time to recognition'])} of the demonstration "
                 f"({b['median time to recognition (s)']:.1f} s): accuracy and recognition targets "
@@ -872,6 +893,7 @@ def _extras(con, r, plan=None) -> dict:
     runs = AR.latest(con)
     if len(runs):
         out["_recognition"] = (runs, AR.streams(con, runs["recognition_id"]))
+        out["_recognition_early"] = AR.early_table(con, runs)
     return out
 
 

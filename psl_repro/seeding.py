@@ -14,6 +14,7 @@ trial_seed           (0x7419, crc32(condition), mode index, repetition)         
 verification_seed    (0x5EF1, crc32(behaviour), 0 for training / 1 + run)          ``u64 >> 1``
 train_seed           (0x7EA1,)                                                     ``u64 >> 1``
 recognition_seed     (0x2EC0, 0 for all demonstrations / 1 + held-out demo_id)     ``u64 >> 1``
+recognition_pair_seed  (0x2EC0, 1 + smaller demo_id, 1 + larger demo_id)        ``u64 >> 1``
 novel_drive_seed     (0x40D7, crc32(route name))                                   ``u64 >> 1``
 perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
 bootstrap_rng        SeedSequence(analysis seed, spawn_key=(0xB007, crc32(name)))  a Generator
@@ -76,6 +77,13 @@ def train_seed(run_seed: int) -> int:
 def recognition_seed(run_seed: int, held_out: int | None) -> int:
     """Run seed of one ``recognize`` training: without demonstration ``held_out`` (None: on all)."""
     return _u64_half(derive(run_seed, (_RECOGNITION, 0 if held_out is None else 1 + int(held_out))))
+
+
+def recognition_pair_seed(run_seed: int, a: int, b: int) -> int:
+    """Run seed of ``recognize --nested``'s training without demonstrations ``a`` and ``b`` (the
+    same model for outer fold a, inner fold b and outer fold b, inner fold a)."""
+    lo, hi = sorted((int(a), int(b)))
+    return _u64_half(derive(run_seed, (_RECOGNITION, 1 + lo, 1 + hi)))
 
 
 def novel_drive_seed(run_seed: int, route: str) -> int:

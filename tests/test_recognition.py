@@ -158,3 +158,32 @@ def test_the_report_shows_the_recognition_results(log_copy, tmp_path):
         con.close()
     assert "## Recognising a behaviour while it is shown" in md and "| knn | 0.2 | 12 |" in md
     assert "Confusion at σ" in md and "fig12_recognition_gamma.png" in md and "fig13_recognition_sigma.png" in md
+
+
+def test_right_at_reads_the_winner_at_each_share_of_the_stream():
+    from psl_repro.recognition import right_at
+
+    ctx = ("A", "B")
+    g = np.array([[0.5, 0.5]] * 2 + [[0.2, 0.8]] * 3 + [[0.9, 0.1]] * 15)  # 20 steps: tie, B, then A
+    assert right_at(g, ctx, "A", (0.1, 0.25, 0.5)) == {0.1: False, 0.25: True, 0.5: True}  # steps 2, 5, 10
+    assert right_at(g, ctx, "B", (0.1, 0.2)) == {0.1: True, 0.2: True}
+    assert right_at(g[:2], ctx, "A", (0.5,)) == {0.5: False}  # a tie names no one
+    assert right_at(np.zeros((0, 2)), ctx, "A", (0.1,)) == {0.1: False}
+
+
+def test_nested_sigma_is_chosen_on_the_inner_streams():
+    """The inner streams alone choose σ: a wide σ recognises them at once here, a narrow one late."""
+    from psl_repro.recognition import nested_sigma
+
+    ctx = ("A", "B")
+    # δ: the true context's error 0.1 below the other's at every step
+    d = np.column_stack([np.full(40, 0.3), np.full(40, 0.4)])
+    d[0] = np.nan
+    s = nested_sigma([d, d], ["A", "A"], ctx, (0.01, 0.5))
+    # both recognise at the end; the earliest median recognition decides
+    from psl_repro.recognition import gamma_track, stream_metrics
+
+    early = {x: stream_metrics(gamma_track(d, ctx, x), ctx, "A").recognition_fraction for x in (0.01, 0.5)}
+    assert s == min(early, key=lambda x: (early[x], x))
+    # inner streams whose truth is B under the same δ: never recognised at either σ; the smallest σ on ties
+    assert nested_sigma([d, d], ["B", "B"], ctx, (0.5, 0.01)) == 0.01
