@@ -1,5 +1,7 @@
-"""Figure 9: overt against covert execution times per condition (the durations of all runs,
-the paper's sample, Section 7.1), with the two-tailed t-tests over all runs.
+"""Figure 9: overt against covert times per condition: the time to goal of the correct runs (the
+correct goal first reached, overt by the true path, covert by the imagined place: one definition
+for both modes, analysis/claims.py), with the two-tailed t-tests; the durations of all runs,
+which our end rules set, as a second, grey line.
 
     python paper_figures/fig09_execution_times.py --db DIR/log.duckdb --out DIR/figures
 """
@@ -20,15 +22,18 @@ from paper_figures import common, style  # noqa: E402
 
 FILENAME = "fig09_execution_times.png"
 MODE_FACE = {"overt": "#4d4d4d", "covert": "#ffffff"}
-MARK = {"correct": "o", "wrong_goal": "^", "failed": "x"}
-#: The judgement of each mode's markers: overt by the true path, covert by the headline judgement
-#: (the imagined place, closest to the paper's by-eye method, Section 7).
-OUTCOME_OF = {"overt": "outcome", "covert": "place_outcome"}
 
 
 def durations(g):
-    """The paper's sample for times (Section 7.1, "over all runs"): every run's duration, s."""
+    """Every run's duration, s: set by our end rules (a covert simulation runs on to rest or the limit)."""
     return g["n_steps"].astype(float) * 0.05
+
+
+def time_to_goal(g, mode: str) -> np.ndarray:
+    """The time to goal of ``g``'s correct runs of ``mode`` (analysis.claims' definition)."""
+    from analysis.claims import _goal_times
+
+    return _goal_times(g, mode)
 
 
 def draw(con_or_db_path, out_dir) -> Path:
@@ -39,13 +44,16 @@ def draw(con_or_db_path, out_dir) -> Path:
 def frames(log) -> dict:
     """What Figure 9 shows: the trials, the floor plan and the t-tests over all runs."""
     tr = log.trials()
-    return {"trials": tr, "plan": log.plan(), "tt": metrics.duration_tests(tr) if len(tr) else metrics.ttests([], [])}
+    tg = {m: time_to_goal(tr, m) if len(tr) else np.zeros(0) for m in metrics.MODES}
+    per = {(c, m): time_to_goal(tr[tr["condition"] == c], m) for c in dict.fromkeys(tr["condition"]) for m in metrics.MODES}
+    return {"trials": tr, "plan": log.plan(), "tt": metrics.ttests(tg["overt"], tg["covert"]), "per": per,
+            "tt_durations": metrics.duration_tests(tr) if len(tr) else metrics.ttests([], [])}
 
 
 def render(f: dict, out_dir) -> Path:
     """Figure 9 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
-    tr, plan, tt = f["trials"], f["plan"], f["tt"]
+    tr, plan, tt, per, td = f["trials"], f["plan"], f["tt"], f["per"], f["tt_durations"]
     with style.context():
         fig = style.figure(11.0, 4.8)
         ax = fig.add_subplot()
@@ -58,18 +66,16 @@ def render(f: dict, out_dir) -> Path:
             for k, mode in enumerate(metrics.MODES):
                 g = tr[(tr["condition"] == cnd) & (tr["mode"] == mode)]
                 x = i + (k - 0.5) * w
-                d = durations(g)
-                if len(g) >= 2:
-                    bp = ax.boxplot([d], positions=[x], widths=w * 0.8, patch_artist=True,
+                t = per.get((cnd, mode), np.zeros(0))
+                if len(t) >= 2:
+                    bp = ax.boxplot([t], positions=[x], widths=w * 0.8, patch_artist=True,
                                     showfliers=False, medianprops=dict(color=col, lw=1.6))
                     bp["boxes"][0].set(facecolor=MODE_FACE[mode], alpha=0.35, edgecolor="#333333")
-                oc = OUTCOME_OF[mode] if OUTCOME_OF[mode] in g else "outcome"
-                for o, mk in MARK.items():
-                    h = d[(g[oc] == o).to_numpy()]
-                    ax.plot(x + rng.uniform(-w * 0.25, w * 0.25, len(h)), h, mk, ms=3.2,
-                            mfc=col if mode == "overt" and mk != "x" else "white", mec=col, mew=0.9, alpha=0.9,
-                            zorder=4)
-                ax.text(x, 1.0, f"{mode[0].upper()}\n{len(g)}", ha="center", va="bottom",
+                ax.plot(x + rng.uniform(-w * 0.25, w * 0.25, len(t)), t, "o", ms=3.2,
+                        mfc=col if mode == "overt" else "white", mec=col, mew=0.9, alpha=0.9, zorder=4)
+                d = durations(g).to_numpy()
+                ax.plot(np.full(len(d), x + w * 0.42), d, "_", ms=4, color="#999999", alpha=0.8, zorder=3)
+                ax.text(x, 1.0, f"{mode[0].upper()}\n{len(t)}/{len(g)}", ha="center", va="bottom",
                         fontsize=style.SMALL_SIZE - 0.5, transform=ax.get_xaxis_transform(), clip_on=False)
         ax.set_xticks(np.arange(len(conds)), [c.replace("-", "→\n") for c in conds])
         for t, cnd in zip(ax.get_xticklabels(), conds):
@@ -77,23 +83,22 @@ def render(f: dict, out_dir) -> Path:
             if goal in plan.goal_areas:
                 t.set_color(style.context_color(plan.behavior_for_goal(goal).context, plan.contexts))
         ax.set_xlim(-0.6, len(conds) - 0.4)
-        ax.set_ylim(0, max(55.0, float(np.nan_to_num(durations(tr).max() if len(tr) else 0)) + 2))
-        ax.set_ylabel("execution time [s] (duration of the run)")
+        ax.set_ylim(0, max(55.0, float(np.nan_to_num(durations(tr).max() if len(tr) else 0)) + 2))  # the ticks too
+        ax.set_ylabel("time to goal [s] (correct runs); grey ticks: durations")
         if not len(tr):
             common.note(ax, "the log holds no trials")
-        handles = [Line2D([], [], ls="none", marker="o", mfc="#555555", mec="#555555", label="overt (filled)"),
-                   Line2D([], [], ls="none", marker="o", mfc="white", mec="#555555", label="covert (open)"),
-                   Line2D([], [], ls="none", marker="o", mfc="#aaaaaa", mec="#555555", label="correct goal (overt: path, covert: place)"),
-                   Line2D([], [], ls="none", marker="^", mfc="#aaaaaa", mec="#555555", label="other goal"),
-                   Line2D([], [], ls="none", marker="x", mec="#555555", label="failed")]
-        fig.legend(handles=handles, loc="outside lower center", ncol=5, frameon=False)
+        handles = [Line2D([], [], ls="none", marker="o", mfc="#555555", mec="#555555", label="overt time to goal (filled)"),
+                   Line2D([], [], ls="none", marker="o", mfc="white", mec="#555555",
+                          label="covert time to goal (open; imagined place)"),
+                   Line2D([], [], ls="none", marker="_", color="#999999",
+                          label="duration of every run (second line: set by our end rules)")]
+        fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
         way = "" if np.isnan(tt["mean_a"]) or np.isnan(tt["mean_b"]) else (
             ", covert longer" if tt["mean_b"] > tt["mean_a"] else ", covert shorter")
-        ax.set_title(f"overt {tt['mean_a']:.1f} ± {tt['sd_a']:.1f} s (n = {tt['n_a']}) against covert "
-                     f"{tt['mean_b']:.1f} ± {tt['sd_b']:.1f} s (n = {tt['n_b']}){way}, all runs, two-tailed: Student p = "
-                     f"{p_text(tt['student_p'])}, Welch p = {p_text(tt['welch_p'])} (paper: p < "
-                     f"{paper.TIME_TEST_P_BELOW})", fontsize=style.FONT_SIZE, pad=26)
-        fig.suptitle("Figure 9: durations of all runs per condition (the paper's sample); O/C: overt/covert, runs")
+        ax.set_title(f"time to goal: overt {tt['mean_a']:.1f} ± {tt['sd_a']:.1f} s (n = {tt['n_a']}), covert "
+                     f"{tt['mean_b']:.1f} ± {tt['sd_b']:.1f} s (n = {tt['n_b']}){way}; Welch p = {p_text(tt['welch_p'])} "
+                     f"(paper: p < {paper.TIME_TEST_P_BELOW}); durations: Welch p = {p_text(td['welch_p'])}", fontsize=style.FONT_SIZE, pad=26)
+        fig.suptitle("Figure 9: time to goal per condition (correct runs); O/C: overt/covert, correct/all runs")
         return style.save(fig, Path(out_dir) / FILENAME)
 
 

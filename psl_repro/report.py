@@ -32,8 +32,9 @@ CAPTIONS = {
                         "imagined place (the headline judgement); diamonds: the covert dead-reckoned path's correct rate.",
     "fig08_covert_failures": "Figure 8: examples of covert runs that failed or reached another goal by the imagined "
                              "place; solid: the dead-reckoned path, dotted: the imagined-place track.",
-    "fig09_execution_times": "Figure 9: overt against covert execution times per condition: the durations of all "
-                             "runs, the paper's sample (Section 7.1); markers by the headline judgement.",
+    "fig09_execution_times": "Figure 9: overt against covert time to goal per condition (the correct goal first "
+                             "reached: overt by the true path, covert by the imagined place; correct runs); grey "
+                             "ticks: the durations of all runs, which our end rules set.",
     "fig10_storage_room": "Figure 10: storage → TV: paths (dotted: imagined places), matching hypotheses over time "
                           "and δ in the storage room.",
     "fig11_bed_elevator": "Figure 11: bed → elevator: the dead-reckoned path and the imagined-place track, a jump "
