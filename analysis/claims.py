@@ -123,7 +123,7 @@ def share_part(name: str, hits, paper_share: float, seed: int, key: str) -> tupl
     at = {m: V.share_rule(d, lo, hi, m)[0] for m in V.SHARE_MARGINS}
     part = Part(name, "share", float(h.mean()) if len(h) else np.nan, v, k=float(h.sum()), n=float(len(h)),
                 paper=paper_share, at_margins=at, why=why)
-    txt = "–" if pd.isna(d) else f"{100 * h.mean():.0f} % (− paper {_pp(d)} [{_pp(lo)}, {_pp(hi)}])"
+    txt = "–" if pd.isna(d) else f"{100 * h.mean():.0f} % (ours − paper {_pp(d)} [{_pp(lo)}, {_pp(hi)}] points)"
     return part, txt
 
 
@@ -524,16 +524,7 @@ def tally(claims) -> dict[str, int]:
     return V.tally([c for c in claims if c.counted])
 
 
-def margin_changes(claims: list[Claim]) -> list[str]:
-    """The counted share claims whose verdict differs at another margin of V.SHARE_MARGINS."""
-    out = []
-    for c in claims:
-        if c.kind != "share":
-            continue
-        at = {m: c.at_margin(m) for m in V.SHARE_MARGINS}
-        if len(set(at.values())) > 1:
-            out.append(f"{c.claim} ({c.role}): " + ", ".join(f"±{100 * m:.0f} {v}" for m, v in at.items()))
-    return out
+margin_changes = V.margin_changes
 
 
 # ------------------------------------------------------------------ over seeds (issue 30)

@@ -356,6 +356,18 @@ def tally(claims) -> dict[str, int]:
     return {v: sum(c.verdict == v for c in claims) for v in VERDICTS}
 
 
+def margin_changes(claims) -> list[str]:
+    """The share claims (analysis.claims.Claim) whose verdict differs at another margin of SHARE_MARGINS."""
+    out = []
+    for c in claims:
+        if c.kind != "share":
+            continue
+        at = {m: c.at_margin(m) for m in SHARE_MARGINS}
+        if len(set(at.values())) > 1:
+            out.append(f"{c.claim} ({c.role}): " + ", ".join(f"±{100 * m:.0f} {v}" for m, v in at.items()))
+    return out
+
+
 #: The sweep that judges the claims with the seed as the unit (README, docs/sweeps.md).
 SEED_SWEEP = "docs/sweeps/paper-10-seeds.toml"
 
@@ -374,20 +386,19 @@ def _judgement_line(c, what: str) -> str:
 
 def summary_lines(r: Results) -> list[str]:
     """What reproduced and what did not, by the claims table's rules, with a measured reason for each gap."""
-    from analysis import claims as C
-
     out = []
     cl = {c.key: c for c in r.claims}
     if r.claims:
-        n = C.tally(r.claims)
+        counted = [c for c in r.claims if c.counted]
+        n = tally(counted)
         k = sum(n.values())
-        ch = C.margin_changes([c for c in r.claims if c.counted])
+        ch = margin_changes(counted)
+        at = {m: sum(c.at_margin(m) == REPRODUCES for c in counted) for m in SHARE_MARGINS}
         out.append(f"Counted claims of Sections 5, 7, 7.1 and 8 (table below; derived and alternative rows are shown, "
                    f"not counted): {n[REPRODUCES]} reproduce, {n[PARTLY]} partly, {n[NOT_SHOWN]} not shown, "
                    f"{n[DOES_NOT]} do not, {n[NOT_MEASURABLE]} not measurable, of {k}. Shares are judged within "
-                   f"±{100 * SHARE_MARGIN:.0f} points of the paper's; "
-                   + (f"at other margins: {'; '.join(ch)}." if ch else
-                      f"no counted verdict changes at ±{100 * SHARE_MARGINS[0]:.0f} or ±{100 * SHARE_MARGINS[-1]:.0f}."))
+                   f"±{100 * SHARE_MARGIN:.0f} points of the paper's (ours); reproducing at ±5 / ±10 / ±15: "
+                   + " / ".join(str(at[m]) for m in SHARE_MARGINS) + ("; " + "; ".join(ch) if ch else "") + ".")
     if "overt_split" in cl:
         c = cl["overt_split"]
         why = ""
