@@ -207,6 +207,9 @@ def coherent(trials: pd.DataFrame, jumps: pd.Series | None) -> pd.Series:
 
 
 # ------------------------------------------------------------------ the claims
+SPLIT_NAMES = {"overt_split": "", "covert_split_path": " (dead-reckoned path)", "covert_split": " (imagined place)"}
+
+
 def _split(trials, mode, seed, judgement, key, role, label) -> Claim:
     g, oc = _judged(trials, mode, judgement)
     parts, texts = [], []
@@ -219,7 +222,7 @@ def _split(trials, mode, seed, judgement, key, role, label) -> Claim:
         why = "; ".join(f"{o.replace('_', ' ')}: {p.why}" for o, p in zip(metrics.OUTCOMES, parts))
     else:
         v, why = V.NOT_MEASURABLE, f"no {mode} runs"
-    return Claim(key, f"{mode} runs: correct / other goal / failed", "7", paper.rate_text(mode),
+    return Claim(key, f"{mode} runs: correct / other goal / failed{SPLIT_NAMES.get(key, '')}", "7", paper.rate_text(mode),
                  " / ".join(texts) if len(g) else "–", f"all {len(g)} {mode} runs; {label}", v, why,
                  role=role, kind="share", combine="every", parts=parts)
 
@@ -355,12 +358,13 @@ def _delta_claims(st: pd.DataFrame, col: str, seed: int, suffix: str, role: str)
     st = st.drop(columns=[c for c in DELTA_DEFINITIONS if c != col]).rename(columns={col: "delta"}) \
         if col != "delta" else st.drop(columns=["goal_delta"], errors="ignore")
     label = DELTA_DEFINITIONS[col]
+    which = " (the goal context's δ)" if col == "goal_delta" else ""
     out = []
     w = distortions.window_means(st, paper.DELTA_WINDOWS_S)
     a, b = w.loc[w["mode"] == "overt", "mean"], w.loc[w["mode"] == "covert", "mean"]
     t = metrics.tost(b, a, V.NULL_MARGIN_SD, V.ALPHA)
     p, why = null_part("covert − overt", t)
-    out.append(Claim(f"delta_windows{suffix}", "δ overt against covert over the room periods: no difference", "7.1",
+    out.append(Claim(f"delta_windows{suffix}", f"δ overt against covert over the room periods: no difference{which}", "7.1",
                      f"p = {paper.DELTA_WINDOWS_P} (0 < t < {paper.DELTA_WINDOWS_S['overt']:g} s overt, "
                      f"0 < t < {paper.DELTA_WINDOWS_S['covert']:g} s covert)",
                      f"covert {_s(b.mean(), unit='', fmt='.3f')}, overt {_s(a.mean(), unit='', fmt='.3f')}; "
@@ -374,11 +378,12 @@ def _delta_claims(st: pd.DataFrame, col: str, seed: int, suffix: str, role: str)
         if rel == "<":
             d, lo, hi = metrics.difference_ci(dd, None, "mean", seed=seed)
             p, why = directional_part("in room − elsewhere", d, lo, hi, +1)
-            claim, kind, ours = f"{mode}: δ larger in the storage room than elsewhere", "directional", _s(d, lo, hi, unit="", fmt=".3f")
+            claim, kind, ours = (f"{mode}: δ larger in the storage room than elsewhere{which}", "directional",
+                                 _s(d, lo, hi, unit="", fmt=".3f"))
         else:
             t = metrics.tost(dd, None, V.NULL_MARGIN_SD, V.ALPHA)
             p, why = null_part("in room − elsewhere", t)
-            claim, kind = f"{mode}: δ in the storage room not different from elsewhere", "null"
+            claim, kind = f"{mode}: δ in the storage room not different from elsewhere{which}", "null"
             ours = f"{_s(t['diff'], t['lo'], t['hi'], unit='', fmt='.3f')}, d_z = {_s(t['d'], unit='', fmt='.2f')}"
         out.append(Claim(f"delta_room_{mode}{suffix}", claim, "7.1", f"p {rel} {ref}", f"in room − elsewhere {ours}",
                          f"{STORAGE_COND}: per-run mean of {label}, pose in the room against elsewhere ({len(dd)} runs); "
