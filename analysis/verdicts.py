@@ -317,11 +317,7 @@ def hypotheses(r: Results) -> list[tuple[str, str, str]]:
     if not r.has_trials or "h2_times" not in cl:
         return out + [("H2", "not testable", "the log holds no trials")]
     v, why = h2_from_claim(cl["h2_times"])
-    ta = r.time_test_all
-    dur = (f"Second line, the durations of all runs (the paper's words \"over all runs\", but our end rules set them: a "
-           f"covert simulation runs on to rest or the step limit): overt {ta['mean_a']:.1f} s, covert {ta['mean_b']:.1f} s, "
-           f"Welch p = {p_text(ta['welch_p'])}") if ta and pd.notna(ta.get("welch_p")) else ""
-    out.append(("H2", v, f"time to goal, {cl['h2_times'].sample}: {why}. {dur}"))
+    out.append(("H2", v, f"{cl['h2_times'].sample}: {why}"))
     return out
 
 
