@@ -32,8 +32,9 @@ CAPTIONS = {
                         "imagined place (the headline judgement); diamonds: the covert dead-reckoned path's correct rate.",
     "fig08_covert_failures": "Figure 8: examples of covert runs that failed or reached another goal by the imagined "
                              "place; solid: the dead-reckoned path, dotted: the imagined-place track.",
-    "fig09_execution_times": "Figure 9: overt against covert execution times per condition: the durations of all "
-                             "runs, the paper's sample (Section 7.1); markers by the headline judgement.",
+    "fig09_execution_times": "Figure 9: overt against covert time to goal per condition (the correct goal first "
+                             "reached: overt by the true path, covert by the imagined place; correct runs); grey "
+                             "ticks: the durations of all runs, which our end rules set.",
     "fig10_storage_room": "Figure 10: storage → TV: paths (dotted: imagined places), matching hypotheses over time "
                           "and δ in the storage room.",
     "fig11_bed_elevator": "Figure 11: bed → elevator: the dead-reckoned path and the imagined-place track, a jump "
@@ -338,6 +339,8 @@ def section_title(d: Doc, r, plan, figures, timing) -> None:
 
     run = r.run
     d.h(1, f"psl_repro report: {run.get('run_id') or 'run'}")
+    if r.claims:
+        d.p(verdicts.one_seed_line(r))
     d.p("**Summary.**")
     d.ul(verdicts.summary_lines(r))
     d.p(f"Reproduction of {paper.CITATION}. Every number below is computed from the run's log "
@@ -393,16 +396,21 @@ def section_claims(d: Doc, r, plan, figures, timing) -> None:
     if not r.claims:
         d.p("**Not available:** the log holds no trials.")
         return
-    d.p("One row per quantitative claim of the paper's results and discussion; the paper's values come from "
-        "`analysis/paper.py`, ours from this log. Each verdict follows one rule of `analysis/verdicts.py`, named in "
-        f"the last column: **{V.REPRODUCES}**, **{V.PARTLY}**, **{V.DOES_NOT}** or **{V.NOT_MEASURABLE}**. A share "
-        "reproduces when its 95 % interval covers the paper's value; a test only when its effect has the paper's "
-        f"direction and its p meets the paper's bound (else {V.ALPHA:g}); an ordering of times only when the "
-        "bootstrap interval of the difference of medians lies on the paper's side of zero. H2 is tested on the "
-        "durations of all runs (the paper's sample, Section 7.1); the per-condition times are the times the correct "
-        "goal was first reached in the correct runs (the paper's typical runs of Figures 10 and 11 end at the goal, "
-        "while our covert simulations run on until they rest or reach the step limit). Intervals are 95 % bootstrap "
-        "intervals.")
+    d.p("One row per quantitative claim of the paper's Sections 5, 7, 7.1 and 8; the paper's values come from "
+        "`analysis/paper.py`, ours from this log. Each verdict follows the rule of its kind in `analysis/verdicts.py`, "
+        f"named in the last columns: **{V.REPRODUCES}**, **{V.PARTLY}** (a claim of parts, some of which hold), "
+        f"**{V.NOT_SHOWN}** (the data decide neither way), **{V.DOES_NOT}** or **{V.NOT_MEASURABLE}**. "
+        + " ".join(f"**{k.capitalize()}**: {t}." for k, t in V.RULE_TEXT.items() if k != "pattern")
+        + " A claim of the paper's text (every condition, every behaviour, the two largest differences) is judged "
+        "by its own rule, named in its row. Times are the time to goal (the correct goal first reached, overt by the "
+        "true path, covert by the imagined place) in the correct runs, for both modes; durations, which our end rules "
+        "set, are a second, labelled line. **Counted** rows are independent facts; **derived** rows recombine the "
+        "same tables (H1 and Section 8 read the splits' trials) and **alternative** rows judge a counted claim "
+        "another way (another covert judgement, the goal context's δ): both are shown and never counted. The "
+        f"share margin ±{100 * V.SHARE_MARGIN:.0f} points is ours (the paper's 180 runs alone give about ±7 for "
+        f"65 %); the verdicts at ±{100 * V.SHARE_MARGINS[0]:.0f} and ±{100 * V.SHARE_MARGINS[-1]:.0f} are in the summary. "
+        "Intervals: 95 % bootstrap (the paper's side a binomial draw of its 180 runs); their generators come from "
+        "`psl_repro/seeding.py`.")
     d.table(R.claims_table(r))
 
 
@@ -822,19 +830,40 @@ def section_recognition(d: Doc, r, plan, figures, timing) -> None:
     d.p("Each demonstration is held out, a model is trained on the others and the held-out events are fed in order; "
         "γ (eq. 15) follows each context's prediction error. **Final accuracy**: the largest γ at the end is the "
         "true behaviour's; **steps right**: the share of steps where it is; **time to recognition**: the first step "
-        "from which it stays right, as a share of the demonstration (never: 100 %). A tie names no behaviour. "
-        "Targets (issue 21): final accuracy ≥ 11 of 12, median time to recognition ≤ 40 % at the best σ.")
+        "from which it stays right, as a share of the demonstration (never: 100 %); **right at 10 % / 25 %**: the "
+        "largest γ is the true behaviour's at that share of the stream (early recognition: the final guess is nearly "
+        "free, since the three behaviours start in different rooms). A tie names no behaviour. Targets (issue 21): "
+        "final accuracy ≥ 11 of 12, median time to recognition ≤ 40 %. The σ marked best is chosen on the held-out "
+        "results themselves, so its numbers are optimistic; `recognize --nested` chooses σ per held-out "
+        "demonstration by an inner leave-one-out over the other eleven, and the targets are judged there.")
     tab = AR.sigma_table(runs, st)
+    early = timing.get("_recognition_early")
+    if early is not None and len(early):
+        tab = tab.merge(early, on=["learner", "σ"], how="left")
     show = tab.assign(**{"final accuracy": tab["final accuracy"].map(R_pct), "steps right": tab["steps right"].map(R_pct),
                          "median time to recognition": tab["median time to recognition"].map(R_pct)})
     d.table(show)
     for _, run in runs.iterrows():
         best = float(run["best_sigma"])
         b = tab[(tab["learner"] == run["learner"]) & tab["best"]]
+        nest = AR.nested_of(run)
+        if nest:
+            n = nest["n"]
+            ok = nest["final_right"] >= n - 1 and nest["median_recognition_fraction"] <= 0.4
+            d.p(f"**{run['learner']}, nested σ** (no test-set selection): the inner leave-one-out chose "
+                + ", ".join(f"σ = {float(k):g} in {v} of {n} folds" for k, v in sorted(nest["sigma_counts"].items(),
+                                                                                     key=lambda kv: float(kv[0])))
+                + f"; at each fold's own σ, {nest['final_right']} of {n} recognised at the end, median time to "
+                  f"recognition {R_pct(nest['median_recognition_fraction'])}, right at "
+                + ", ".join(f"{float(f):.0%}: {k} of {n}" for f, k in nest["right_at"].items())
+                + f": accuracy and recognition targets **{'met' if ok else 'missed'}** at the nested σ.")
+        elif len(b):
+            d.p(f"**{run['learner']}**: σ chosen on the held-out results (no `--nested` run in this log), so the "
+                "targets below are judged on the test set.")
         if len(b):
             b = b.iloc[0]
             ok = b["final right"] >= b["streams"] - 1 and b["median time to recognition"] <= 0.4
-            d.p(f"**{run['learner']}** (`{run['recognition_id']}`, {run['seconds']:.0f} s): at the best σ = {best:g}, "
+            d.p(f"**{run['learner']}** (`{run['recognition_id']}`, {run['seconds']:.0f} s): at the σ best on the held-out results, {best:g}, "
                 f"{b['final right']} of {b['streams']} held-out demonstrations recognised at the end, median time to "
                 f"recognition {R_pct(b['median time to recognition'])} of the demonstration "
                 f"({b['median time to recognition (s)']:.1f} s): accuracy and recognition targets "
@@ -950,6 +979,7 @@ def _extras(con, r, plan=None) -> dict:
     runs = AR.latest(con)
     if len(runs):
         out["_recognition"] = (runs, AR.streams(con, runs["recognition_id"]))
+        out["_recognition_early"] = AR.early_table(con, runs)
     return out
 
 

@@ -14,8 +14,10 @@ trial_seed           (0x7419, crc32(condition), mode index, repetition)         
 verification_seed    (0x5EF1, crc32(behaviour), 0 for training / 1 + run)          ``u64 >> 1``
 train_seed           (0x7EA1,)                                                     ``u64 >> 1``
 recognition_seed     (0x2EC0, 0 for all demonstrations / 1 + held-out demo_id)     ``u64 >> 1``
+recognition_pair_seed  (0x2EC0, 1 + smaller demo_id, 1 + larger demo_id)        ``u64 >> 1``
 novel_drive_seed     (0x40D7, crc32(route name))                                   ``u64 >> 1``
 perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
+bootstrap_rng        SeedSequence(analysis seed, spawn_key=(0xB007, crc32(name)))  a Generator
 ===================  ==========================================================  ===========
 
 A derived seed is then split into a thing's own generators by :func:`generators`.
@@ -31,6 +33,7 @@ import numpy as np
 MODES = ("overt", "covert")  # the order of the mode index in trial seeds
 
 _TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION, _PERTURB, _NOVEL_DRIVE = 0x7419, 0x5EF1, 0x7EA1, 0x2EC0, 0x9E27, 0x40D7
+_BOOTSTRAP = 0xB007
 _MASK63 = (1 << 63) - 1
 
 
@@ -76,6 +79,13 @@ def recognition_seed(run_seed: int, held_out: int | None) -> int:
     return _u64_half(derive(run_seed, (_RECOGNITION, 0 if held_out is None else 1 + int(held_out))))
 
 
+def recognition_pair_seed(run_seed: int, a: int, b: int) -> int:
+    """Run seed of ``recognize --nested``'s training without demonstrations ``a`` and ``b`` (the
+    same model for outer fold a, inner fold b and outer fold b, inner fold a)."""
+    lo, hi = sorted((int(a), int(b)))
+    return _u64_half(derive(run_seed, (_RECOGNITION, 1 + lo, 1 + hi)))
+
+
 def novel_drive_seed(run_seed: int, route: str) -> int:
     """Seed of ``recognize``'s teleoperated drive along novel route ``route`` (docs/recognition.md)."""
     return _u64_half(derive(run_seed, (_NOVEL_DRIVE, crc_key(route))))
@@ -91,3 +101,9 @@ def perturbation_rng(seed: int, name: str) -> np.random.Generator:
     """A trial's own stream for perturbation ``name`` (docs/perturbations.md): independent of the
     trial's jitter, laser and PSL generators, of the perturbation's level and of the learner."""
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_PERTURB, crc_key(name))))
+
+
+def bootstrap_rng(seed: int, name: str) -> np.random.Generator:
+    """The analysis's own stream for resampling ``name`` (a claim part, a study level): the seed
+    (cluster) bootstraps of analysis/verdicts.py and analysis/paired.py. Never used by a trial."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_BOOTSTRAP, crc_key(name))))
