@@ -58,15 +58,16 @@ def _int_option(name: str, minimum: int, maximum: int):
     return parse_int(Setting(name, int, None, "", lo=minimum, hi=maximum), name)
 
 
-def option(p, name: str, default=None, help: str | None = None, **kw):
+def option(p, name: str, default=None, help: str | None = None, show_default: bool = True, **kw):
     """The command-line option of setting ``name``, generated from its definition
-    (psl_repro/config.py, docs/settings.md); ``help`` replaces the definition's help."""
+    (psl_repro/config.py, docs/settings.md); ``help`` replaces the definition's help. A required
+    option, or one with ``show_default=False``, names no default in its help."""
     from psl_repro.config import find
 
     s = find(name)
     text = help or s.help
     shown = default if default is not None else s.default
-    if s.kind is not bool and shown is not None and "default" not in text:
+    if show_default and not kw.get("required") and s.kind is not bool and shown is not None and "default" not in text:
         text += f" (default {shown})"
     return add_option(p, s, default=default, help=text, **kw)
 
@@ -228,26 +229,40 @@ def _add_train(sub) -> None:
 
 
 def _add_trial(sub) -> None:
-    p = _add_parser(sub, "trial", "run one trial by condition, mode and seed, and print its outcome")
+    p = _add_parser(sub, "trial", "rerun one trial of a log, by its trial id or by condition, mode and seed, and print "
+                                  "its outcome")
     p.add_argument("--db", type=Path, required=True, help="a run's log (its map, demonstrations and model are used)")
-    p.add_argument("--condition", required=True, help="start-goal, e.g. bed-kitchen")
-    p.add_argument("--mode", required=True, choices=("overt", "covert"))
-    option(p, "seed", required=True, help="the trial seed (trials.seed in a log)")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--trial-id", type=_int_option("--trial-id", 0, TRIAL_ID_MAX), default=None,
+                       help="rerun this trial of the log (its condition, mode and trials.seed); with --out it is "
+                            "written under the same id")
+    option(which, "seed", show_default=False, help="the trial seed (trials.seed in a log); needs --condition and --mode; with --out the "
+                               "trial is written as trial_id 0")
+    p.add_argument("--condition", default=None, help="with --seed: start-goal, e.g. bed-kitchen")
+    p.add_argument("--mode", default=None, choices=("overt", "covert"), help="with --seed: overt or covert")
     p.add_argument("--model", type=Path, default=None, help="model file (default: the log's newest model)")
-    p.add_argument("--trial-id", type=_int_option("--trial-id", 0, TRIAL_ID_MAX), default=0, help="trial_id to write with --out (default 0)")
     p.add_argument("--out", type=_out_file, default=None, help="also write the trial to this new log file")
     _add_trial_options(p)
 
     def run(args) -> int:
         from psl_repro import paths
-        from psl_repro.single import logged_settings, run_single
+        from psl_repro.single import logged_settings, run_single, trial_of
 
+        if args.trial_id is not None:
+            if args.condition is not None or args.mode is not None:
+                raise UsageError("--trial-id: takes the trial's condition and mode from the log; drop --condition/--mode")
+            condition, mode, seed = trial_of(args.db, args.trial_id)
+            trial_id = args.trial_id
+        else:
+            missing = [o for o, v in (("--condition", args.condition), ("--mode", args.mode)) if v is None]
+            if missing:
+                raise UsageError(f"--seed: needs {' and '.join(missing)} (or give --trial-id instead)")
+            condition, mode, seed, trial_id = args.condition, args.mode, args.seed, 0
         settings = _settings(args, logged_settings(args.db))
         if args.out is not None:
             paths.new_file(args.out)
         with _removed_on_failure(args.out, args.out and Path(f"{args.out}.wal")):
-            run_single(args.db, args.condition, args.mode, args.seed, settings, model=args.model,
-                       trial_id=args.trial_id, out=args.out)
+            run_single(args.db, condition, mode, seed, settings, model=args.model, trial_id=trial_id, out=args.out)
         return 0
 
     p.set_defaults(func=run)
@@ -407,6 +422,10 @@ def _add_analyze(sub) -> None:
             with heartbeat("analyze"):  # off a terminal: a line every 10 s (docs/failure.md)
                 r = results.compute(con, seed=metrics.DEFAULT_SEED if args.seed is None else args.seed)
             results.print_tables(r)
+            from analysis import ratings  # the runs rated by eye (explore --rate), when anyone has
+
+            if (got := ratings.summary(con, args.db, seed=r.seed)) is not None:
+                ratings.print_tables(got)
         finally:
             con.close()
         return 0

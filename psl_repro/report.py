@@ -868,6 +868,28 @@ def _extras(con, r, plan=None) -> dict:
     return out
 
 
+def section_ratings(d: Doc, con, r) -> None:
+    """The covert runs rated by eye (``explore --rate``, docs/explore.md "Rating"), when the log's
+    side file holds any: each rater's outcome split beside the paper's, and Cohen's κ."""
+    from analysis import ratings as AR
+
+    got = con.execute("SELECT path FROM duckdb_databases() WHERE database_name = current_database()").fetchall()
+    if not got or not got[0][0] or not r.has_trials:
+        return
+    s = AR.summary(con, Path(got[0][0]), seed=r.seed)
+    if s is None:
+        return
+    d.h(2, "Covert runs rated by eye")
+    d.p(f"The paper identified each covert run's goal by eye from a plot of it (Section 7). "
+        f"{len(s['raters'])} rater(s) did the same on this log's {s['deck']} covert runs with the blinded rating page "
+        f"(`explore --rate RATER`; {s['records']} answers in `{Path(s['file']).name}`).")
+    d.ul(AR.describe())
+    d.table(s["split"])
+    if len(s["kappa"]):
+        d.p("Agreement, Cohen's κ with its 95 % bootstrap interval:")
+        d.table(AR.kappa_text(s["kappa"]))
+
+
 def write_report(con, out: Path, say=print, results=None, analysis_seconds: float | None = None,
                  drawing: Drawing | None = None) -> tuple[Path, Path]:
     """Compute, draw and write the report into ``out`` (figures under ``out/figures``); without
@@ -890,6 +912,7 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
     figures = draw_figures(con, out / "figures", r) if drawing is None else drawing.results(figure_names(con))
     timing = {"analysis": analysis_seconds, "figures": time.perf_counter() - t1}
     doc = build(r, plan, figures, timing, extras=extras)
+    section_ratings(doc, con, r)
     out.mkdir(parents=True, exist_ok=True)
     md, htm = out / "report.md", out / "report.html"
     write_text(md, doc.markdown(out))

@@ -16,6 +16,7 @@ train_seed           (0x7EA1,)                                                  
 recognition_seed     (0x2EC0, 0 for all demonstrations / 1 + held-out demo_id)     ``u64 >> 1``
 novel_drive_seed     (0x40D7, crc32(route name))                                   ``u64 >> 1``
 perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
+rating_order         (0x2A7E, sha256(rater)[:4] little-endian, round index)       a permutation
 ===================  ==========================================================  ===========
 
 A derived seed is then split into a thing's own generators by :func:`generators`.
@@ -31,6 +32,7 @@ import numpy as np
 MODES = ("overt", "covert")  # the order of the mode index in trial seeds
 
 _TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION, _PERTURB, _NOVEL_DRIVE = 0x7419, 0x5EF1, 0x7EA1, 0x2EC0, 0x9E27, 0x40D7
+_RATING = 0x2A7E
 _MASK63 = (1 << 63) - 1
 
 
@@ -91,3 +93,10 @@ def perturbation_rng(seed: int, name: str) -> np.random.Generator:
     """A trial's own stream for perturbation ``name`` (docs/perturbations.md): independent of the
     trial's jitter, laser and PSL generators, of the perturbation's level and of the learner."""
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_PERTURB, crc_key(name))))
+
+
+def rating_order(seed: int, rater: str, round_index: int, n: int) -> np.ndarray:
+    """The order in which ``rater`` sees ``n`` runs in rating round ``round_index`` (docs/explore.md,
+    "Rating"): a permutation of 0..n-1 from the deck seed, the rater's name and the round, so each
+    rater and each round has its own order and a rater who comes back gets the same one."""
+    return np.random.default_rng(derive(seed, (_RATING, sha_key(rater), round_index))).permutation(int(n))

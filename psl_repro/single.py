@@ -63,6 +63,18 @@ def context_from_log(db: Path, settings: TrialSettings, model: Path | None = Non
                         demo_places(demos))
 
 
+def trial_of(db: Path, trial_id: int) -> tuple[str, str, int]:
+    """(condition, mode, seed) of trial ``trial_id`` of a log; UsageError when the log has no such trial."""
+    con = eventlog.open_log(Path(db), read_only=True)
+    try:
+        row = eventlog.one(con, "SELECT condition, mode, seed FROM trials WHERE trial_id = ?", [int(trial_id)])
+    finally:
+        con.close()
+    if row is None:
+        raise UsageError(f"--trial-id {trial_id}: no such trial in {db}")
+    return str(row[0]), str(row[1]), int(row[2])
+
+
 def outcome_line(row: dict, seed: int) -> str:
     """One line on a trial's outcome under the three judgements (docs/psl.md, "Goals"): by the path first, e.g.
     ``bed-kitchen overt seed 3: correct (reached kitchen at 21.35 s; imagined place: correct (kitchen at

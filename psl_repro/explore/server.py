@@ -28,6 +28,9 @@ STATIC = {
     "/index.html": ("index.html", "text/html; charset=utf-8"),
     "/static/app.js": ("app.js", "text/javascript; charset=utf-8"),
     "/static/style.css": ("style.css", "text/css; charset=utf-8"),
+    "/rate": ("rate.html", "text/html; charset=utf-8"),  # the rating page (explore/rating.py)
+    "/static/rate.js": ("rate.js", "text/javascript; charset=utf-8"),
+    "/static/plan.js": ("plan.js", "text/javascript; charset=utf-8"),
 }
 ROUTES = ("/api/meta", "/api/trials", "/api/demos", "/api/trial/<id>", "/api/demo/<id>")
 _ITEM = re.compile(r"^/api/(trial|demo)/(-?\d{1,12})$")
@@ -148,9 +151,11 @@ def check_host(host: str, allow_remote: bool) -> None:
                          "who can reach it, so pass --allow-remote to serve beyond this machine")
 
 
-def make_server(con, host: str = "127.0.0.1", port: int = 8765, verbose: bool = False) -> ThreadingHTTPServer:
-    """A server bound to (host, port); port 0 picks a free one. UsageError when it cannot bind."""
-    handler = type("BoundHandler", (Handler,), {"explorer": Explorer(con), "quiet": not verbose})
+def make_server(con, host: str = "127.0.0.1", port: int = 8765, verbose: bool = False, explorer: Explorer | None = None,
+                handler_class: type = Handler) -> ThreadingHTTPServer:
+    """A server bound to (host, port); port 0 picks a free one. UsageError when it cannot bind.
+    ``explorer``, ``handler_class``: the workbench's or the rating page's (explore/workbench.py)."""
+    handler = type("BoundHandler", (handler_class,), {"explorer": explorer or Explorer(con), "quiet": not verbose})
     try:
         httpd = ThreadingHTTPServer((host, port), handler)
     except OSError as exc:
