@@ -10,6 +10,7 @@ overview); ``/api/overview/<condition>``; ``/api/trial/<id>/steps.csv``; ``/api/
 from __future__ import annotations
 
 import io
+import json
 import os
 import re
 from pathlib import Path
@@ -59,9 +60,10 @@ def steps_csv(con, trial_id: int) -> bytes:
     las = con.sql("SELECT laser FROM trial_events WHERE trial_id = ? ORDER BY step", params=[trial_id]).to_arrow_table()
     lz = np.asarray(las.column("laser").combine_chunks().flatten(), dtype=float).reshape(-1, data.N_SECTORS) \
         if las.num_rows else np.zeros((0, data.N_SECTORS))
-    d = data.trial_json(con, trial_id)
-    for k in ("imag_x", "imag_y", "imag_theta"):
-        ev[k] = data.unpack(d["steps"][k]).astype(float)
+    tb = con.sql(data.STEP_SQL, params=[trial_id]).to_arrow_table()
+    c = {n: data._numeric(tb, n) for n in ("x", "y", "theta", "place_x", "place_y", "place_theta")}
+    imag = data.imagined_poses(c["x"], c["y"], c["theta"], c["place_x"], c["place_y"], c["place_theta"])
+    ev["imag_x"], ev["imag_y"], ev["imag_theta"] = imag[:, 0], imag[:, 1], imag[:, 2]
     for i in range(data.N_SECTORS):
         ev[f"laser_{i}"] = lz[:, i]
     sig = con.sql('SELECT step, context, "lambda", delta, gamma FROM context_signals WHERE trial_id = ? '
@@ -86,12 +88,13 @@ class Workbench(Explorer):
         out = []
         for i, ex in enumerate([self, *self.others]):
             with ex.lock:
-                run = ex.con.execute("SELECT run_id, seed FROM runs ORDER BY started_at DESC LIMIT 1").fetchall()
+                run = ex.con.execute("SELECT run_id, seed, config_json FROM runs ORDER BY started_at DESC LIMIT 1").fetchall()
                 n = ex.con.execute("SELECT count(*) FROM trials").fetchall()[0][0]
-                from analysis import data as adata
-
-                learner = adata._learner(ex.con)
-            out.append({"index": i, "name": self.dbs[i].parent.name + "/" + self.dbs[i].name,
+            try:  # the learner named by the run's configuration; runs before it existed used PSL
+                learner = json.loads(run[0][2] or "{}").get("learner", "psl") if run else None
+            except ValueError:
+                learner = None
+            out.append({"index": i, "name": self.dbs[i].parent.name + "/" + self.dbs[i].name, "db": str(self.dbs[i]),
                         "run_id": run[0][0] if run else None, "seed": run[0][1] if run else None,
                         "learner": learner, "n_trials": n})
         return out
