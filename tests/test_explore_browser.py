@@ -94,7 +94,8 @@ def test_shared_url_opens_the_view_and_provenance_opens_the_demo(page):
     # a click on a time panel pins the step's provenance; its link opens that demonstration there
     panel = driver.find_element("css selector", "#col-0 canvas.panel[data-panel='matching']")
     driver.execute_script("""const c = arguments[0]; c.scrollIntoView({block: 'center'}); const r = c.getBoundingClientRect();
-        c.dispatchEvent(new MouseEvent('click', {clientX: r.left + 4 + 10 / (window.__explore.views[0].n - 1) * (r.width - 8),
+        const [L, R] = window.__explore.margins;  // the panels' value-axis and right margins
+        c.dispatchEvent(new MouseEvent('click', {clientX: r.left + L + 10 / (window.__explore.views[0].n - 1) * (r.width - L - R),
                                                   clientY: r.top + r.height / 2, bubbles: true}));""", panel)
     link = browser.wait_for(driver, "document.getElementById('prov-link')")
     demo, step = int(link.get_attribute("data-demo")), int(link.get_attribute("data-step"))

@@ -107,6 +107,8 @@ def trials_json(con) -> dict:
     cols = [c for c in TRIAL_COLUMNS if c in have]
     tb = con.sql(f"SELECT {', '.join(cols)} FROM trials ORDER BY trial_id").to_arrow_table()
     out = _columns(tb)
+    if "seed" in out:  # 63-bit seeds: as text, since JavaScript's numbers are exact only below 2**53
+        out["seed"] = [None if v is None else str(v) for v in out["seed"]]
     # λ mode: the distinct responsibilities of a trial's first step, largest first (Section 4.3:
     # 1.0 for the goal's context, 0.1 for the others); one value for every trial of the paper's design
     lam = dict(con.execute("""
@@ -175,7 +177,10 @@ def _row(con, table: str, key: str, ident: int, what: str) -> dict:
     tb = con.sql(f"SELECT * FROM {table} WHERE {key} = ?", params=[ident]).to_arrow_table()
     if not tb.num_rows:
         raise NotFound(f"no {what} {ident} in this log")
-    return {k: v[0] for k, v in _columns(tb).items()}
+    row = {k: v[0] for k, v in _columns(tb).items()}
+    if row.get("seed") is not None:  # as text: exact in JavaScript too (trials_json)
+        row["seed"] = str(row["seed"])
+    return row
 
 
 def trial_json(con, trial_id: int) -> dict:
