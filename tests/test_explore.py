@@ -249,3 +249,42 @@ def test_view_urls_are_what_the_page_reads():
     assert view_url(5, 7, kind="demo").endswith("#a=demo:5&step=7")
     with pytest.raises(ValueError):
         view_url(1, kind="sql")
+
+
+# ---------------------------------------------------------------- the working routes (issue 34)
+def test_workbench_routes(server, explore_log):
+    import io
+
+    import duckdb
+    import pandas as pd
+
+    from psl_repro.explore.data import unpack
+
+    status, logs = get_json(server + "/api/logs")
+    assert status == 200 and [g["db"] for g in logs] == [str(explore_log)] and logs[0]["learner"] == "psl"
+    _, trials = get_json(server + "/api/trials")
+    assert all(isinstance(s, str) for s in trials["seed"])  # 63-bit seeds as text: exact in JavaScript
+    con = duckdb.connect(str(explore_log), read_only=True)
+    try:
+        cond = con.execute("SELECT condition FROM trials ORDER BY trial_id LIMIT 1").fetchall()[0][0]
+        runs = con.execute("SELECT trial_id, n_steps, seed FROM trials WHERE condition = ? ORDER BY mode, repetition, "
+                           "trial_id", [cond]).fetchall()
+        tid, n, seed = runs[0]
+        gamma = con.execute("SELECT gamma FROM context_signals WHERE trial_id = ? AND context = 'ToTV' ORDER BY step",
+                            [tid]).fetchnumpy()["gamma"]
+    finally:
+        con.close()
+    assert str(seed) == trials["seed"][trials["trial_id"].index(tid)]
+    status, ov = get_json(server + f"/api/overview/{cond}")
+    assert status == 200 and ov["runs"]["trial_id"] == [r[0] for r in runs]
+    assert np.diff(ov["offsets"]).tolist() == [r[1] for r in runs] and len(unpack(ov["path"])) == 2 * ov["offsets"][-1]
+    assert get_json(server + "/api/overview/nowhere-else")[0] == 404
+    status, ctype, body = get(server + f"/api/trial/{tid}/steps.csv")
+    assert status == 200 and ctype.startswith("text/csv")
+    df = pd.read_csv(io.BytesIO(body))
+    assert len(df) == n and list(df["step"]) == list(range(n)) and "laser_19" in df and "imag_x" in df
+    assert df["gamma_ToTV"].to_numpy() == pytest.approx(gamma)
+    assert get(server + "/api/trial/999999/steps.csv")[0] == 404
+    assert get_json(server + "/api/log/1/trials")[0] == 404  # one log given
+    status, rt = get_json(server + "/api/ratings")
+    assert status == 200 and rt["available"] is False

@@ -288,3 +288,29 @@ def test_trial_by_id_reruns_the_logged_trial(explore_log):
         p = cli("trial", "--db", explore_log, *args, check=False)
         assert p.returncode == 2 and needle in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert "(default 0)" not in cli("trial", "--help").stdout.split("--seed SEED", 2)[-1].split("--condition")[0]
+
+
+def test_the_report_section_shows_the_ratings(rated_copy):
+    from types import SimpleNamespace
+
+    import duckdb
+
+    from psl_repro.report import Doc, section_ratings
+
+    d, rows = rated_copy
+    con = duckdb.connect(str(d), read_only=True)
+    try:
+        doc = Doc()
+        section_ratings(doc, con, SimpleNamespace(has_trials=True, seed=0))
+    finally:
+        con.close()
+    md = doc.markdown(d.parent)
+    assert "## Covert runs rated by eye" in md and f"| ann | path | {len(rows)} of {len(rows)} |" in md
+    assert "| path | ann | bob |" in md and "coherent reenactment" in md
+    empty = Doc()
+    con = duckdb.connect(str(d), read_only=True)
+    try:
+        section_ratings(empty, con, SimpleNamespace(has_trials=False, seed=0))
+    finally:
+        con.close()
+    assert empty.blocks == []  # nothing without trials (or without ratings)
