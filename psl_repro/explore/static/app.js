@@ -187,7 +187,7 @@ function layout() {
     const logName = LOGS.length > 1 ? `<span class="log-tag">log ${v.log ? "B" : "A"}: ${LOGS[v.log].name}</span> ` : "";
     col.innerHTML = `<h3>${logName}${title}</h3>` + (v.kind === "trial" ? rerunLine(v, i) : "") +
       `<div class="step-label" id="step-label-${i}"></div>` +
-      `<canvas class="map" id="map-${i}"></canvas><div class="legend" id="legend-${i}"></div>`;
+      `<div class="maprow"><canvas class="map" id="map-${i}"></canvas><div class="legend side" id="legend-${i}"></div></div>`;
     cols.appendChild(col);
     v.mapCanvas = col.querySelector("canvas.map");
     v.panels = [];
@@ -209,6 +209,8 @@ function layout() {
   });
   const n = maxSteps();
   $("slider").max = Math.max(0, n - 1);
+  // the step lines as they will read, so that the map is sized around them
+  S.views.forEach((v, i) => { if (v) stepLabel(v, i, Math.min(S.k, v.n - 1)); });
   drawStatic();
 }
 
@@ -252,7 +254,7 @@ function offscreen(cv) {
 
 function panelHeight(key) { return (S.compare ? 42 : 54) + (key === "matching" ? 6 : 0); }
 
-function drawStatic(shrink = 0) {
+function drawStatic(shrink = 0, tries = 3) {
   const T = maxSteps();
   for (const v of S.views) {
     if (!v) continue;
@@ -263,8 +265,9 @@ function drawStatic(shrink = 0) {
     const views = $("views"), top = v.mapCanvas.getBoundingClientRect().top - views.getBoundingClientRect().top + views.scrollTop;
     const below = v.panels.reduce((a, pn) => a + panelHeight(pn.p.key) + 22, 0) + 30 + 60;
     const avail = views.clientHeight - top - below;
-    const mapH = Math.max(150, Math.min(avail, window.innerHeight * 0.55) - shrink);
-    const w = Math.min(v.mapCanvas.parentNode.clientWidth || 500, mapH * aspect);
+    const mapH = Math.max(150, Math.min(window.innerHeight * 0.55, Math.min(avail, window.innerHeight * 0.55) - shrink));
+    // the legend sits beside the map (130 px) so that the map gets the height
+    const w = Math.min((v.mapCanvas.parentNode.clientWidth || 500) - 138, mapH * aspect);
     const tr = mapTransform(w);
     v.mapCanvas.style.width = Math.round(w) + "px";
     const { ctx } = sizeCanvas(v.mapCanvas, Math.round(tr.h));
@@ -291,10 +294,10 @@ function drawStatic(shrink = 0) {
     }
     if (v.axis) { const { ctx: c, w: aw } = sizeCanvas(v.axis, 26); drawTimeAxis(c, aw, T); }
   }
-  // what the estimate above missed (titles that wrap, legends): the map gives it back once
+  // what the estimate above missed or overcounted (titles that wrap, legends): the map gives or takes it
   const views = $("views"), cols = [...document.querySelectorAll("#columns .col")];
   const over = cols.length ? Math.max(...cols.map((c) => c.getBoundingClientRect().bottom)) - views.getBoundingClientRect().bottom : 0;
-  if (!shrink && over > 2) drawStatic(over + 6);
+  if (tries > 1 && (over > 2 || over < -12)) drawStatic(shrink + over + 6, tries - 1);
 }
 
 function drawPlan(ctx, tr) { drawPlanOn(ctx, tr, S.meta.plan); }
@@ -378,6 +381,17 @@ function setStep(k) {
   writeHash();
 }
 
+function stepLabel(v, i, k) {
+  const st = v.d.steps;
+  let extra = "";
+  if (v.kind === "trial") {
+    const src = st.source_demo_id[k];
+    extra = ` · matching ${st.n_matching[k]}${st.fallback[k] ? " · fallback" : ""}` +
+      (src !== null ? ` · drawn hypothesis ${st.hypothesis_id[k]} (length ${st.hypothesis_length[k]}) from demo ${src} step ${st.source_step[k]}` : "");
+  }
+  $(`step-label-${i}`).textContent = `step ${k} / ${v.n - 1} · t = ${fmt(st.t[k])} s · u_lin ${fmt(st.u_lin[k])} · u_ang ${fmt(st.u_ang[k])}${extra}`;
+}
+
 function drawStep(v, i) {
   const k = Math.min(S.k, v.n - 1), st = v.d.steps, tr = v.tr;
   const ctx = v.mapCanvas.getContext("2d"), dpr = window.devicePixelRatio || 1;
@@ -398,13 +412,7 @@ function drawStep(v, i) {
   }
   v.mapCanvas.dataset.pose = drawn.map((a) => Number(a).toFixed(3)).join(",");
   v.mapCanvas.dataset.step = k;
-  let extra = "";
-  if (v.kind === "trial") {
-    const src = st.source_demo_id[k];
-    extra = ` · matching ${st.n_matching[k]}${st.fallback[k] ? " · fallback" : ""}` +
-      (src !== null ? ` · drawn hypothesis ${st.hypothesis_id[k]} (length ${st.hypothesis_length[k]}) from demo ${src} step ${st.source_step[k]}` : "");
-  }
-  $(`step-label-${i}`).textContent = `step ${k} / ${v.n - 1} · t = ${fmt(st.t[k])} s · u_lin ${fmt(st.u_lin[k])} · u_ang ${fmt(st.u_ang[k])}${extra}`;
+  stepLabel(v, i, k);
   for (const pn of v.panels) {
     const c = pn.cv.getContext("2d");
     c.save(); c.setTransform(1, 0, 0, 1, 0, 0); c.drawImage(pn.bg, 0, 0); c.restore();
