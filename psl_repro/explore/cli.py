@@ -18,8 +18,10 @@ def add_explore(sub) -> None:
         "explore", help="browse a log's trials and demonstrations step by step in a web browser",
         description="Serve a local web page that shows any trial of a log step by step: the map with the true or "
                     "dead-reckoned path, the imagined places and scans, lambda, delta and gamma per context, the "
-                    "matching hypotheses, and two trials side by side. Reads the log read-only; Ctrl-C stops. "
-                    "docs/explore.md.")
+                    "matching hypotheses, and two trials side by side (of one log, or of two: --db A --db B). "
+                    "With --rate NAME, a blinded page on which NAME judges the covert runs by eye, one at a time, as "
+                    "the paper did (answers go to a side file beside the log, never into it). Reads the log "
+                    "read-only; Ctrl-C stops. docs/explore.md.")
     p.add_argument("--db", type=Path, required=True, action="append",
                    help="a run's log.duckdb (opened read-only); give a second --db to compare two logs run beside run")
     p.add_argument("--rate", metavar="RATER", default=None,
