@@ -75,15 +75,17 @@ def test_single_trial_rerun_with_its_seed_is_identical(quick_log, tmp_path, mode
                                   "ORDER BY n_steps DESC LIMIT 1").fetchall()[0]
     con.close()
     out = tmp_path / f"{mode}.duckdb"
-    proc = cli("trial", "--db", str(quick_log), "--condition", cond, "--mode", mode, "--seed", str(seed),
-                   "--trial-id", str(tid), "--out", str(out))
+    # by its id (the explorer's rerun command) overtly, by its seed covertly: either reruns it exactly
+    which = ["--trial-id", str(tid)] if mode == "overt" else ["--condition", cond, "--mode", mode, "--seed", str(seed)]
+    proc = cli("trial", "--db", str(quick_log), *which, "--out", str(out))
     assert cond in proc.stdout and mode in proc.stdout
     ca, cb = connect(quick_log), connect(out)
+    assert cb.execute("SELECT trial_id FROM trials").fetchall() == [(tid if mode == "overt" else 0,)]
     for name, key in (("trial_events", "step"), ("context_signals", "step, context")):
         a = ca.execute(f"SELECT * FROM {name} WHERE trial_id = {tid} ORDER BY {key}").df()
         b = cb.execute(f"SELECT * FROM {name} ORDER BY {key}").df()
         assert len(a) == len(b) > 0
-        for c in a.columns:
+        for c in a.columns if mode == "overt" else a.columns.drop("trial_id"):  # by seed: written as trial 0
             same_column(a[c], b[c], c)
     ra = ca.execute(f"SELECT outcome, reached_goal, goal_time_s, n_steps, end_reason FROM trials WHERE trial_id = {tid}").fetchall()
     rb = cb.execute("SELECT outcome, reached_goal, goal_time_s, n_steps, end_reason FROM trials").fetchall()
