@@ -183,6 +183,9 @@ def test_answers_go_to_the_side_file_and_the_log_is_unchanged(rated, explore_log
     assert _req(url + "/api/rate/path/3", '{"answer": "garden"}')[0] == 400
     assert _req(url + "/api/rate/path/3", "answer=tv", {"Content-Type": "application/x-www-form-urlencoded"})[0] == 415
     assert _req(url + "/api/rate/path/3", '{"answer": "tv"}', {"Origin": "http://evil.example"})[0] == 403
+    port = url.rsplit(":", 1)[1]
+    assert _req(url + "/api/rate/path/3", '{"answer": "tv"}', {"Host": f"evil.example:{port}",
+                                                              "Origin": f"http://evil.example:{port}"})[0] == 403
     assert _req(url + f"/api/rate/path/{n}", '{"answer": "tv"}')[0] == 404
     recs = AR.read(side)
     assert list(recs["answer"]) == ["tv", "failed"] and set(recs["rater"]) == {"ann"}

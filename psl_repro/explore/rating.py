@@ -23,7 +23,7 @@ import numpy as np
 
 from analysis import ratings as AR
 from psl_repro.explore import data
-from psl_repro.explore.server import Explorer, Handler, _dumps, _error
+from psl_repro.explore.server import LOOPBACK, Explorer, Handler, _dumps, _error
 from psl_repro.seeding import rating_order
 
 _ROUTE = re.compile(r"^/api/rate/(path|place)/(state|\d{1,6})$")
@@ -154,6 +154,9 @@ class RatingHandler(Handler):
             path = urlsplit(self.path).path
             origin = self.headers.get("Origin")
             host = self.headers.get("Host", "")
+            name = urlsplit("//" + host).hostname or ""
+            if self.server.server_address[0] in LOOPBACK and name not in LOOPBACK:  # a rebound DNS name
+                return self._send(403, _error(403, f"POST to host {host!r} refused: this server answers loopback only"))
             if origin is not None and urlsplit(origin).netloc != host:
                 return self._send(403, _error(403, f"POST from another origin refused: {origin}"))
             if (self.headers.get("Content-Type") or "").split(";")[0].strip() != "application/json":
