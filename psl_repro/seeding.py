@@ -16,7 +16,7 @@ train_seed           (0x7EA1,)                                                  
 recognition_seed     (0x2EC0, 0 for all demonstrations / 1 + held-out demo_id)     ``u64 >> 1``
 novel_drive_seed     (0x40D7, crc32(route name))                                   ``u64 >> 1``
 perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
-rating_order         (0x2A7E, sha256(rater)[:4] little-endian, round index)       a permutation
+rating_order         (0x2A7E, sha256(rater)[:4] little-endian, round index)        a permutation
 ===================  ==========================================================  ===========
 
 A derived seed is then split into a thing's own generators by :func:`generators`.

@@ -317,3 +317,12 @@ def test_the_report_section_shows_the_ratings(rated_copy):
     finally:
         con.close()
     assert empty.blocks == []  # nothing without trials (or without ratings)
+
+
+def test_rating_order_is_pinned():
+    # a rater's order depends on the deck seed, the name and the round only (seeding.rating_order);
+    # pinned so that a rater who resumes after an upgrade still sees the runs in the same order
+    from psl_repro.seeding import rating_order
+
+    assert rating_order(0, "alice", 0, 10).tolist() == [6, 9, 5, 8, 7, 4, 1, 2, 0, 3]
+    assert sorted(rating_order(5, "bob", 1, 180).tolist()) == list(range(180))
