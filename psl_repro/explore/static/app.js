@@ -469,9 +469,10 @@ function partner(v) {
   // second log chosen, the same condition, mode and repetition there (two seeds, PSL against kNN)
   if (!v || v.kind !== "trial") return null;
   const r = v.d.row, other = +$("compare-log").value;
-  if (other) {
-    const t = S.trialsB.find((t) => t.condition === r.condition && t.repetition === r.repetition && t.mode === r.mode);
-    return t ? { ...t, log: 1 } : null;
+  if (other) {  // the other log than the first view's
+    const log = v.log ? 0 : 1;
+    const t = (log ? S.trialsB : S.trials).find((t) => t.condition === r.condition && t.repetition === r.repetition && t.mode === r.mode);
+    return t ? { ...t, log } : null;
   }
   const t = (v.log ? S.trialsB : S.trials).find((t) => t.condition === r.condition && t.repetition === r.repetition && t.mode !== r.mode);
   return t ? { ...t, log: v.log } : null;
@@ -670,7 +671,7 @@ async function setupWorkbench() {
   });
   if (LOGS.length > 1) {
     S.trialsB = rowsOf(await getJSON("/api/log/1/trials"));
-    const o = document.createElement("option"); o.value = "1"; o.textContent = `log B: ${LOGS[1].name}`; $("compare-log").appendChild(o);
+    const o = document.createElement("option"); o.value = "1"; o.textContent = "the other log (same mode)"; $("compare-log").appendChild(o);
     $("compare-log").value = "1"; $("compare-log-wrap").hidden = false;
     const l = document.createElement("option"); l.value = "1"; l.textContent = `log B (${LOGS[1].learner || ""} seed ${LOGS[1].seed})`;
     $("list-log").appendChild(l); $("list-log").options[0].textContent = `log A (${LOGS[0].learner || ""} seed ${LOGS[0].seed})`;
