@@ -18,6 +18,7 @@ recognition_pair_seed  (0x2EC0, 1 + smaller demo_id, 1 + larger demo_id)        
 novel_drive_seed     (0x40D7, crc32(route name))                                   ``u64 >> 1``
 perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
 bootstrap_rng        SeedSequence(analysis seed, spawn_key=(0xB007, crc32(name)))  a Generator
+rating_order         (0x2A7E, sha256(rater)[:4] little-endian, round index)        a permutation
 ===================  ==========================================================  ===========
 
 A derived seed is then split into a thing's own generators by :func:`generators`.
@@ -34,6 +35,7 @@ MODES = ("overt", "covert")  # the order of the mode index in trial seeds
 
 _TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION, _PERTURB, _NOVEL_DRIVE = 0x7419, 0x5EF1, 0x7EA1, 0x2EC0, 0x9E27, 0x40D7
 _BOOTSTRAP = 0xB007
+_RATING = 0x2A7E
 _MASK63 = (1 << 63) - 1
 
 
@@ -107,3 +109,10 @@ def bootstrap_rng(seed: int, name: str) -> np.random.Generator:
     """The analysis's own stream for resampling ``name`` (a claim part, a study level): the seed
     (cluster) bootstraps of analysis/verdicts.py and analysis/paired.py. Never used by a trial."""
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_BOOTSTRAP, crc_key(name))))
+
+
+def rating_order(seed: int, rater: str, round_index: int, n: int) -> np.ndarray:
+    """The order in which ``rater`` sees ``n`` runs in rating round ``round_index`` (docs/explore.md,
+    "Rating"): a permutation of 0..n-1 from the deck seed, the rater's name and the round, so each
+    rater and each round has its own order and a rater who comes back gets the same one."""
+    return np.random.default_rng(derive(seed, (_RATING, sha_key(rater), round_index))).permutation(int(n))
