@@ -14,8 +14,8 @@ import pytest
 
 from psl_repro import eventlog
 from psl_repro.cli import main
-from tests.test_hostile import (GRID, _corrupted, corrupt_log, inline_sweep, no_progress, one_line,  # noqa: F401
-                                sweep_rows)
+# fixtures too: corrupt_log, inline_sweep, and no_progress (autouse: no progress lines unless a test asks)
+from tests.test_hostile import GRID, corrupt_log, inline_sweep, no_progress, one_line  # noqa: F401
 
 
 def snapshot(folder: Path) -> dict:
