@@ -7,7 +7,6 @@ ends ``explore`` with exit 130 and no traceback (cli.main's KeyboardInterrupt br
 
 from __future__ import annotations
 
-
 from psl_repro.errors import UsageError
 from psl_repro.explore.options import int_option
 from psl_repro.paths import arg as path_arg
