@@ -36,7 +36,7 @@ _noted: list = []
 
 def _note_compiles() -> None:
     """numba compiles a kernel on its first call and caches it on disk (``cache=True``): the
-    first run after an install or an update pauses while it compiles (about 20 s of CPU), later
+    first run after an install or an update pauses while it compiles (about 15 s of CPU), later
     runs load the cache. Say so on stderr, in the main process: a line when the first kernel
     compiles, and one with the time when the process ends."""
     import multiprocessing
