@@ -50,3 +50,16 @@ def test_every_derivation_is_63_bits_and_depends_on_its_identity():
              seeding.novel_drive_seed(1, "B"), seeding.novel_drive_seed(1, "a-b")}
     assert len(seeds) == 9 and all(0 <= s < 2**63 for s in seeds)
     assert all(isinstance(g, np.random.Generator) for g in seeding.generators(5, 4))
+
+
+def test_recognition_pair_seed_is_symmetric_and_new():
+    """recognize --nested: one model per pair, the same whichever of the two is the outer fold."""
+    from psl_repro import seeding
+
+    assert seeding.recognition_pair_seed(0, 3, 7) == seeding.recognition_pair_seed(0, 7, 3)
+    assert seeding.recognition_pair_seed(0, 3, 7) != seeding.recognition_pair_seed(0, 3, 8)
+    assert seeding.recognition_pair_seed(0, 3, 7) not in {seeding.recognition_seed(0, k) for k in (None, 3, 7)}
+    a = seeding.bootstrap_rng(20160330, "claim/part").integers(0, 10**9, 3)
+    b = seeding.bootstrap_rng(20160330, "claim/part").integers(0, 10**9, 3)
+    c = seeding.bootstrap_rng(20160330, "claim/other").integers(0, 10**9, 3)
+    assert (a == b).all() and not (a == c).all()

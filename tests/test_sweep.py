@@ -75,6 +75,9 @@ def test_sweep_view_counts_every_points_trials(pool_sweep):
     con.close()
     md = (pool_sweep / "sweep.md").read_text()
     assert "Across seeds" in md and "epochs=1,seed=1" in md and "**psl**" in md
+    # issue 30: the claims with the seed as the unit, a verdict column per seed and one from the seeds
+    head = next(x for x in md.splitlines() if x.startswith("| claim | § | counted? |"))
+    assert "| seed 0 | seed 1 | seed-level verdict |" in head and "Seed-level verdicts of the 13 counted claims" in md
     assert (pool_sweep / "figures" / "sweep_point_rates.png").stat().st_size > 0
     assert "<img" in (pool_sweep / "sweep.html").read_text()
 
