@@ -193,10 +193,17 @@ def summary(con, db: Path, ratings: Path | None = None, seed: int = metrics.DEFA
     recs = read(ratings or ratings_path(db))
     if not len(recs):
         return None
+    # answers given on another run's log (a side file copied beside the wrong log) are set aside
+    run = con.execute("SELECT run_id FROM runs ORDER BY started_at DESC LIMIT 1").fetchall()
+    foreign = recs["run_id"].notna() & (recs["run_id"] != (run[0][0] if run else None))
+    recs = recs[~foreign]
+    if not len(recs):
+        return None
     trials = data.trials(con)
     rated = latest(recs)
     coh = coherent_from_log(con, trials)
-    return {"file": str(ratings or ratings_path(db)), "records": len(recs), "raters": sorted(rated["rater"].unique()),
+    return {"file": str(ratings or ratings_path(db)), "records": len(recs), "foreign": int(foreign.sum()),
+            "raters": sorted(rated["rater"].unique()),
             "split": split_table(rated, trials, seed), "kappa": kappa_table(rated, trials, coh, seed),
             "coherent": int(coh.sum()), "deck": len(deck(trials))}
 
@@ -226,7 +233,8 @@ def describe() -> list[str]:
 
 def print_tables(s: dict, say=print) -> None:
     say(f"\nratings by eye ({s['file']}: {len(s['raters'])} rater(s), {s['records']} answers given; "
-        f"{s['deck']} covert runs to rate; {s['coherent']} coherent reenactments):")
+        f"{s['deck']} covert runs to rate; {s['coherent']} coherent reenactments"
+        + (f"; {s['foreign']} answers given on another run's log set aside" if s["foreign"] else "") + "):")
     for line in describe():
         say("  " + line)
     say(s["split"].to_string(index=False))

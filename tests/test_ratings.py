@@ -326,3 +326,18 @@ def test_rating_order_is_pinned():
 
     assert rating_order(0, "alice", 0, 10).tolist() == [6, 9, 5, 8, 7, 4, 1, 2, 0, 3]
     assert sorted(rating_order(5, "bob", 1, 180).tolist()) == list(range(180))
+
+
+def test_answers_from_another_runs_log_are_set_aside(rated_copy, tmp_path):
+    import duckdb
+
+    d, rows = rated_copy
+    side = tmp_path / "mixed.jsonl"
+    side.write_bytes(AR.ratings_path(d).read_bytes())
+    AR.append(side, AR.record("cy", "path", rows[0][0], "tv", 0, 0, "another-run"))
+    con = duckdb.connect(str(d), read_only=True)
+    try:
+        s = AR.summary(con, d, side)
+    finally:
+        con.close()
+    assert s["foreign"] == 1 and s["raters"] == ["ann", "bob"]
