@@ -236,8 +236,9 @@ def _add_trial(sub) -> None:
     which.add_argument("--trial-id", type=_int_option("--trial-id", 0, TRIAL_ID_MAX), default=None,
                        help="rerun this trial of the log (its condition, mode and trials.seed); with --out it is "
                             "written under the same id")
-    option(which, "seed", show_default=False, help="the trial seed (trials.seed in a log); needs --condition and --mode; with --out the "
-                               "trial is written as trial_id 0")
+    option(which, "seed", show_default=False,
+           help="the trial seed (trials.seed in a log); needs --condition and --mode; with --out the trial is "
+                "written as trial_id 0")
     p.add_argument("--condition", default=None, help="with --seed: start-goal, e.g. bed-kitchen")
     p.add_argument("--mode", default=None, choices=("overt", "covert"), help="with --seed: overt or covert")
     p.add_argument("--model", type=Path, default=None, help="model file (default: the log's newest model)")
