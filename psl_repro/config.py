@@ -67,7 +67,8 @@ class RunConfig:
     repetitions: int | None = setting(None, "repetitions per condition and mode (default: the profile's)",
                                       "Section 5", kind=int, lo=1, hi=MAX_COUNT, optional=True, cli="--repetitions",
                                       grid="list")
-    learner: str = setting("psl", "psl, or knn: the nearest-neighbour baseline", "docs/baselines.md",
+    learner: str = setting("psl", "psl, knn: the nearest-neighbour baseline, or gru: the recurrent baseline "
+                           "(needs the neural extra)", "docs/baselines.md",
                            choices=LEARNERS, cli="--learner", grid="list")
     knn_k: int = setting(1, "with learner knn: neighbours per context", "docs/baselines.md", lo=1, hi=MAX_COUNT,
                          cli="--knn-k")
@@ -183,8 +184,21 @@ def check_run_options(config: RunConfig) -> None:
         if names != sorted(set(names)):
             raise ValueError(f"psl overrides: need unique names in sorted order, got {names}")
         run_psl_params(config)
+        if config.learner == "gru":
+            check_torch()
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+
+
+def check_torch() -> None:
+    """Training the recurrent baseline needs PyTorch (the neural extra): ValueError naming what to
+    install when it is missing (its trained models run without it)."""
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        from psl_repro.baselines.gru import INSTALL
+
+        raise ValueError(f"--learner gru: needs PyTorch; install it with {INSTALL}")
 
 
 #: Events after e_1 of each demonstration that the authors' trainer did not teach as targets

@@ -1,7 +1,8 @@
 """The learner contract: what a run needs from PSL and from the kNN baseline (docs/baselines.md).
 
 ``Learner`` is the one interface the trial runner, the experiment and the model files use;
-``psl_repro.psl.PSL`` and ``psl_repro.baselines.knn.KNN`` are its two implementations, and
+``psl_repro.psl.PSL``, ``psl_repro.baselines.knn.KNN`` and ``psl_repro.baselines.gru.GRU`` are its
+implementations, and
 :func:`check_conformance` (in the spirit of Gymnasium's environment checker) verifies that a
 fitted model keeps it. Fitting, saving and loading by name: ``psl_repro/learners.py``.
 """
@@ -14,7 +15,17 @@ from typing import Mapping, Protocol, Sequence, runtime_checkable
 import numpy as np
 
 #: The learners a run can use (``--learner``), in the order of docs/baselines.md.
-LEARNERS = ("psl", "knn")
+LEARNERS = ("psl", "knn", "gru")
+
+#: Where a learner's imagined place comes from (``place_estimate``, a learner's class attribute,
+#: "source" when it has none): the demonstration step its predicted event was recorded at, or,
+#: for a generated event, the sensory place estimate (psl_repro/trials/places.py).
+PLACE_ESTIMATES = ("source", "sensory")
+
+
+def place_estimate(model) -> str:
+    return getattr(model, "place_estimate", "source")
+
 
 #: Keys every ``summary()`` has; a learner may add its own (PSL: ``n_roots``, ``n_nodes``).
 SUMMARY_KEYS = ("n_hypotheses", "hypotheses_per_context", "length_histogram", "mean_length", "max_length")
@@ -32,7 +43,7 @@ class Learner(Protocol):
         """How many of the latest events a prediction reads."""
 
     def __len__(self) -> int:
-        """Number of hypotheses (kNN: stored successors)."""
+        """Number of hypotheses (kNN: stored successors; GRU: 1, the network)."""
 
     def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = ..., rng=..., progress=...) -> list:
         """Learn from (context, events) pairs; one record per epoch."""

@@ -1,6 +1,6 @@
-"""Fitting, saving and loading the learners a run can use (``run-all --learner psl|knn``).
+"""Fitting, saving and loading the learners a run can use (``run-all --learner psl|knn|gru``).
 
-Both implement the contract in ``psl_repro/learner.py``; the trial runner and the experiment
+All implement the contract in ``psl_repro/learner.py``; the trial runner and the experiment
 see only that, so nothing downstream branches on which learner it holds. Training moved
 here from ``experiment.py`` so that the demonstration check (``verification.py``) and
 ``run-all`` share it without an import cycle.
@@ -67,11 +67,33 @@ def fit_knn(demos, widths, k: int = 1, selection: str = "max", skip: int = 0):
     return knn, records, time.perf_counter() - t0
 
 
+def fit_gru(demos, widths, seed: int, skip: int = 0, lam_goal: float = 1.0, lam_other: float = 0.1,
+            max_epochs: int | None = None):
+    """The recurrent baseline on ``demos``' events (``skip``: as PSL's training skip), its draws
+    from ``seeding.gru_seed(seed)``; (model, records, seconds) like train_model. ``max_epochs``
+    caps early stopping (None: GRUParams'). Needs PyTorch."""
+    from psl_repro.baselines.gru import GRU, GRUParams
+    from psl_repro.demos.record import demo_training_set
+    from psl_repro.seeding import gru_seed
+
+    training = demo_training_set(demos)
+    gru = GRU(GRUParams(widths=tuple(widths), lam_goal=lam_goal, lam_other=lam_other),
+              tuple(dict.fromkeys(c for c, _ in training)))
+    t0 = time.perf_counter()
+    records = gru.fit(training, epochs=max_epochs or 0, rng=np.random.default_rng(gru_seed(seed)), skip=skip)
+    return gru, records, time.perf_counter() - t0
+
+
 def fit_learner(config, demos, epochs: int, seed: int, show: bool = False):
     """Train the run's learner (``config.learner``); (model, epoch records, seconds)."""
     from psl_repro.config import run_psl_params
 
     params = run_psl_params(config)
+    if config.learner == "gru":
+        s = config.settings
+        # PSL's epochs are not the network's: only an explicit --epochs caps its early stopping
+        return fit_gru(demos, params.widths, seed, skip=params.train_skip, lam_goal=s.lam_goal, lam_other=s.lam_other,
+                       max_epochs=config.epochs)
     if config.learner == "knn":
         return fit_knn(demos, params.widths, k=config.knn_k,
                        selection=dict(config.psl_overrides).get("selection", "max"), skip=params.train_skip)
@@ -79,7 +101,8 @@ def fit_learner(config, demos, epochs: int, seed: int, show: bool = False):
 
 
 def load_model(path: str | Path):
-    """A PSL library or a kNN baseline, by the format its file declares."""
+    """A PSL library, a kNN or a GRU baseline, by the format its file declares."""
+    from psl_repro.baselines.gru import FILE_FORMAT as GRU_FORMAT, GRU
     from psl_repro.baselines.knn import FILE_FORMAT as KNN_FORMAT, KNN
     from psl_repro.psl import PSL
 
@@ -89,7 +112,7 @@ def load_model(path: str | Path):
             fmt = json.loads(bytes(z["meta"]).decode()).get("format") if "meta" in z.files else None
     except (OSError, ValueError, zipfile.BadZipFile):
         fmt = None
-    return KNN.load(path) if fmt == KNN_FORMAT else PSL.load(path)
+    return KNN.load(path) if fmt == KNN_FORMAT else GRU.load(path) if fmt == GRU_FORMAT else PSL.load(path)
 
 
 def model_id_of(path: Path) -> str:

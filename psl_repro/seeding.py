@@ -13,6 +13,7 @@ demo_seed            (sha256(behaviour)[:4] little-endian, repetition)          
 trial_seed           (0x7419, crc32(condition), mode index, repetition)            ``(hi << 31) ^ lo``
 verification_seed    (0x5EF1, crc32(behaviour), 0 for training / 1 + run)          ``u64 >> 1``
 train_seed           (0x7EA1,)                                                     ``u64 >> 1``
+gru_seed             (0x62E0,)                                                     ``u64 >> 1``
 recognition_seed     (0x2EC0, 0 for all demonstrations / 1 + held-out demo_id)     ``u64 >> 1``
 novel_drive_seed     (0x40D7, crc32(route name))                                   ``u64 >> 1``
 perturbation_rng     SeedSequence(trial seed, spawn_key=(0x9E27, crc32(name)))     a Generator
@@ -30,7 +31,8 @@ import numpy as np
 
 MODES = ("overt", "covert")  # the order of the mode index in trial seeds
 
-_TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION, _PERTURB, _NOVEL_DRIVE = 0x7419, 0x5EF1, 0x7EA1, 0x2EC0, 0x9E27, 0x40D7
+_TRIAL, _VERIFICATION, _TRAIN, _RECOGNITION, _PERTURB, _NOVEL_DRIVE, _GRU = (0x7419, 0x5EF1, 0x7EA1, 0x2EC0, 0x9E27,
+                                                                    0x40D7, 0x62E0)
 _MASK63 = (1 << 63) - 1
 
 
@@ -69,6 +71,11 @@ def verification_seed(run_seed: int, behavior: str, repetition: int | None) -> i
 def train_seed(run_seed: int) -> int:
     """Seed of a run's training."""
     return _u64_half(derive(run_seed, (_TRAIN,)))
+
+
+def gru_seed(run_seed: int) -> int:
+    """Seed of the recurrent baseline's training: its validation demonstrations and initial weights."""
+    return _u64_half(derive(run_seed, (_GRU,)))
 
 
 def recognition_seed(run_seed: int, held_out: int | None) -> int:

@@ -17,8 +17,9 @@ def demo_classifier(demos, plan) -> SensoryClassifier:
 
 
 def demo_places(demos) -> PlaceTable:
-    """Training sequence -> demo id and poses, in the order train_model gives them to PSL.fit."""
-    return PlaceTable.from_tracks((d.demo_id, d.x, d.y) for d in demos)
+    """Training sequence -> demo id, poses and recorded percepts, in the order train_model gives
+    them to PSL.fit."""
+    return PlaceTable.from_tracks((d.demo_id, d.x, d.y, d.laser) for d in demos)
 
 
 def used_demos(demos, n: int, say=None) -> list:

@@ -5,6 +5,12 @@ Every hypothesis's target is an event of a demonstration step (PSL records the p
 that provenance to the demonstration's id and the robot's pose at that step, so a trial can
 log, beside its true or dead-reckoned path, the place whose recorded percept it predicted.
 Built once per run from the demonstrations in the order they were given to ``PSL.fit``.
+
+A generated percept (the recurrent baseline's, ``place_estimate = "sensory"``) has no
+recorded source: its imagined place is the *sensory place estimate*, the pose of the
+demonstration step whose recorded percept it resembles most (:func:`sensory_places`, the
+sensory classifier's membership, ``trials/goals.py``). The analysis applies the same estimate
+to every learner's covert percepts (``analysis/reenactment.py``).
 """
 
 from __future__ import annotations
@@ -13,6 +19,24 @@ from dataclasses import dataclass
 from typing import Iterable
 
 import numpy as np
+
+from psl_repro import kernels as _kernels
+from psl_repro.trials.goals import best_membership
+
+
+def sensory_places(percepts, demo_laser, demo_x, demo_y) -> tuple[np.ndarray, np.ndarray]:
+    """Per percept (T, 20): the pose (x, y) of the demonstration step whose recorded percept is
+    nearest by PSL's membership (the sensory classifier's, ``goals.best_membership``; ties the
+    first step); NaN for a percept with a NaN sector. Percepts and recorded percepts are taken at
+    the log's float32 precision, so the runner and the analysis get the same places."""
+    P = np.asarray(percepts, dtype=np.float32).astype(np.float64).reshape(-1, np.shape(demo_laser)[-1])
+    Q = np.asarray(demo_laser, dtype=np.float32).astype(np.float64)
+    x, y = np.full(len(P), np.nan), np.full(len(P), np.nan)
+    ok = np.isfinite(P).all(axis=1)
+    if ok.any() and len(Q):
+        _, j = best_membership(P[ok], Q, dtype=np.float64, kernels=_kernels.load())
+        x[ok], y[ok] = np.asarray(demo_x, float)[j], np.asarray(demo_y, float)[j]
+    return x, y
 
 
 @dataclass(frozen=True)
@@ -23,12 +47,15 @@ class PlaceTable:
     offsets: np.ndarray  # (S + 1,) start of sequence i in x, y
     x: np.ndarray  # (N,) every step of every sequence, concatenated
     y: np.ndarray
+    laser: np.ndarray | None = None  # (N, 20) the recorded percepts: the sensory place estimate
 
     @classmethod
-    def from_tracks(cls, tracks: Iterable[tuple[int, np.ndarray, np.ndarray]]) -> "PlaceTable":
-        """From ``(demo_id, x, y)`` per training sequence, in training order."""
-        ids, xs, ys = [], [], []
-        for demo_id, x, y in tracks:
+    def from_tracks(cls, tracks: Iterable[tuple]) -> "PlaceTable":
+        """From ``(demo_id, x, y)`` or ``(demo_id, x, y, laser)`` per training sequence, in
+        training order (the lasers of all or none)."""
+        ids, xs, ys, ls = [], [], [], []
+        for demo_id, x, y, *laser in tracks:
+            ls.extend(laser)
             x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
             if x.shape != y.shape or x.ndim != 1:
                 raise ValueError(f"demo {demo_id}: x and y must be 1-D of one length, got {x.shape} and {y.shape}")
@@ -38,7 +65,17 @@ class PlaceTable:
         lengths = np.array([len(x) for x in xs], dtype=np.int64)
         offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
         cat = (lambda a: np.concatenate(a) if a else np.zeros(0))
-        return cls(np.array(ids, dtype=np.int64), offsets, cat(xs), cat(ys))
+        if ls and len(ls) != len(xs):
+            raise ValueError("tracks: the lasers of all sequences or of none")
+        laser = np.concatenate([np.asarray(a, dtype=np.float32).reshape(len(x), -1) for a, x in zip(ls, xs)]) if ls else None
+        return cls(np.array(ids, dtype=np.int64), offsets, cat(xs), cat(ys), laser)
+
+    def sensory(self, percepts) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`sensory_places` over this table's recorded percepts (NaN without them)."""
+        if self.laser is None:
+            n = len(np.asarray(percepts).reshape(-1, 20))
+            return np.full(n, np.nan), np.full(n, np.nan)
+        return sensory_places(percepts, self.laser, self.x, self.y)
 
     @property
     def n_sequences(self) -> int:

@@ -22,7 +22,7 @@ import numpy as np
 
 from psl_repro import events as E
 from psl_repro import kernels
-from psl_repro.learner import Learner
+from psl_repro.learner import Learner, place_estimate
 from psl_repro.psl import ContextConfidence, prediction_errors
 from psl_repro.settings import check_fields, setting
 from psl_repro.trials import perturb
@@ -110,7 +110,7 @@ class TrialContext:
     settings: TrialSettings = field(default_factory=TrialSettings)
     run_id: str = ""
     model_id: str = ""
-    places: PlaceTable | None = None  # the training sequences' poses; None: no imagined place
+    places: PlaceTable | None = None  # the training sequences' poses (and percepts); None: no imagined place
 
     def __post_init__(self):
         if self.places is not None:
@@ -138,7 +138,9 @@ def start_pose(plan, area: str, rng: np.random.Generator, settings: TrialSetting
 class _Log:
     """Column buffers of one trial (preallocated; one row per step)."""
 
-    def __init__(self, n: int, contexts: tuple[str, ...]):
+    def __init__(self, n: int, contexts: tuple[str, ...], sensory_place: bool = False):
+        # a generated percept's imagined place: the sensory place estimate of the predicted sectors
+        self.predicted = np.full((n, E.N_SECTORS), np.nan) if sensory_place else None
         self.u_lin = np.full(n, np.nan)
         self.u_ang = np.full(n, np.nan)
         self.laser = np.zeros((n, E.N_SECTORS), dtype=np.float32)
@@ -157,6 +159,8 @@ class _Log:
         step = np.arange(n, dtype=np.int32)
         src = self.src[:n] if places is not None else np.full((n, 2), -1, dtype=np.int64)
         demo_id, px, py = (places or PlaceTable.from_tracks([])).lookup(src[:, 0], src[:, 1])
+        if self.predicted is not None and places is not None:
+            px, py = places.sensory(self.predicted[:n])
         ev = {
             "trial_id": np.full(n, trial_id, dtype=np.int32),
             "step": step,
@@ -213,7 +217,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     covert = spec.mode == "covert"
     uni = Unicycle(*pose) if covert else None
     n_max = s.max_steps
-    log = _Log(n_max, contexts)
+    log = _Log(n_max, contexts, place_estimate(psl) == "sensory")
     log.lam[:] = lam  # constant unless λ follows γ (below)
     hist = np.empty((n_max + 1, E.D))
     hist[0] = E.make_event(0.0, 0.0, y)
@@ -252,6 +256,8 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
             u_lin, u_ang = clip_command(pred.event[E.U_LIN], pred.event[E.U_ANG])
             fallback.predicted(u_lin, u_ang)
             log.hyp_id[t], log.hyp_len[t] = pred.hypothesis_id, pred.length
+            if log.predicted is not None:
+                log.predicted[t] = pred.event[E.LASER]
             if pred.source is not None:
                 log.src[t] = pred.source
         elif covert:
