@@ -824,9 +824,29 @@ def section_figures(d: Doc, r, plan, figures, timing) -> None:
                 + "; ".join(links[name]))
 
 
+def section_reenactment(d: Doc, r, plan, figures, timing) -> None:
+    """Can this learner reenact a route covertly? The comparison's row of this run (issue 31;
+    analysis/reenactment.py), computed in ``_extras`` (``_reenactment``) for a gru run only."""
+    row = timing.get("_reenactment")
+    if row is None:
+        return
+    from analysis import reenactment
+
+    d.h(2, "Covert reenactment (one instrument for every learner)")
+    d.p("A generated percept has no recorded source, so this run's imagined place (`place_x`, `place_y`) is the "
+        "**sensory place estimate**: the pose of the demonstration step whose recorded percept the predicted one "
+        "resembles most (the sensory classifier's membership; `models.summary_json` says `\"place_estimate\": "
+        "\"sensory\"`). Covert runs judged by the dead-reckoned path, by that place, and as a **coherent "
+        f"reenactment** (correct by the place, and no move of it over {reenactment.COHERENT_JUMP_M:g} m in one step "
+        "before the goal); the share of the first 10 places in the start room; jumps (moves over 0.5 m) per run; "
+        "the storage → TV runs' exit from the storage room (medians; Figure 10). docs/baselines.md compares PSL, "
+        "kNN and the GRU at seeds 0-2 by the same measures.")
+    d.table(reenactment.table([row]))
+
+
 SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
             section_storage, section_abbreviation, section_control, section_differences, section_model_and_run,
-            section_figures, section_recognition, section_some_figures]
+            section_figures, section_recognition, section_some_figures, section_reenactment]
 #: a log of λ mode all or recognition (docs/recognition.md)
 GOALLESS_SECTIONS = [section_goalless_title, section_lambda, section_recognition, section_model_and_run,
                      section_some_figures]
@@ -865,6 +885,10 @@ def _extras(con, r, plan=None) -> dict:
     runs = AR.latest(con)
     if len(runs):
         out["_recognition"] = (runs, AR.streams(con, runs["recognition_id"]))
+    if plan is not None and r.has_trials and r.run.get("learner") == "gru":
+        from analysis import reenactment
+
+        out["_reenactment"] = reenactment.summary(con, plan)
     return out
 
 
