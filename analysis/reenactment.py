@@ -49,14 +49,14 @@ def coherent_before(px, py, step: int | None, jump_m: float = COHERENT_JUMP_M) -
     return not bool((move > jump_m).any())  # NaN moves compare False
 
 
-def covert_runs(con, plan=None) -> pd.DataFrame:
+def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
     """One row per covert run: trial_id, condition, start_area, path outcome, the sensory place's
     goal, outcome and coherence, the start-room share of its first places, its jumps, and (in the
     storage condition) exit times of the path and of the place (NaN elsewhere or when it never
-    leaves)."""
+    leaves). ``condition``: that condition's runs only."""
     plan, _ = data.rooms_plan(data.plan_from_log(con) if plan is None else plan)
     tr = data.trials(con)
-    cv = tr[tr["mode"] == "covert"]
+    cv = tr[(tr["mode"] == "covert") & ((tr["condition"] == condition) if condition else True)]
     cols = ["trial_id", "condition", "start_area", "goal_area", "outcome", "sensory_place_goal",
             "sensory_place_outcome", "coherent", "start_room_share", "jumps", "exit_path_s", "exit_place_s"]
     if not len(cv):

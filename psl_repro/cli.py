@@ -36,7 +36,8 @@ def _add_bench(sub) -> None:
     size = p.add_mutually_exclusive_group()
     size.add_argument("--full", action="store_true", help="the full sizes (about 10 minutes)")
     size.add_argument("--quick", action="store_true", help="the quick sizes (the default; kept for old scripts)")
-    option(p, "learner", default="psl", help="with trial: knn times the nearest-neighbour baseline's steps beside PSL's")
+    option(p, "learner", default="psl", help="with trial: knn times the nearest-neighbour baseline's steps beside PSL's, gru the "
+           "recurrent baseline's training and steps")
     # a bench flag, not the run's --profile setting (tests/test_settings.py knows this one)
     p.add_argument("--profile", action="store_true", dest="profile_steps",
                    help="with trial: where an overt and a covert step spend their time (cProfile)")

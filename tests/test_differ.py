@@ -83,3 +83,21 @@ def test_axes_of_a_combined_grid():
     grid = {"grid": {"learner": ["psl", "knn"], "laser_dropout": [0.1], "drive_bias": [0.05], "seed": [0]}}
     assert differ.axes_of(["learner", "laser_dropout", "drive_bias", "seed"], grid) == \
         [("combined", ["laser_dropout", "drive_bias"])]
+
+
+def test_a_grid_with_the_gru_shows_its_rates_beside_the_pair(tmp_path):
+    """gru in the learner key: its rows join the table and the figure; the pairs stay PSL against kNN."""
+    points, trials = _data()
+    g_points = points[points.learner == "psl"].assign(learner="gru")
+    g_points["point_id"] = g_points["point_id"].str.replace("learner=psl", "learner=gru")
+    g_trials = trials[trials.point_id.str.startswith("learner=psl")].copy()
+    g_trials["point_id"] = g_trials["point_id"].str.replace("learner=psl", "learner=gru")
+    g_trials.loc[g_trials["mode"] == "overt", "outcome"] = "failed"
+    points, trials = pd.concat([points, g_points]), pd.concat([trials, g_trials])
+    rates, pairs = differ.level_rows(trials, points, ["laser_dropout"])
+    r = rates.set_index(["x", "learner"])
+    assert list(rates["learner"].drop_duplicates()) == ["psl", "knn", "gru"]
+    assert r.loc[(0.0, "gru"), "failed"].estimate == 1.0 and r.loc[(0.2, "knn"), "correct"].estimate == pytest.approx(5 / 9)
+    assert (pairs.set_index("x").loc[0.2, "mcnemar"].a_only, len(pairs)) == (8, 2)
+    differ.figure(rates, "laser_dropout", tmp_path / "f.png")
+    assert (tmp_path / "f.png").is_file()

@@ -23,6 +23,7 @@ BENCHMARKS: dict[str, str] = {
     "trial": "psl_repro.benches.trial",
     "laser": "psl_repro.benches.laser",
     "knn": "psl_repro.benches.knn",
+    "gru": "psl_repro.benches.gru",
     "sweep": "psl_repro.benches.sweep",
     "explore": "psl_repro.benches.explore",
 }
@@ -78,8 +79,8 @@ def target(value: float, limit: float, unit: str = "µs") -> str:
 
 
 def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "psl", profile: bool = False) -> int:
-    if learner == "knn":  # ``bench trial --learner knn``: the baseline's steps beside PSL's
-        names = ["knn" if n == "trial" else n for n in names] or ["knn"]
+    if learner in ("knn", "gru"):  # ``bench trial --learner knn``: the baseline's steps (kNN's beside PSL's)
+        names = [learner if n == "trial" else n for n in names] or [learner]
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise UsageError(f"unknown benchmark {unknown[0]!r} (known: {', '.join(BENCHMARKS)})")

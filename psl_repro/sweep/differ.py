@@ -24,12 +24,19 @@ from psl_repro.sweep.grid import format_value
 AXES = ("start_jitter_xy", "start_jitter_theta", "laser_noise", "laser_dropout", "drive_bias", "drive_noise",
         "move_obstacles", "demos_per_behavior")
 LEARNERS = LEARNER_NAMES  # PSL first: P(PSL > kNN)
-COLORS = {"psl": "tab:blue", "knn": "tab:orange"}
+PAIRED = ("psl", "knn")  # the pair the section compares; a grid may add gru (docs/perturbations.md)
+COLORS = {"psl": "tab:blue", "knn": "tab:orange", "gru": "tab:green"}
 
 
 def applies(points: pd.DataFrame) -> bool:
     fin = points[points["status"] == "finished"]
-    return "learner" in fin and set(LEARNERS) <= set(fin["learner"])
+    return "learner" in fin and set(PAIRED) <= set(fin["learner"])
+
+
+def _present(g: pd.DataFrame) -> list[str]:
+    """The grid's learners in LEARNERS order (PSL and kNN always, the GRU when it ran)."""
+    have = set(g["learner"])
+    return [x for x in LEARNERS if x in have or x in PAIRED]
 
 
 def axes_of(keys: list[str], grid: dict) -> list[tuple[str, list[str]]]:
@@ -68,7 +75,7 @@ def level_rows(trials: pd.DataFrame, points: pd.DataFrame, axis_keys: list[str])
         label = level_label(axis_keys, lv)
         x = float(lv[0]) if len(lv) == 1 else np.nan
         ov = {}
-        for learner in LEARNERS:
+        for learner in _present(tr):
             h = g[g["learner"] == learner]
             o, cv = h[h["mode"] == "overt"], h[h["mode"] == "covert"]
             row = {"level": label, "x": x, "learner": learner, "seeds": h["seed_point"].nunique(), "overt trials": len(o)}
@@ -134,7 +141,7 @@ def figure(rates: pd.DataFrame, axis: str, path: Path) -> Path:
     numeric = rates["x"].notna().all()
     labels = list(dict.fromkeys(rates["level"]))
     for ax, (col, title) in zip(axes, (("correct", "overt correct"), ("covert place correct", "covert place correct"))):
-        for learner in LEARNERS:
+        for learner in [x for x in LEARNERS if x in set(rates["learner"])]:
             r = rates[rates["learner"] == learner]
             xs = r["x"].to_numpy(float) if numeric else np.array([labels.index(v) for v in r["level"]], float)
             est = np.array([np.nan if c is None else c.estimate for c in r[col]])
