@@ -85,7 +85,7 @@ def test_the_skip_leaves_the_first_targets_untaught(model):
     x, y, m = model._batch(torch, [(0, SEQ_A)], skip=5)
     assert x.shape == (2, 39, model.n_inputs)  # with and without commands
     assert m[:, :5].sum() == 0 and bool((m[:, 5:] == 1).all())
-    assert bool((x[1, :, 2] == 0).all()) and bool((x[1, :, 3] == 1).all())  # no command: zero, flagged
+    assert bool((x[1, :, :2] == 0).all()) and bool((x[1, :, 3] == 1).all())  # no command: zero, flagged
     assert bool((x[0, 0, 3] == 1)) and bool((x[0, 1:, 3] == 0).all())  # e_1 = (∅, y_1)
 
 

@@ -73,7 +73,7 @@ class PlaceTable:
     def sensory(self, percepts) -> tuple[np.ndarray, np.ndarray]:
         """:func:`sensory_places` over this table's recorded percepts (NaN without them)."""
         if self.laser is None:
-            n = len(np.asarray(percepts).reshape(-1, 20))
+            n = len(np.atleast_2d(percepts))
             return np.full(n, np.nan), np.full(n, np.nan)
         return sensory_places(percepts, self.laser, self.x, self.y)
 
