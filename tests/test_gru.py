@@ -130,3 +130,27 @@ def test_a_gru_run_logs_sensory_places_and_reports_the_comparison(gru_runs):
     assert placed > 0.9 * n and src == 0  # a place for each predicted percept, no recorded source
     report = (gru_runs[2] / "report.md").read_text()
     assert "## Covert reenactment" in report and "coherent" in report
+
+
+def test_trial_reruns_a_logged_gru_trial_exactly(gru_runs, tmp_path):
+    """The carried state starts anew with each trial: the last covert trial of the serial run (after
+    the others in the same model object) reruns alone (``trial``) to the same steps and places."""
+    import duckdb
+
+    db = gru_runs[1] / "log.duckdb"
+    q = "SELECT u_lin, place_x FROM trial_events WHERE trial_id = {} ORDER BY step"
+    con = duckdb.connect(str(db), read_only=True)
+    try:
+        tid, cond, seed = con.execute("SELECT trial_id, condition, seed FROM trials WHERE mode = 'covert' "
+                                      "ORDER BY trial_id DESC LIMIT 1").fetchone()
+        logged = con.execute(q.format(tid)).df()
+    finally:
+        con.close()
+    cli("trial", "--db", db, "--condition", cond, "--mode", "covert", "--seed", str(seed), "--out", tmp_path / "one.duckdb")
+    con = duckdb.connect(str(tmp_path / "one.duckdb"), read_only=True)
+    try:
+        again = con.execute(q.format(0)).df()
+    finally:
+        con.close()
+    np.testing.assert_array_equal(again["u_lin"].to_numpy(), logged["u_lin"].to_numpy())
+    np.testing.assert_array_equal(again["place_x"].to_numpy(), logged["place_x"].to_numpy())
