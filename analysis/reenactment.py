@@ -53,11 +53,12 @@ def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
     """One row per covert run: trial_id, condition, start_area, path outcome, the sensory place's
     goal, outcome and coherence, the start-room share of its first places, its jumps, and (in the
     storage condition) exit times of the path and of the place (NaN elsewhere or when it never
-    leaves). ``condition``: that condition's runs only."""
+    leaves); ``demonstrated``: a route of the demonstrations (the others are recombined).
+    ``condition``: that condition's runs only."""
     plan, _ = data.rooms_plan(data.plan_from_log(con) if plan is None else plan)
     tr = data.trials(con)
     cv = tr[(tr["mode"] == "covert") & ((tr["condition"] == condition) if condition else True)]
-    cols = ["trial_id", "condition", "start_area", "goal_area", "outcome", "sensory_place_goal",
+    cols = ["trial_id", "condition", "start_area", "goal_area", "demonstrated", "outcome", "sensory_place_goal",
             "sensory_place_outcome", "coherent", "start_room_share", "jumps", "exit_path_s", "exit_place_s"]
     if not len(cv):
         return pd.DataFrame(columns=cols)
@@ -71,6 +72,7 @@ def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
     bounds = dict(zip(tid[starts], zip(starts, np.r_[starts[1:], len(tid)])))
     room_of_start = {a: plan.room_of([[plan.areas[a].x, plan.areas[a].y]])[0] for a in set(cv["start_area"])}
     storage_cond, storage_room = f"{STORAGE[0]}-{STORAGE[1]}", STORAGE[2]
+    shown = {(b.start, b.goal) for b in plan.behaviors}  # the demonstrated routes
     rows = []
     for _, r in cv.iterrows():
         a, b = bounds[r["trial_id"]]
@@ -83,7 +85,8 @@ def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
         share = float(plan.in_room(room, first[ok]).sum() / max(ok.sum(), 1)) if room is not None and ok.any() else np.nan
         move = np.hypot(np.diff(px), np.diff(py))
         row = {"trial_id": r["trial_id"], "condition": r["condition"], "start_area": r["start_area"],
-               "goal_area": r["goal_area"], "outcome": r["outcome"], "sensory_place_goal": g,
+               "goal_area": r["goal_area"], "demonstrated": (r["start_area"], r["goal_area"]) in shown,
+               "outcome": r["outcome"], "sensory_place_goal": g,
                "sensory_place_outcome": res, "coherent": res == "correct" and coherent_before(px, py, k),
                "start_room_share": share, "jumps": int((move > JUMP_M).sum()), "exit_path_s": np.nan,
                "exit_place_s": np.nan}
@@ -166,8 +169,9 @@ def table(rows: list[dict]) -> pd.DataFrame:
 
 
 def main(argv=None) -> int:
-    """``python -m analysis.reenactment LOG [LOG ...]``: the comparison table of the logs (a row
-    each, a pooled row per learner), as markdown."""
+    """``python -m analysis.reenactment LOG [LOG ...] [--by-route]``: the comparison table of the
+    logs (a row each, a mean row per learner), as markdown; ``--by-route`` adds the covert shares
+    of demonstrated and novel routes apart."""
     import argparse
     import sys
 
@@ -176,14 +180,23 @@ def main(argv=None) -> int:
 
     p = argparse.ArgumentParser(description="covert reenactment by one instrument, a row per log (docs/baselines.md)")
     p.add_argument("logs", nargs="+", help="run logs (log.duckdb)")
+    p.add_argument("--by-route", action="store_true", help="covert shares per log, demonstrated and novel routes apart")
     args = p.parse_args(argv)
-    rows = []
+    rows, routes = [], []
     try:
         for path in args.logs:
             con = eventlog.open_log(path, read_only=True)
             try:
                 data.check_log(con)
                 rows.append(summary(con))
+                if args.by_route:
+                    for shown, g in covert_runs(con).groupby("demonstrated", sort=False):
+                        routes.append({"learner": rows[-1]["learner"], "seed": rows[-1]["seed"],
+                                       "routes": "demonstrated" if shown else "novel", "runs": len(g),
+                                       "path (%)": round(100 * (g["outcome"] == "correct").mean()),
+                                       "sensory place (%)": round(100 * (g["sensory_place_outcome"] == "correct").mean()),
+                                       "coherent (%)": round(100 * g["coherent"].mean()),
+                                       "jumps (median)": float(g["jumps"].median())})
             finally:
                 con.close()
             print(f"{path}: done", file=sys.stderr, flush=True)
@@ -197,10 +210,11 @@ def main(argv=None) -> int:
             w = {c: g[c].mean() for c in g.columns if c not in ("learner", "seed") and not c.startswith(("jumps", "storage"))}
             w.update({c: g[c].median() for c in g.columns if c.startswith(("jumps", "storage"))})
             pooled.append({"learner": learner, "seed": "mean", **w})
-    t = table(rows + pooled)
-    print("| " + " | ".join(t.columns) + " |\n|" + "---|" * len(t.columns))
-    for _, r in t.iterrows():
-        print("| " + " | ".join(str(v) for v in r) + " |")
+    for t in [table(rows + pooled)] + ([pd.DataFrame(routes)] if routes else []):
+        print("| " + " | ".join(t.columns) + " |\n|" + "---|" * len(t.columns))
+        for _, r in t.iterrows():
+            print("| " + " | ".join(str(v) for v in r) + " |")
+        print()
     return 0
 
 
