@@ -181,7 +181,7 @@ class GRU:
                 net, opt = self._net(torch, torch_seed)
                 best_epoch, stale = 0, 0
                 for e in range(1, cap + 1):
-                    tr = self._epoch(torch, net, opt, batch_tr)
+                    tr, _ = self._epoch(torch, net, opt, batch_tr)
                     with torch.no_grad():
                         v = float(self._loss(torch, net, batch_val))
                     curve.append({"phase": 1, "epoch": e, "train_loss": tr, "val_loss": v})
@@ -197,9 +197,9 @@ class GRU:
             records = []
             for e in range(1, best_epoch + 1):
                 t0 = time.perf_counter()
-                tr = self._epoch(torch, net, opt, batch_all)
+                tr, hits = self._epoch(torch, net, opt, batch_all)
                 curve.append({"phase": 2, "epoch": e, "train_loss": tr})
-                rec = EpochRecord(e, 1, float(np.exp(-tr)), time.perf_counter() - t0)
+                rec = EpochRecord(e, 1, hits, time.perf_counter() - t0)
                 records.append(rec)
                 if progress is not None:
                     progress(rec)
@@ -245,9 +245,10 @@ class GRU:
     def _epoch(self, torch, net, opt, batch) -> float:
         """One pass of truncated backpropagation through time: chunks of ``chunk`` steps in order,
         the state carried from chunk to chunk (exact forward, gradients cut between chunks), one
-        Adam step per chunk. Returns the epoch's mean loss over the taught targets."""
+        Adam step per chunk. Returns the epoch's mean loss over the taught targets and the share
+        of them predicted (before the chunk's step) within every width in every dimension."""
         x, y, m = batch
-        h, total, count = None, 0.0, 0.0
+        h, total, count, hits = None, 0.0, 0.0, 0.0
         L = self.params.chunk
         for k in range(0, x.shape[1], L):
             xin = x[:, k:k + L]
@@ -266,9 +267,11 @@ class GRU:
             torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
             opt.step()
             total, count = total + float(loss.detach()) * n, count + n
+            within = ((out.detach() - y[:, k:k + L]).abs() < 1.0).all(dim=-1)  # errors are in widths
+            hits += float((within * mk).sum())
         for g in opt.param_groups:
             g["lr"] *= self.params.lr_decay
-        return total / max(count, 1.0)
+        return total / max(count, 1.0), hits / max(count, 1.0)
 
     def _target(self, ev: np.ndarray) -> np.ndarray:
         """What the heads learn, in widths: the next command, and the change of the sensors
