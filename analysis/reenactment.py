@@ -12,6 +12,8 @@ Per covert run: the outcome by the dead-reckoned path (the log's ``outcome``) an
 sensory place; *coherent reenactment*: correct by the sensory place and no move of it longer
 than ``COHERENT_JUMP_M`` in one step before it enters the goal; the share of its first
 ``FIRST_STEPS`` places in the start room; its jumps (moves longer than ``distortions.JUMP_M``);
+the share of its percepts that resemble a recorded one (membership >= ``RESEMBLES``: where they
+do not, the place is only the least unlike, PSL's and kNN's always do, being recorded ones);
 and, in the storage-room condition (Figure 10), when the path and the place leave the room.
 """
 
@@ -22,21 +24,25 @@ import pandas as pd
 
 from analysis import data, metrics
 from analysis.distortions import FIRST_STEPS, JUMP_M, STORAGE
-from psl_repro.trials.goals import outcome
+from psl_repro.trials.goals import SensoryClassifier, outcome
 from psl_repro.trials.places import sensory_places
 from psl_repro.trials.runner import place_reach
 
 #: A move of the imagined place this long in one 50 ms step breaks a coherent reenactment
 #: (the robot moves at most 0.05 m a step; a room is 3-4 m across).
 COHERENT_JUMP_M = 2.0
+#: A percept resembles a recorded one at this membership: the sensory classifier's threshold.
+RESEMBLES = SensoryClassifier.threshold
 
 
-def sensory_track(laser: np.ndarray, demo_laser, demo_x, demo_y) -> tuple[np.ndarray, np.ndarray]:
-    """Row t: the sensory place of the percept of row t + 1 (NaN on the last row)."""
-    x, y = np.full(len(laser), np.nan), np.full(len(laser), np.nan)
+def sensory_track(laser: np.ndarray, demo_laser, demo_x, demo_y, membership: bool = False) -> tuple[np.ndarray, ...]:
+    """Row t: the sensory place of the percept of row t + 1 (NaN on the last row); with
+    ``membership``, also that percept's membership to its nearest recorded percept."""
+    out = tuple(np.full(len(laser), np.nan) for _ in range(3))
     if len(laser) > 1:
-        x[:-1], y[:-1] = sensory_places(laser[1:], demo_laser, demo_x, demo_y)
-    return x, y
+        for a, b in zip(out, sensory_places(laser[1:], demo_laser, demo_x, demo_y, membership=True)):
+            a[:-1] = b
+    return out if membership else out[:2]
 
 
 def coherent_before(px, py, step: int | None, jump_m: float = COHERENT_JUMP_M) -> bool:
@@ -59,7 +65,8 @@ def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
     tr = data.trials(con)
     cv = tr[(tr["mode"] == "covert") & ((tr["condition"] == condition) if condition else True)]
     cols = ["trial_id", "condition", "start_area", "goal_area", "demonstrated", "outcome", "sensory_place_goal",
-            "sensory_place_outcome", "coherent", "start_room_share", "jumps", "exit_path_s", "exit_place_s"]
+            "sensory_place_outcome", "coherent", "start_room_share", "jumps", "recorded_like", "exit_path_s",
+            "exit_place_s"]
     if not len(cv):
         return pd.DataFrame(columns=cols)
     ddf, dlaser = data.demo_steps(con)
@@ -76,7 +83,7 @@ def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
     rows = []
     for _, r in cv.iterrows():
         a, b = bounds[r["trial_id"]]
-        px, py = sensory_track(las[a:b], dlaser, dx, dy)
+        px, py, memb = sensory_track(las[a:b], dlaser, dx, dy, membership=True)
         g, k = place_reach(px, py, goals)
         res = outcome(r["goal_area"], g)
         room = room_of_start[r["start_area"]]
@@ -88,7 +95,9 @@ def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
                "goal_area": r["goal_area"], "demonstrated": (r["start_area"], r["goal_area"]) in shown,
                "outcome": r["outcome"], "sensory_place_goal": g,
                "sensory_place_outcome": res, "coherent": res == "correct" and coherent_before(px, py, k),
-               "start_room_share": share, "jumps": int((move > JUMP_M).sum()), "exit_path_s": np.nan,
+               "start_room_share": share, "jumps": int((move > JUMP_M).sum()),
+               "recorded_like": float(np.mean(memb[np.isfinite(memb)] >= RESEMBLES)) if np.isfinite(memb).any() else np.nan,
+               "exit_path_s": np.nan,
                "exit_place_s": np.nan}
         if r["condition"] == storage_cond and storage_room in plan.rooms:
             s = st.iloc[a:b]
@@ -141,6 +150,7 @@ def summary(con, plan=None) -> dict:
             "covert coherent": float(runs["coherent"].mean()) if len(runs) else np.nan,
             "start room, first 10 covert steps": float(runs["start_room_share"].mean()) if len(runs) else np.nan,
             "jumps per covert run (median)": med(runs["jumps"]),
+            "covert percepts like a recorded one": float(runs["recorded_like"].mean()) if len(runs) else np.nan,
             "storage exit overt (s, median)": med(ex),
             "storage exit covert, path (s, median)": med(runs["exit_path_s"]),
             "storage exit covert, place (s, median)": med(runs["exit_place_s"])}
@@ -162,6 +172,7 @@ def table(rows: list[dict]) -> pd.DataFrame:
         "coherent (%)": df["covert coherent"].map(pct),
         "start room, first 10 (%)": df["start room, first 10 covert steps"].map(pct),
         "jumps per run": df["jumps per covert run (median)"].map(lambda v: "–" if pd.isna(v) else f"{v:.0f}"),
+        "covert percepts like a recorded one (%)": df["covert percepts like a recorded one"].map(pct),
         "storage exit s: overt / covert path / covert place": [
             f"{sec(a)} / {sec(b)} / {sec(c)}" for a, b, c in zip(df["storage exit overt (s, median)"],
                                                                 df["storage exit covert, path (s, median)"],

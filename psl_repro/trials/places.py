@@ -24,19 +24,21 @@ from psl_repro import kernels as _kernels
 from psl_repro.trials.goals import best_membership
 
 
-def sensory_places(percepts, demo_laser, demo_x, demo_y) -> tuple[np.ndarray, np.ndarray]:
+def sensory_places(percepts, demo_laser, demo_x, demo_y, membership: bool = False) -> tuple[np.ndarray, ...]:
     """Per percept (T, 20): the pose (x, y) of the demonstration step whose recorded percept is
     nearest by PSL's membership (the sensory classifier's, ``goals.best_membership``; ties the
     first step); NaN for a percept with a NaN sector. Percepts and recorded percepts are taken at
-    the log's float32 precision, so the runner and the analysis get the same places."""
+    the log's float32 precision, so the runner and the analysis get the same places. With
+    ``membership``, also that membership (0: the percept lies a width or more from every recorded one
+    in some sector; NaN where there is no place)."""
     P = np.asarray(percepts, dtype=np.float32).astype(np.float64).reshape(-1, np.shape(demo_laser)[-1])
     Q = np.asarray(demo_laser, dtype=np.float32).astype(np.float64)
-    x, y = np.full(len(P), np.nan), np.full(len(P), np.nan)
+    x, y, m = np.full(len(P), np.nan), np.full(len(P), np.nan), np.full(len(P), np.nan)
     ok = np.isfinite(P).all(axis=1)
     if ok.any() and len(Q):
-        _, j = best_membership(P[ok], Q, dtype=np.float64, kernels=_kernels.load())
+        m[ok], j = best_membership(P[ok], Q, dtype=np.float64, kernels=_kernels.load())
         x[ok], y[ok] = np.asarray(demo_x, float)[j], np.asarray(demo_y, float)[j]
-    return x, y
+    return (x, y, m) if membership else (x, y)
 
 
 @dataclass(frozen=True)
