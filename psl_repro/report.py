@@ -839,6 +839,7 @@ def section_reenactment(d: Doc, r, plan, figures, timing) -> None:
         "\"sensory\"`). Covert runs judged by the dead-reckoned path, by that place, and as a **coherent "
         f"reenactment** (correct by the place, and no move of it over {reenactment.COHERENT_JUMP_M:g} m in one step "
         "before the goal); the share of the first 10 places in the start room; jumps (moves over 0.5 m) per run; "
+        "the share of the covert percepts that resemble a recorded one (membership ≥ 0.6); "
         "the storage → TV runs' exit from the storage room (medians; Figure 10). docs/baselines.md compares PSL, "
         "kNN and the GRU at seeds 0-2 by the same measures.")
     d.table(reenactment.table([row]))
