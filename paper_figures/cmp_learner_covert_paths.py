@@ -57,7 +57,7 @@ def render(panels: list[dict], condition: str, out_dir) -> Path:
                 good = tid in f["correct"]
                 ax.plot(g["x"], g["y"], lw=0.8, alpha=0.75, color="#1b7837" if good else "#b2182b", zorder=6)
                 ax.plot(g["x"].iloc[-1], g["y"].iloc[-1], "o", ms=2.5, color="#1b7837" if good else "#b2182b", zorder=7)
-            ax.set_title(f"{f['learner']} (seed {f['seed']}): {f['n']} covert runs, "
+            ax.set_title(f"{f['learner']} (seed {f['seed']}): {f['n']} covert runs,\n"
                          f"{len(f['correct'])} correct by the sensory place")
         fig.suptitle(f"Dead-reckoned covert paths, {condition} (green: correct by the sensory place)")
         return style.save(fig, Path(out_dir) / FILENAME)

@@ -154,3 +154,11 @@ def test_trial_reruns_a_logged_gru_trial_exactly(gru_runs, tmp_path):
         con.close()
     np.testing.assert_array_equal(again["u_lin"].to_numpy(), logged["u_lin"].to_numpy())
     np.testing.assert_array_equal(again["place_x"].to_numpy(), logged["place_x"].to_numpy())
+
+
+def test_the_comparison_figure_draws_a_panel_per_log(gru_runs, tmp_path):
+    from paper_figures import cmp_learner_covert_paths as F
+
+    db = gru_runs[1] / "log.duckdb"
+    assert F.draw([db, db], tmp_path, "bed-kitchen").is_file()
+    assert F.main(["--db", str(db), "--condition", "nowhere", "--out", str(tmp_path)]) == 2
