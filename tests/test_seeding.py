@@ -32,6 +32,12 @@ def test_train_seeds_are_pinned():
     assert train_seed(2**40) == 3139398815671725698
 
 
+def test_gru_seeds_are_pinned_and_apart_from_the_training_seeds():
+    assert seeding.gru_seed(0) == 686994266898136786  # the recurrent baseline's (docs/baselines.md)
+    assert seeding.gru_seed(2**40) == 5201845367482969284
+    assert seeding.gru_seed(0) != train_seed(0)
+
+
 def test_novel_drive_seeds_are_pinned():
     assert seeding.novel_drive_seed(0, "storage-tv") == 2728459102153533344
     assert seeding.novel_drive_seed(3, "bed-kitchen") == 6351786108128605742
