@@ -109,3 +109,21 @@ def test_verdict_needs_equivalence_not_a_large_p():
     tight = Interval(0.01, -0.04, 0.06, 900)
     assert differ.verdict(0.6, tight, tight) == "equivalent within ±10 points"
     assert differ.verdict(0.001, Interval(-0.15, -0.2, -0.1, 90), wide) == "kNN better"
+
+
+def test_a_grid_with_the_gru_shows_its_rates_beside_the_pair(tmp_path):
+    """gru in the learner key: its rows join the table and the figure; the pairs stay PSL against kNN."""
+    points, trials = _data()
+    g_points = points[points.learner == "psl"].assign(learner="gru")
+    g_points["point_id"] = g_points["point_id"].str.replace("learner=psl", "learner=gru")
+    g_trials = trials[trials.point_id.str.startswith("learner=psl")].copy()
+    g_trials["point_id"] = g_trials["point_id"].str.replace("learner=psl", "learner=gru")
+    g_trials.loc[g_trials["mode"] == "overt", "outcome"] = "failed"
+    points, trials = pd.concat([points, g_points]), pd.concat([trials, g_trials])
+    rates, pairs = differ.level_rows(trials, points, ["laser_dropout"])
+    r = rates.set_index(["x", "learner"])
+    assert list(rates["learner"].drop_duplicates()) == ["psl", "knn", "gru"]
+    assert r.loc[(0.0, "gru"), "failed"].estimate == 1.0 and r.loc[(0.2, "knn"), "correct"].estimate == pytest.approx(5 / 9)
+    assert (pairs.set_index("x").loc[0.2, "mcnemar"].a_only, len(pairs)) == (8, 2)
+    differ.figure(rates, "laser_dropout", tmp_path / "f.png")
+    assert (tmp_path / "f.png").is_file()

@@ -22,7 +22,7 @@ import numpy as np
 
 from psl_repro import events as E
 from psl_repro import kernels
-from psl_repro.learner import Learner
+from psl_repro.learner import Learner, place_estimate
 from psl_repro.psl import ContextConfidence, prediction_errors
 from psl_repro.settings import check_fields, setting
 from psl_repro.trials.conditions import TrialSpec, trial_generators
@@ -109,7 +109,7 @@ class TrialContext:
     settings: TrialSettings = field(default_factory=TrialSettings)
     run_id: str = ""
     model_id: str = ""
-    places: PlaceTable | None = None  # the training sequences' poses; None: no imagined place
+    places: PlaceTable | None = None  # the training sequences' poses (and percepts); None: no imagined place
 
     def __post_init__(self):
         if self.places is not None:
@@ -130,8 +130,10 @@ class TrialResult:
 class _Log:
     """Column buffers of one trial (preallocated; one row per step)."""
 
-    def __init__(self, n: int, contexts: tuple[str, ...]):
+    def __init__(self, n: int, contexts: tuple[str, ...], sensory_place: bool = False):
         self.contexts = tuple(contexts)
+        # a generated percept's imagined place: the sensory place estimate of the predicted sectors
+        self.predicted = np.full((n, E.N_SECTORS), np.nan) if sensory_place else None
         self.u_lin = np.full(n, np.nan)
         self.u_ang = np.full(n, np.nan)
         self.laser = np.zeros((n, E.N_SECTORS), dtype=np.float32)
@@ -150,6 +152,8 @@ class _Log:
         step = np.arange(n, dtype=np.int32)
         src = self.src[:n] if places is not None else np.full((n, 2), -1, dtype=np.int64)
         demo_id, px, py = (places or PlaceTable.from_tracks([])).lookup(src[:, 0], src[:, 1])
+        if self.predicted is not None and places is not None:
+            px, py = places.sensory(self.predicted[:n])
         ev = {
             "trial_id": np.full(n, trial_id, dtype=np.int32),
             "step": step,
@@ -220,6 +224,8 @@ class _PSLStep:
         log.n_matching[t] = pred.n_matching
         if pred.event is not None:
             log.hyp_id[t], log.hyp_len[t] = pred.hypothesis_id, pred.length
+            if log.predicted is not None:
+                log.predicted[t] = pred.event[E.LASER]
             if pred.source is not None:
                 log.src[t] = pred.source
         return pred
@@ -245,7 +251,7 @@ class PSLPolicy:
 
     def reset(self, *, seed: int, context: str | None, **_) -> None:
         s = self.settings
-        self.step_log = _Log(s.max_steps, self.psl.contexts)
+        self.step_log = _Log(s.max_steps, self.psl.contexts, place_estimate(self.psl) == "sensory")
         self._step = _PSLStep(self.psl, s, context, self.step_log, trial_generators(seed)[2])
         self._hist = np.empty((s.max_steps + 1, E.D))
         self._fallback = make_fallback(s.fallback)
@@ -385,7 +391,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
         n, end_reason, collisions = drive_overt(tw, act, log, n_max, step_times)
         watch = tw.watch
     else:
-        log = _Log(n_max, psl.contexts)
+        log = _Log(n_max, psl.contexts, place_estimate(psl) == "sensory")
         n, end_reason, watch = _covert(tw, psl, s, cond.context, log, trial_generators(spec.seed)[2], step_times)
     places = ctx.places if log.contexts else None  # a policy without PSL's log has no imagined place
     ev, sig = log.columns(spec.trial_id, n, log.contexts, places)
