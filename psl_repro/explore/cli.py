@@ -51,9 +51,9 @@ def add_ratings(sub) -> None:
         description="Print every answer given on the rating page (rater, round, trial, answer, time, and the run's "
                     "condition, goal and the answer's outcome; 'counts' marks the answer that counts) as CSV, to "
                     "stdout or --out. docs/explore.md, Rating.")
-    p.add_argument("--db", type=Path, required=True, help="the rated log (opened read-only)")
-    p.add_argument("--ratings", type=Path, default=None, help="the side file (default: beside the log)")
-    p.add_argument("--out", type=Path, default=None, help="write the CSV to this new file instead of stdout")
+    p.add_argument("--db", type=path_arg, required=True, help="the rated log (opened read-only)")
+    p.add_argument("--ratings", type=path_arg, default=None, help="the side file (default: beside the log)")
+    p.add_argument("--out", type=path_arg, default=None, help="write the CSV to this new file instead of stdout")
 
     def run(args) -> int:
         import sys
