@@ -376,10 +376,6 @@ def one_seed_line(r: Results) -> str:
             f"--grid {SEED_SWEEP} --out DIR` (its `sweep.md`, \"Claims over seeds\"), quoted in the README.")
 
 
-def _judgement_line(c, what: str) -> str:
-    return f"{what} **{c.verdict}** ({c.role}): {c.ours}; sample: {c.sample}. Rule: {c.rule}."
-
-
 def summary_lines(r: Results) -> list[str]:
     """What reproduced and what did not, by the claims table's rules, with a measured reason for each gap."""
     out = []
@@ -403,29 +399,25 @@ def summary_lines(r: Results) -> list[str]:
             why = (f"; measured: the {_fallback_name(r)} fallback drove {pct(ctl.loc['overt', 'fallback_share'])} of the "
                    f"steps and {int(ctl.loc['overt', 'runs_with_collisions'])} runs touched an obstacle")
         out.append(f"Overt goal reaching **{c.verdict}**: {c.ours} against the paper's {c.paper}{why}.")
-    if "covert_split_path" in cl:
-        out.append(_judgement_line(cl["covert_split_path"], "Covert goal reaching by the paper's instrument, the "
-                                                            "dead-reckoned path (correct / other goal / failed):"))
+    judged = [(k, what) for k, what in (("covert_split_path", "by the paper's instrument, the dead-reckoned path"),
+                                        ("covert_split", "beside it by the imagined place"),
+                                        ("covert_coherent", "by a coherent reenactment (correct by the place, which "
+                                                            f"never jumps over 2 m before the goal)")) if k in cl]
+    if judged:
+        out.append("Covert goal reaching (correct / other goal / failed): " + "; ".join(
+            f"{what} **{cl[k].verdict}** ({'counted' if cl[k].counted else 'not counted'}): {cl[k].ours}"
+            for k, what in judged) + ". Each judgement's sample and rule is its row of the claims table; the covert "
+            "result is not called reproduced on the imagined place alone.")
     if "covert_split" in cl:
-        c = cl["covert_split"]
         cov = r.trials[r.trials["mode"] == "covert"]
         same = int((cov["place_goal"].fillna("") == cov["sensory_goal"].fillna("")).sum())
         ag = r.agreement.set_index("mode") if len(r.agreement) else pd.DataFrame()
         path_sens = (f"; the sensory classifier and the dead-reckoned path, which are independent, agree in "
                      f"{int(ag.loc['covert', 'agree'])} of {int(ag.loc['covert', 'n'])} (Classifier agreement)"
                      if "covert" in ag.index else "")
-        out.append(_judgement_line(c, "Beside it, by the imagined place:")
-                   + f" The imagined place and the sensory classifier name the same goal in {same} of {len(cov)} covert "
-                     "runs by construction (a place in a goal circle is a percept recorded there), so the classifier is "
-                     f"no independent check of the place{path_sens}.")
-    if "covert_coherent" in cl:
-        out.append(_judgement_line(cl["covert_coherent"], "Coherent reenactment (correct by the imagined place, and the "
-                                                          "place never jumps, i.e. a route rather than a replay):"))
-    if any(k in cl for k in ("covert_split_path", "covert_split")):
-        out.append("So the covert result is not called reproduced on the imagined place alone: by the paper's own "
-                   "instrument it " + ("reproduces" if cl.get("covert_split_path") and
-                                        cl["covert_split_path"].verdict == REPRODUCES else "does not reproduce")
-                   + " in this run.")
+        out.append(f"The imagined place and the sensory classifier name the same goal in {same} of {len(cov)} covert "
+                   "runs by construction (a place in a goal circle is a percept recorded there), so the classifier is "
+                   f"no independent check of the place{path_sens}.")
     splits = covert_splits(r)
     if "path" in splits:
         pl = r.places.get("pooled") if r.places.get("available") else None

@@ -36,9 +36,9 @@ def test_report_holds_paper_and_our_numbers(quick_run):
     assert any("no independent check" in b for b in bullets)  # issue 17, item 10
     assert any(b.startswith("- Storage-room prolongation") for b in bullets)
     # issue 30 item 4: the covert headline shows the paper's instrument and the coherent judgement beside the place
-    assert any(b.startswith("- Covert goal reaching by the paper's instrument, the dead-reckoned path") for b in bullets)
-    assert any(b.startswith("- Beside it, by the imagined place") for b in bullets)
-    assert any(b.startswith("- Coherent reenactment") for b in bullets)
+    cov = next(i for i, x in enumerate(lines) if x.startswith("- Covert goal reaching"))
+    assert cov < 10 and "dead-reckoned path" in lines[cov] and "imagined place" in lines[cov]
+    assert "coherent reenactment" in lines[cov]
     assert not any("part ways after a median 0.0 s" in b or "does not show as the paper's" in b for b in bullets)
     assert any(b.startswith("- Bed → elevator abbreviation") for b in bullets)
     assert "reactive fallback" not in md  # the logged fallback is named instead (item 11)
