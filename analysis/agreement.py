@@ -11,10 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from analysis.distortions import COHERENT_JUMP_M
 from analysis.metrics import DEFAULT_SEED, LEVEL, N_RESAMPLES
-
-#: an imagined-place move longer than this, before the goal is reached, breaks a coherent reenactment
-COHERENT_JUMP_M = 2.0
 
 
 @dataclass(frozen=True)

@@ -28,9 +28,7 @@ from psl_repro.seeding import bootstrap_rng
 HEADLINE = V.CLOSEST_METHOD
 STORAGE_COND, ELEVATOR_COND = "storage-tv", "bed-elevator"
 COUNTED = "counted"
-#: Coherent reenactment (issue 30): correct by the imagined place, and no jump of the imagined
-#: place longer than this between two steps before the goal time (a teleport, not a route).
-COHERENT_JUMP_M = 2.0
+COHERENT_JUMP_M = distortions.COHERENT_JUMP_M  # coherent reenactment (analysis/distortions.py)
 KINDS = ("share", "directional", "null", "pattern")
 
 

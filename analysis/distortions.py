@@ -253,6 +253,10 @@ def abbreviation(con, start: str = ABBREVIATION[0], goal: str = ABBREVIATION[1],
 
 # ------------------------------------------------------------------ the imagined-place track
 JUMP_M = 0.5  # a place move this long in one 50 ms step is a jump (the robot moves <= 0.03 m)
+#: Coherent reenactment (issues 30, 31, 34; ours): correct by the imagined place, and no move of
+#: the imagined place longer than this between two steps before the goal time (a teleport, not a
+#: route; a room is 3-4 m across). analysis.claims, analysis.agreement and analysis.reenactment read it.
+COHERENT_JUMP_M = 2.0
 PART_M = 1.0  # the dead-reckoned path and the place track have parted when this far apart ...
 PART_DWELL = 20  # ... for this many consecutive steps (1 s)
 

@@ -23,14 +23,11 @@ import numpy as np
 import pandas as pd
 
 from analysis import data, metrics
-from analysis.distortions import FIRST_STEPS, JUMP_M, STORAGE
+from analysis.distortions import COHERENT_JUMP_M, FIRST_STEPS, JUMP_M, STORAGE
 from psl_repro.trials.goals import SensoryClassifier, outcome
 from psl_repro.trials.places import sensory_places
 from psl_repro.trials.runner import place_reach
 
-#: A move of the imagined place this long in one 50 ms step breaks a coherent reenactment
-#: (the robot moves at most 0.05 m a step; a room is 3-4 m across).
-COHERENT_JUMP_M = 2.0
 #: A percept resembles a recorded one at this membership: the sensory classifier's threshold.
 RESEMBLES = SensoryClassifier.threshold
 

@@ -341,3 +341,25 @@ def test_answers_from_another_runs_log_are_set_aside(rated_copy, tmp_path):
     finally:
         con.close()
     assert s["foreign"] == 1 and s["raters"] == ["ann", "bob"]
+
+
+def test_the_coherent_judgement_is_one_rule(explore_log):
+    """The claims table (SQL over the log) and the rating tables (agreement.coherent_correct)
+    judge every covert run alike, with the one jump length of analysis/distortions.py (on the
+    paper logs of seeds 0 and 1: 67 and 42 coherent runs by both, no run judged apart)."""
+    import duckdb
+
+    from analysis import agreement, claims, distortions, reenactment
+
+    assert agreement.COHERENT_JUMP_M == claims.COHERENT_JUMP_M == reenactment.COHERENT_JUMP_M == \
+        distortions.COHERENT_JUMP_M
+    con = duckdb.connect(str(explore_log), read_only=True)
+    try:
+        trials = con.execute("SELECT * FROM trials").df()
+        jumps = claims.log_facts(con)["jumps"]
+        places = con.execute("SELECT trial_id, step, place_x, place_y FROM trial_events").df()
+    finally:
+        con.close()
+    by_claims = claims.coherent(trials, jumps).astype(bool)
+    by_agreement = agreement.coherent_correct(trials, places).reindex(by_claims.index)
+    assert len(by_claims) and by_claims.tolist() == by_agreement.tolist()
