@@ -28,8 +28,10 @@ os.environ.setdefault("PSL_REPRO_NO_PROGRESS", "1")
 def pytest_cmdline_main(config):
     """Two processes, each test module on one of them, when pytest-xdist is installed and no
     ``-n`` was given (README); without xdist the suite runs in one process instead of failing
-    on an unknown option. Runs before xdist's own hook, which turns ``-n`` into workers."""
-    if config.pluginmanager.hasplugin("xdist") and getattr(config.option, "numprocesses", 0) is None:
+    on an unknown option. Runs before xdist's own hook, which turns ``-n`` into workers. Never in
+    a worker: xdist runs this hook there too, with ``-n`` unset, and workers would start workers."""
+    worker = hasattr(config, "workerinput") or "PYTEST_XDIST_WORKER" in os.environ
+    if not worker and config.pluginmanager.hasplugin("xdist") and getattr(config.option, "numprocesses", 0) is None:
         config.option.numprocesses = 2
         if config.option.dist == "no":
             config.option.dist = "loadfile"
