@@ -421,12 +421,13 @@ def _add_analyze(sub) -> None:
         try:
             from psl_repro.progress import heartbeat
 
+            seed = metrics.DEFAULT_SEED if args.seed is None else args.seed
             with heartbeat("analyze"):  # off a terminal: a line every 10 s (docs/failure.md)
-                r = results.compute(con, seed=metrics.DEFAULT_SEED if args.seed is None else args.seed)
+                r = results.compute(con, seed=seed)
             results.print_tables(r)
             from analysis import ratings  # the runs rated by eye (explore --rate), when anyone has
 
-            if (got := ratings.summary(con, args.db, seed=r.seed)) is not None:
+            if (got := ratings.summary(con, args.db, seed=seed)) is not None:
                 ratings.print_tables(got)
         finally:
             con.close()

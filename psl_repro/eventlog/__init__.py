@@ -184,6 +184,10 @@ def holds_nothing(path: str | Path) -> bool:
             sql = "SELECT count(*) FROM meta WHERE key <> 'schema_version'" if t == "meta" else f"SELECT count(*) FROM {t}"
             if one(con, sql)[0]:
                 return False
+        if "meta" in names:  # a log of another schema version is refused by its version, not taken over
+            versions = {r[0] for r in con.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchall()}
+            if versions - {str(SCHEMA_VERSION)}:
+                return False
         return True
     except duckdb.Error:
         return False
