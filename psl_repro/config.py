@@ -46,10 +46,11 @@ class PSLOverrides:
                                       "the paper's Section 5 describes it", "docs/psl.md, Paper versus reference, "
                                       "row 6", kind=str, choices=TRAIN_ORDERS, optional=True, cli="--train-order",
                                       grid="list")
-    parent_choice: str | None = setting(None, "which qualifying hypothesis training extends: best, the longest, then "
-                                        "highest α, then highest C~, then lowest id (ours, the default), or last, "
-                                        "the last in the authors' match order: the longest, then the last in "
-                                        "depth-first order, then the newest (FPrediction.teachIncorrect)",
+    parent_choice: str | None = setting(None, "which qualifying hypothesis training extends: last, the last in the authors' "
+                                        "match order, the longest, then the last in depth-first order, then the "
+                                        "newest, as their trainer did (FPrediction.teachIncorrect; the default), or "
+                                        "best, ours before: the longest, then highest α, then highest C~, then "
+                                        "lowest id",
                                         "docs/psl.md, Paper versus reference, row 14", kind=str,
                                         choices=PARENT_CHOICES, optional=True, cli="--parent-choice", grid="list")
 
@@ -198,17 +199,20 @@ def check_run_options(config: RunConfig) -> None:
 REFERENCE_TRAIN_SKIP = 20
 #: The authors' trainer's epoch: one demonstration of every behaviour per round (row 6).
 REFERENCE_TRAIN_ORDER = "rounds"
+#: The authors' trainer's parent: the last qualifying hypothesis in its match order (row 14).
+REFERENCE_PARENT_CHOICE = "last"
 
 
 def psl_params() -> PSLParams:
     """The paper's parameters as run: widths 0.15 rad/s, 0.2 m/s, 1.6 m (laser); alpha-hat 0.9;
-    the authors' trainer's skip of the first 20 targets and its epoch order."""
-    return PSLParams(widths=tuple(default_widths()), train_skip=REFERENCE_TRAIN_SKIP, train_order=REFERENCE_TRAIN_ORDER)
+    the authors' trainer's skip of the first 20 targets, its epoch order and its parent choice."""
+    return PSLParams(widths=tuple(default_widths()), train_skip=REFERENCE_TRAIN_SKIP, train_order=REFERENCE_TRAIN_ORDER,
+                     parent_choice=REFERENCE_PARENT_CHOICE)
 
 
 def run_psl_params(config: RunConfig) -> PSLParams:
     """The paper's PSL parameters (as run) with the run's overrides applied."""
-    o = {"train_skip": REFERENCE_TRAIN_SKIP, "train_order": REFERENCE_TRAIN_ORDER,
+    o = {"train_skip": REFERENCE_TRAIN_SKIP, "train_order": REFERENCE_TRAIN_ORDER, "parent_choice": REFERENCE_PARENT_CHOICE,
          **{k: v for k, v in config.psl_overrides if v is not None}}
     widths = default_widths(laser=float(o.pop("laser_width"))) if "laser_width" in o else default_widths()
     return PSLParams(widths=tuple(widths), **o)

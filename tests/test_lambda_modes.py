@@ -14,12 +14,13 @@ from tests.conftest import cli
 from psl_repro.trials.conditions import PROFILES, trial_list
 from psl_repro.trials.goals import outcome
 
-#: sha256 of the quick run's rows, written by the code before λ modes existed (issue 21): the
-#: default mode must leave them as they were (wall_seconds and the new lambda_mode left out).
+#: sha256 of the quick run's rows, written by the code before λ modes existed (issue 21), re-pinned
+#: when the paper profile took the authors' parent choice (docs/psl.md, row 14): the default mode
+#: must leave them as they were (wall_seconds and the new lambda_mode left out).
 GOLDEN = {
-    "trials": "bc06cbb94b76e880495e505669cec214bbc2bcc5bfb787ca4fee28f112a634af",
-    "trial_events": "14755274059c6015bc71f2967206eb260b155fbe9aa1a12dca95152c1ee0b6b0",
-    "context_signals": "cc37ba2f59898986f8372cde9997b08ee411d4fcedfdc591a571b345824f91c5",
+    "trials": "fa56c91db9f14cdf2054fc4b84a9c0b684cdc954dfbb60d18d49cac35bbbb6be",
+    "trial_events": "8c2377295026f2f5ed724bf29960b50ad5eaac9cb03e997571fa1c7aa34db39c",
+    "context_signals": "6257c02c22b143826052ee460228ab5a72f8254e1542b57790476933a42d27fd",
 }
 
 

@@ -22,11 +22,12 @@ PINNED_COLUMNS = {
     "context_signals": ["trial_id", "step", "context", "lambda", "delta", "gamma"],
 }
 #: ``run-all --profile quick`` at seed 0 on the built-in apartment, logged by the code before the
-#: speed work (commit 91bf742); every optimisation must leave these digests as they are
+#: speed work (commit 91bf742), re-pinned when the paper profile took the authors' parent choice
+#: (docs/psl.md, row 14); every optimisation must leave these digests as they are
 QUICK_SEED0 = {
-    "trials": "d3a7d0dd38fdcda3e54d6cb54316d23097cccbce1c43999af448b1f3629598f4",
-    "trial_events": "464ce82a50c813692067c5f54f7c1f32c4785b796d60cdbd13400a4ba436cd39",
-    "context_signals": "e9501f9144168092218db1d2663b4da6c9aff592b40d25cf540629cd58d0d3cb",
+    "trials": "1e15305340781c9e2ec606fae2a249b9398be8d553f2404be3d79d2254fbd2bc",
+    "trial_events": "12b39f8e1d3b3eac1ceb9f42ff1b4be20dbfa6979481dbf1f7474a5d5fb8a078",
+    "context_signals": "fcad6843f4ff9f3cb7ff37245fb552d6d8c47696297f28f4b07b11814f8ea06d",
 }
 
 

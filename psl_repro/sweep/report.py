@@ -57,9 +57,9 @@ VARIANT_NOTES = {
     "train_order": "order of the demonstrations in an epoch: `rounds`, one of every behaviour per round, as the "
                    "reference trainer did (the paper profile), or `shuffled`, all 12 in random order as Section 5 "
                    "describes it (docs/psl.md).",
-    "parent_choice": "which qualifying hypothesis training extends: `best` (ours: longest, then highest α, C~, lowest "
-                     "id) or `last`, the authors' trainer's (the last in their match order: longest, then last in "
-                     "depth-first order, newest; docs/psl.md, row 14).",
+    "parent_choice": "which qualifying hypothesis training extends: `last`, the authors' trainer's (the paper "
+                     "profile: the last in their match order, longest, then last in depth-first order, newest), or "
+                     "`best` (ours before: longest, then highest α, C~, lowest id; docs/psl.md, row 14).",
     "start_jitter_xy": "start position jitter (m, uniform in ± the value per axis; 0.15 as run by default), "
                        "docs/perturbations.md.",
     "start_jitter_theta": "start heading jitter (rad, uniform in ± the value; 10° = 0.1745 by default).",
