@@ -56,8 +56,9 @@ def test_perturbations_off_give_the_same_trial(ctx, mode):
 
 
 def test_the_quick_run_is_the_one_before_the_perturbations(quick_log):
-    """Pinned from `run-all --profile quick` at seed 0 with the code before this change (main at
-    91bf742): every perturbation off, the trials and their events are the same."""
+    """Pinned from `run-all --profile quick` at seed 0: every perturbation off, the trials and
+    their events are the same. First pinned at 91bf742 (before the perturbations), pinned again
+    when the profile took the authors' parent choice (parent_choice = last, docs/psl.md row 14)."""
     import duckdb
 
     con = duckdb.connect(str(quick_log), read_only=True)
@@ -67,10 +68,10 @@ def test_the_quick_run_is_the_one_before_the_perturbations(quick_log):
                                          "FROM trial_events").fetchone()
     finally:
         con.close()
-    assert steps == [343, 501, 358, 493, 1000, 571, 354, 537, 378, 336, 828, 365, 418, 1000, 1000, 1000, 973, 749]
-    assert n == 11204
-    assert (x, y, th) == pytest.approx((11642.583998321494, 24625.29931409737, -3328.9427658093196), abs=1e-6)
-    assert laser == pytest.approx(545310.6835033, abs=1e-3)
+    assert steps == [343, 519, 523, 494, 1000, 574, 354, 535, 546, 1000, 828, 825, 418, 1000, 1000, 1000, 973, 1000]
+    assert n == 12932
+    assert (x, y, th) == pytest.approx((4403.193887186189, 35663.74670845344, -1314.783184407928), abs=1e-6)
+    assert laser == pytest.approx(630334.8797518313, abs=1e-3)
 
 
 def test_world_without_dropout_masks_is_todays_world():
