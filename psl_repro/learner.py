@@ -31,6 +31,23 @@ def place_estimate(model) -> str:
 SUMMARY_KEYS = ("n_hypotheses", "hypotheses_per_context", "length_histogram", "mean_length", "max_length")
 
 
+def responsibilities(lam, contexts: Sequence[str], positive_sum: bool = False) -> np.ndarray:
+    """λ as one value per context, in ``contexts`` order, from a mapping (a missing context is 0)
+    or a sequence; ValueError naming the bad value for an unknown context, a wrong length, a
+    negative or non-finite value (and, with ``positive_sum``, all zero)."""
+    if isinstance(lam, Mapping):
+        unknown = [k for k in lam if k not in contexts]
+        if unknown:
+            raise ValueError(f"lam: unknown context {unknown[0]!r} (known: {', '.join(contexts)})")
+        v = np.array([float(lam.get(c, 0.0)) for c in contexts])
+    else:
+        v = np.asarray(lam, dtype=float)
+    if v.shape != (len(contexts),) or not np.isfinite(v).all() or (v < 0).any() or (positive_sum and v.sum() <= 0):
+        need = "finite values >= 0" + (" with a positive sum" if positive_sum else "")
+        raise ValueError(f"lam: need {len(contexts)} {need}, got {v.tolist()}")
+    return v
+
+
 @runtime_checkable
 class Learner(Protocol):
     """A next-event predictor over named contexts, driven by the responsibilities λ (Section 4)."""

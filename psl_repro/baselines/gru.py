@@ -28,6 +28,7 @@ import numpy as np
 
 from psl_repro.events import LASER_RANGE
 from psl_repro.psl.library import EpochRecord, Prediction
+from psl_repro.learner import responsibilities
 from psl_repro.psl.npzfile import load_npz, save_npz
 
 FILE_FORMAT = "psl_repro.gru/1"
@@ -308,16 +309,7 @@ class GRU:
         return h, out
 
     def _lam(self, lam) -> np.ndarray:
-        if isinstance(lam, Mapping):
-            unknown = [k for k in lam if k not in self.contexts]
-            if unknown:
-                raise ValueError(f"lam: unknown context {unknown[0]!r} (known: {', '.join(self.contexts)})")
-            v = np.array([float(lam.get(c, 0.0)) for c in self.contexts])
-        else:
-            v = np.asarray(lam, dtype=float)
-        if v.shape != (len(self.contexts),) or not np.isfinite(v).all() or (v < 0).any():
-            raise ValueError(f"lam: need {len(self.contexts)} finite values >= 0, got {v.tolist()}")
-        return v
+        return responsibilities(lam, self.contexts)
 
     def _rows_lam(self, lv: np.ndarray) -> np.ndarray:
         return np.vstack([lv] + [self.context_lam(c) for c in range(len(self.contexts))])

@@ -26,6 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from psl_repro import kernels
+from psl_repro.learner import responsibilities
 from psl_repro.psl.npzfile import load_npz, save_npz
 from psl_repro.psl.library import Prediction
 
@@ -218,16 +219,7 @@ class KNN(kernels.Backed):
         return d[ok], members[j[ok]]
 
     def _lam(self, lam) -> np.ndarray:
-        if isinstance(lam, Mapping):
-            unknown = [k for k in lam if k not in self.contexts]
-            if unknown:
-                raise ValueError(f"lam: unknown context {unknown[0]!r} (known: {', '.join(self.contexts)})")
-            v = np.array([float(lam.get(c, 0.0)) for c in self.contexts])
-        else:
-            v = np.asarray(lam, dtype=float)
-        if v.shape != (len(self.contexts),) or not np.isfinite(v).all() or (v < 0).any() or v.sum() <= 0:
-            raise ValueError(f"lam: need {len(self.contexts)} finite values >= 0 with a positive sum, got {v.tolist()}")
-        return v
+        return responsibilities(lam, self.contexts, positive_sum=True)
 
     def predict_with_contexts(self, history, lam, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
         """The prediction from the last event of ``history`` under ``lam``, and per context the
