@@ -8,8 +8,8 @@ including a missing optional dependency (gymnasium, minari), which names what to
 
 from __future__ import annotations
 
-from pathlib import Path
 
+from psl_repro.paths import arg as path_arg
 from psl_repro.errors import UsageError
 
 FORMATS = ("minari", "csv", "parquet")
@@ -30,10 +30,10 @@ def add_export(sub) -> None:
         description="Write the demonstrations of a log as a local Minari dataset (psl_repro/demos-v0 under the "
                     "datasets root DIR; with --trials also its overt trials, psl_repro/trials-v0), or as a CSV or "
                     "Parquet file in the import format. import-demos reads either back. docs/gymnasium.md.")
-    p.add_argument("--db", type=Path, required=True, help="a log holding demonstrations (opened read-only)")
+    p.add_argument("--db", type=path_arg, required=True, help="a log holding demonstrations (opened read-only)")
     p.add_argument("--format", choices=FORMATS, default="minari",
                    help="minari (default: needs the gymnasium extra), csv or parquet (docs/importing.md)")
-    p.add_argument("--out", type=Path, required=True,
+    p.add_argument("--out", type=path_arg, required=True,
                    help="minari: the datasets root folder (MINARI_DATASETS_PATH); csv, parquet: the file to write")
     p.add_argument("--trials", action="store_true", help="minari: the overt trials too, as psl_repro/trials-v0")
 
@@ -81,14 +81,14 @@ def add_evaluate(sub) -> None:
                     "seeds are run-all's for --seed. docs/gymnasium.md.")
     p.add_argument("--policy", required=True, metavar="MODULE:CALLABLE",
                    help="the policy: module:callable (importable) or path/to/file.py:callable")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="run folder (the log is DIR/log.duckdb)")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="run folder (the log is DIR/log.duckdb)")
     p.add_argument("--conditions", nargs="+", metavar="CONDITION", default=None,
                    help="conditions to run, e.g. bed-kitchen (default: all nine)")
     _option(p, "repetitions", help="repetitions per condition (default 20, the paper's)")
     _option(p, "seed", default=0, help="run seed: the demonstrations and run-all's trial seeds (default 0)")
-    p.add_argument("--demos", type=Path, default=None, metavar="LOG",
+    p.add_argument("--demos", type=path_arg, default=None, metavar="LOG",
                    help="a log whose demonstrations and map judge the trials (default: record them with --seed)")
-    p.add_argument("--map", type=Path, default=None, help="a floor-plan TOML file (without --demos)")
+    p.add_argument("--map", type=path_arg, default=None, help="a floor-plan TOML file (without --demos)")
     _option(p, "max_steps")
 
     def run(args) -> int:

@@ -31,6 +31,14 @@ def place_estimate(model) -> str:
 SUMMARY_KEYS = ("n_hypotheses", "hypotheses_per_context", "length_histogram", "mean_length", "max_length")
 
 
+def context_names(contexts: Sequence[str]) -> tuple[str, ...]:
+    """The contexts of a learner as a tuple; ValueError when there are none or a name repeats."""
+    contexts = tuple(contexts)
+    if not contexts or len(set(contexts)) != len(contexts):
+        raise ValueError(f"contexts: need unique names, got {list(contexts)}")
+    return contexts
+
+
 def responsibilities(lam, contexts: Sequence[str], positive_sum: bool = False) -> np.ndarray:
     """λ as one value per context, in ``contexts`` order, from a mapping (a missing context is 0)
     or a sequence; ValueError naming the bad value for an unknown context, a wrong length, a

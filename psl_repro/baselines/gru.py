@@ -28,7 +28,7 @@ import numpy as np
 
 from psl_repro.events import LASER_RANGE
 from psl_repro.psl.library import EpochRecord, Prediction
-from psl_repro.learner import responsibilities
+from psl_repro.learner import context_names, responsibilities
 from psl_repro.psl.npzfile import load_npz, save_npz
 
 FILE_FORMAT = "psl_repro.gru/1"
@@ -104,9 +104,7 @@ class GRU:
     place_estimate = "sensory"
 
     def __init__(self, params: GRUParams, contexts: Sequence[str]):
-        contexts = tuple(contexts)
-        if not contexts or len(set(contexts)) != len(contexts):
-            raise ValueError(f"contexts: need unique names, got {list(contexts)}")
+        contexts = context_names(contexts)
         self.params = params
         self.contexts = contexts
         self._w = np.asarray(params.widths)

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from psl_repro import kernels
-from psl_repro.learner import responsibilities
+from psl_repro.learner import context_names, responsibilities
 from psl_repro.psl.npzfile import load_npz, save_npz
 from psl_repro.psl.library import Prediction
 
@@ -79,9 +79,7 @@ class KNN(kernels.Backed):
     history_length = 1
 
     def __init__(self, params: KNNParams, contexts: Sequence[str]):
-        contexts = tuple(contexts)
-        if not contexts or len(set(contexts)) != len(contexts):
-            raise ValueError(f"contexts: need unique names, got {list(contexts)}")
+        contexts = context_names(contexts)
         self.params = params
         self.contexts = contexts
         self._w = np.asarray(params.widths)
