@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = [
     ("base", ["psl_repro.errors", "psl_repro.events", "psl_repro.settings", "psl_repro.seeding",
               "psl_repro.paths", "psl_repro.workers", "psl_repro.__init__", "psl_repro.atomic", "psl_repro.crash",
-              "psl_repro.provenance", "psl_repro._version",
+              "psl_repro.provenance", "psl_repro._version", "psl_repro.outcomes",
               "psl_repro.progress", "psl_repro.tomlfile", "psl_repro.kernels"]),
     ("engine", ["psl_repro.psl", "psl_repro.world", "psl_repro.demos", "psl_repro.trials", "psl_repro.eventlog",
                 "psl_repro.learner", "psl_repro.learners", "psl_repro.baselines", "psl_repro.config",

@@ -22,7 +22,9 @@ import math
 
 import numpy as np
 
-DT = 0.05  # s, one control step (20 Hz)
+from psl_repro.outcomes import STEP_SECONDS
+
+DT = STEP_SECONDS  # s, one control step (20 Hz; psl_repro/outcomes.py)
 SUBSTEPS = 10
 ROBOT_RADIUS = 0.3  # m
 V_MAX = 1.0  # m/s, |u_lin| limit
