@@ -18,17 +18,48 @@ import pyarrow as pa
 
 from psl_repro.errors import UsageError
 from psl_repro.eventlog.schema import SCHEMA_VERSION, TABLES
+from psl_repro.outcomes import STEP_SECONDS
 
-__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings", "check_readable", "open_checked", "holds_nothing"]
+__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings", "check_readable", "open_checked", "holds_nothing",
+           "step_seconds", "columns"]
+
+
+def _stamps() -> dict[str, str]:
+    """The meta rows every log holds from its creation: what the code that writes it is."""
+    return {"schema_version": str(SCHEMA_VERSION), "step_seconds": repr(STEP_SECONDS)}
 
 
 def create_schema(con: duckdb.DuckDBPyConnection) -> None:
-    """Create every table that is missing and stamp the schema version."""
+    """Create every table that is missing and stamp the schema version and the control step."""
     for name, cols in TABLES.items():
         con.execute(f"CREATE TABLE IF NOT EXISTS {name} ({cols})")
-    con.execute(
-        "INSERT INTO meta VALUES ('schema_version', ?) ON CONFLICT (key) DO NOTHING", [str(SCHEMA_VERSION)]
-    )
+    for key, value in _stamps().items():
+        con.execute("INSERT INTO meta VALUES (?, ?) ON CONFLICT (key) DO NOTHING", [key, value])
+
+
+def step_seconds(con: duckdb.DuckDBPyConnection) -> float:
+    """The control step (s) of the trials in the log, from its ``meta``. A log written before
+    meta held the step (same schema version) was written at :data:`STEP_SECONDS`, the one
+    step the code has had."""
+    row = one(con, "SELECT value FROM meta WHERE key = 'step_seconds'")
+    return STEP_SECONDS if row is None else float(row[0])
+
+
+def _column_names(cols: str) -> tuple[str, ...]:
+    names = []
+    for line in cols.splitlines():
+        line = line.split("--")[0].strip()
+        if line:
+            names.append(line.split()[0].strip('"'))
+    return tuple(names)
+
+
+_COLUMNS = {name: _column_names(cols) for name, cols in TABLES.items()}
+
+
+def columns(table: str) -> tuple[str, ...]:
+    """The columns of ``table`` in schema order."""
+    return _COLUMNS[table]
 
 
 def one(con: duckdb.DuckDBPyConnection, sql: str, params=None):
@@ -181,8 +212,11 @@ def holds_nothing(path: str | Path) -> bool:
         if names - set(TABLES):
             return False
         for t in names:
-            sql = "SELECT count(*) FROM meta WHERE key <> 'schema_version'" if t == "meta" else f"SELECT count(*) FROM {t}"
-            if one(con, sql)[0]:
+            if t == "meta":
+                n = one(con, "SELECT count(*) FROM meta WHERE key NOT IN (SELECT unnest(?))", [list(_stamps())])[0]
+            else:
+                n = one(con, f"SELECT count(*) FROM {t}")[0]
+            if n:
                 return False
         if "meta" in names:  # a log of another schema version is refused by its version, not taken over
             versions = {r[0] for r in con.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchall()}
@@ -236,11 +270,20 @@ def to_arrow(columns: Mapping[str, object]) -> pa.Table:
     return pa.table(arrays)
 
 
-def append(con: duckdb.DuckDBPyConnection, table: str, columns: Mapping[str, object] | pa.Table) -> None:
-    """Append columns to ``table`` by name, in one insert (call inside a transaction)."""
+def append(con: duckdb.DuckDBPyConnection, table: str, data: Mapping[str, object] | pa.Table) -> None:
+    """Append columns to ``table`` by name, in one insert (call inside a transaction).
+
+    Every column of the table must be given (None, NaN or a masked entry for NULL): a column a
+    writer forgets is an error naming it, not a silent NULL."""
     if table not in TABLES:
         raise KeyError(table)
-    data = columns if isinstance(columns, pa.Table) else to_arrow(columns)
+    given = data.column_names if isinstance(data, pa.Table) else list(data)
+    missing = [c for c in _COLUMNS[table] if c not in given]
+    unknown = [c for c in given if c not in _COLUMNS[table]]
+    if missing or unknown:
+        raise ValueError(f"append to {table}: " + "; ".join(
+            f"{what} column(s) {', '.join(cols)}" for what, cols in (("missing", missing), ("unknown", unknown)) if cols))
+    data = data if isinstance(data, pa.Table) else to_arrow(data)
     names = ", ".join(f'"{n}"' for n in data.column_names)
     con.register("_psl_append", data)
     try:

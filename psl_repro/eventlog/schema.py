@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
-#: Bumped when a table changes incompatibly; a log of another version is refused.
+from psl_repro.outcomes import Outcome
+
+#: Bumped when a table changes incompatibly; a log of another version is refused. The meta key
+#: step_seconds and the outcome CHECKs came later without a bump: no column changed, and the
+#: rows of an older log pass the checks (eventlog.step_seconds reads such a log too).
 SCHEMA_VERSION = 3  # 2: imagined places (trial_events.source_*, place_*; trials.place_*); 3: λ modes, recognition
 
+#: The words an outcome column may hold (NULL too: no judgement, e.g. sensory_outcome of a goal-free trial).
+_OUTCOME_WORDS = ", ".join(f"'{o}'" for o in Outcome)
+
 TABLES: dict[str, str] = {
+    # schema_version and step_seconds (the control step, psl_repro/outcomes.py) from the
+    # log's creation on; a run adds run_id, config_json and started_at
     "meta": """
         key VARCHAR PRIMARY KEY,
         value VARCHAR
@@ -88,7 +97,7 @@ TABLES: dict[str, str] = {
         correct_fraction DOUBLE,
         seconds DOUBLE
     """,
-    "trials": """
+    "trials": f"""
         trial_id INTEGER PRIMARY KEY,
         run_id VARCHAR,
         model_id VARCHAR,
@@ -99,17 +108,17 @@ TABLES: dict[str, str] = {
         mode VARCHAR,
         repetition INTEGER,
         seed BIGINT,
-        outcome VARCHAR,
+        outcome VARCHAR CHECK (outcome IN ({_OUTCOME_WORDS})),
         reached_goal VARCHAR,
         goal_time_s DOUBLE,
         n_steps INTEGER,
         end_reason VARCHAR,
         wall_seconds DOUBLE,
         sensory_goal VARCHAR,
-        sensory_outcome VARCHAR,
+        sensory_outcome VARCHAR CHECK (sensory_outcome IN ({_OUTCOME_WORDS})),
         sensory_time_s DOUBLE,  -- where the sensory goal's dwell began
         place_goal VARCHAR,  -- the first goal circle the imagined-place track enters
-        place_outcome VARCHAR,
+        place_outcome VARCHAR CHECK (place_outcome IN ({_OUTCOME_WORDS})),
         place_time_s DOUBLE,
         start_x DOUBLE,
         start_y DOUBLE,
