@@ -13,6 +13,7 @@ import pandas as pd
 
 from analysis.distortions import COHERENT_JUMP_M
 from analysis.metrics import DEFAULT_SEED, LEVEL, N_RESAMPLES
+from psl_repro.outcomes import STEP_SECONDS, Outcome
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,7 @@ def cohen_kappa(a, b, seed: int | None = DEFAULT_SEED, level: float = LEVEL,
 
 
 def coherent_correct(trials: pd.DataFrame, places: pd.DataFrame, jump_m: float = COHERENT_JUMP_M,
-                     dt: float = 0.05) -> pd.Series:
+                     dt: float = STEP_SECONDS) -> pd.Series:
     """Per covert trial (index trial_id): True when the run is correct by the imagined place and
     its imagined place makes no move longer than ``jump_m`` before the place's goal time.
 
@@ -92,7 +93,7 @@ def coherent_correct(trials: pd.DataFrame, places: pd.DataFrame, jump_m: float =
     jumps = pd.DataFrame({"trial_id": tid[same & (move > jump_m)], "t": t[same & (move > jump_m)]})
     first_jump = jumps.groupby("trial_id")["t"].min()
     for i, row in cov.iterrows():
-        if row.get("place_outcome") != "correct":
+        if row.get("place_outcome") != Outcome.CORRECT:
             continue
         j = first_jump.get(i)
         out[i] = j is None or not (j <= float(row["place_time_s"]))

@@ -22,6 +22,7 @@ import pandas as pd
 
 from analysis import distortions, metrics, paper
 from analysis import verdicts as V
+from psl_repro.outcomes import STEP_SECONDS, Outcome
 from psl_repro.seeding import bootstrap_rng
 
 #: The covert judgement of the headline times and rates (Section 7; see verdicts).
@@ -181,17 +182,15 @@ def _goal_times(trials: pd.DataFrame, mode: str, condition: str | None = None) -
     g = trials if condition is None else trials[trials["condition"] == condition]
     g, oc = _judged(g, mode)
     tc = "goal_time_s" if mode == "overt" else metrics.JUDGEMENTS[HEADLINE][1]
-    return g.loc[g[oc] == "correct", tc].to_numpy(float)
+    return g.loc[g[oc] == Outcome.CORRECT, tc].to_numpy(float)
 
 
 GOAL_TIME_SAMPLE = "time to goal (the correct goal first reached: overt true path, covert imagined place), correct runs"
 
 
-def _durations(trials: pd.DataFrame, mode: str, condition: str | None = None) -> np.ndarray:
+def _durations(trials: pd.DataFrame, mode: str, step_seconds: float) -> np.ndarray:
     g = trials[trials["mode"] == mode]
-    if condition is not None:
-        g = g[g["condition"] == condition]
-    return (g["n_steps"].to_numpy(float) * 0.05) if len(g) else np.zeros(0)
+    return (g["n_steps"].to_numpy(float) * step_seconds) if len(g) else np.zeros(0)
 
 
 def coherent(trials: pd.DataFrame, jumps: pd.Series | None) -> pd.Series:
@@ -201,7 +200,7 @@ def coherent(trials: pd.DataFrame, jumps: pd.Series | None) -> pd.Series:
     if jumps is None:
         return pd.Series(np.nan, index=cv.index)
     j = jumps.reindex(cv.index).fillna(0)
-    return (cv["place_outcome"] == "correct") & (j == 0)
+    return (cv["place_outcome"] == Outcome.CORRECT) & (j == 0)
 
 
 # ------------------------------------------------------------------ the claims
@@ -238,10 +237,11 @@ def coherent_claim(trials, jumps, seed) -> Claim:
         return Claim("covert_coherent", "covert runs: correct by a coherent reenactment", "7", "–", "–", "–",
                      V.NOT_MEASURABLE, "the log's steps were not read", role="alternative: of the covert split",
                      kind="share")
-    p, t = share_part("correct", ok.to_numpy(float), paper.GOAL_RATES["covert"]["correct"], seed, "covert_coherent")
+    p, t = share_part(Outcome.CORRECT, ok.to_numpy(float), paper.GOAL_RATES["covert"][Outcome.CORRECT], seed,
+                      "covert_coherent")
     v, why = p.verdict, p.why
     return Claim("covert_coherent", "covert runs: correct by a coherent reenactment", "7",
-                 f"{paper.GOAL_RATES['covert']['correct']:.0%} correct", f"{int(ok.sum())} of {len(ok)}: {t}",
+                 f"{paper.GOAL_RATES['covert'][Outcome.CORRECT]:.0%} correct", f"{int(ok.sum())} of {len(ok)}: {t}",
                  f"all {len(ok)} covert runs; correct by the imagined place and no imagined-place jump over "
                  f"{COHERENT_JUMP_M:g} m before the goal time (a route, not teleport-and-replay)", v, why,
                  role="alternative: of the covert split", kind="share", parts=[p])
@@ -252,7 +252,7 @@ def any_goal(trials, seed) -> Claim:
     hits = {}
     for mode in metrics.MODES:
         g, oc = _judged(trials, mode)
-        hits[mode] = g[oc].isin(["correct", "wrong_goal"]).to_numpy(float)
+        hits[mode] = g[oc].isin([Outcome.CORRECT, Outcome.WRONG_GOAL]).to_numpy(float)
         p, t = share_part(mode, hits[mode], paper.ANY_GOAL[mode], seed, "any_goal")
         parts.append(p)
         texts.append(f"{mode} {t}")
@@ -272,13 +272,13 @@ def covert_better(trials, seed) -> Claim:
     hits = {}
     for mode in metrics.MODES:
         g, oc = _judged(trials, mode)
-        hits[mode] = (g[oc] == "correct").to_numpy(float)
+        hits[mode] = (g[oc] == Outcome.CORRECT).to_numpy(float)
         k[mode] = (int(hits[mode].sum()), len(g))
     d, lo, hi = metrics.difference_ci(hits["covert"], hits["overt"], "mean", seed=seed)
     p, why = directional_part("covert − overt", d, lo, hi, +1)
     return Claim("covert_better", "correct goal more often covert than overt (\"significantly better\")", "8",
-                 f"covert {paper.GOAL_RATES['covert']['correct']:.0%} against overt "
-                 f"{paper.GOAL_RATES['overt']['correct']:.0%}; no test named",
+                 f"covert {paper.GOAL_RATES['covert'][Outcome.CORRECT]:.0%} against overt "
+                 f"{paper.GOAL_RATES['overt'][Outcome.CORRECT]:.0%}; no test named",
                  f"covert {k['covert'][0]}/{k['covert'][1]}, overt {k['overt'][0]}/{k['overt'][1]}",
                  "all runs; overt true path, covert imagined place; difference of the correct shares", p.verdict, why,
                  role="derived: from the splits' correct shares", kind="directional", parts=[p])
@@ -286,7 +286,7 @@ def covert_better(trials, seed) -> Claim:
 
 def h1(trials, seed) -> Claim:
     g, oc = _judged(trials, "covert")
-    rates = {c: float((x[oc] == "correct").mean()) for c, x in g.groupby("condition", sort=True)}
+    rates = {c: float((x[oc] == Outcome.CORRECT).mean()) for c, x in g.groupby("condition", sort=True)}
     v, why = V.threshold_rule(rates, V.H1_THRESHOLD)
     low = min(rates, key=lambda c: (rates[c], c)) if rates else None
     return Claim("h1", "H1: every condition reenacted covertly", "6, 8", "supported (Figure 7, per condition)",
@@ -296,12 +296,12 @@ def h1(trials, seed) -> Claim:
                  parts=[pattern_part("all conditions", v)])
 
 
-def h2_test(trials, seed) -> Claim:
+def h2_test(trials, seed, step_seconds: float) -> Claim:
     a, b = _goal_times(trials, "overt"), _goal_times(trials, "covert")
     t = metrics.ttests(b, a)
     d, lo, hi = metrics.difference_ci(b, a, "mean", seed=seed)
     p, why = directional_part("covert − overt", d, lo, hi, 0, n=(len(a), len(b)))
-    da, db = _durations(trials, "overt"), _durations(trials, "covert")
+    da, db = _durations(trials, "overt", step_seconds), _durations(trials, "covert", step_seconds)
     td = metrics.ttests(db, da)
     dur = (f"Second line, durations (set by our end rules): covert − overt mean "
            f"{_s(td['mean_a'] - td['mean_b']) if pd.notna(td['mean_a']) else '–'}, Welch p = {_p(td['welch_p'])}")
@@ -476,14 +476,16 @@ def verification_claim(verifications: pd.DataFrame | None) -> Claim:
 def log_facts(con) -> dict:
     """What claims need beyond the trials and the distortion results: per covert run the imagined-place
     jumps over COHERENT_JUMP_M before its goal time, and the demonstration check's rows."""
+    from analysis import data
+
     jumps = con.execute(f"""
         WITH e AS (SELECT trial_id, step, place_x, place_y,
                           lag(place_x) OVER w AS px, lag(place_y) OVER w AS py
                    FROM trial_events WHERE trial_id IN (SELECT trial_id FROM trials WHERE mode = 'covert'
-                                                         AND place_outcome = 'correct')
+                                                         AND place_outcome = '{Outcome.CORRECT}')
                    WINDOW w AS (PARTITION BY trial_id ORDER BY step))
         SELECT e.trial_id, count(*) FILTER (WHERE (place_x - px) ^ 2 + (place_y - py) ^ 2 > {COHERENT_JUMP_M ** 2}
-                                              AND e.step * 0.05 <= t.place_time_s) AS jumps
+                                              AND e.step * {data.step_seconds(con)!r} <= t.place_time_s) AS jumps
         FROM e JOIN trials t USING (trial_id) GROUP BY e.trial_id""").df()
     names = {r[0] for r in con.execute("SELECT table_name FROM information_schema.tables").fetchall()}
     ver = (con.execute("SELECT behavior, runs, correct, passed FROM demo_verifications ORDER BY rowid").df()
@@ -492,13 +494,14 @@ def log_facts(con) -> dict:
 
 
 def compute(trials: pd.DataFrame, storage: dict, abbreviation: dict, seed: int = metrics.DEFAULT_SEED,
-            facts: dict | None = None) -> list[Claim]:
-    """Every claim, in the paper's order (``facts``: log_facts of the log, when read)."""
+            facts: dict | None = None, step_seconds: float = STEP_SECONDS) -> list[Claim]:
+    """Every claim, in the paper's order (``facts``: log_facts of the log, when read;
+    ``step_seconds``: the log's control step, eventlog.step_seconds)."""
     if not len(trials):
         return []
     facts = facts or {}
     return ([verification_claim(facts.get("verifications"))] + goal_split(trials, seed)
-            + [coherent_claim(trials, facts.get("jumps"), seed), h1(trials, seed), h2_test(trials, seed),
+            + [coherent_claim(trials, facts.get("jumps"), seed), h1(trials, seed), h2_test(trials, seed, step_seconds),
                strongest_differences(trials, seed)]
             + storage_claims(trials, storage, seed) + elevator_claims(trials, abbreviation, seed)
             + [any_goal(trials, seed), covert_better(trials, seed)])
@@ -510,7 +513,7 @@ def from_log(con, seed: int = metrics.DEFAULT_SEED) -> list[Claim]:
 
     data.check_log(con)
     return compute(data.trials(con), distortions.storage_room(con), distortions.abbreviation(con), seed,
-                   facts=log_facts(con))
+                   facts=log_facts(con), step_seconds=data.step_seconds(con))
 
 
 def table(claims: list[Claim]) -> pd.DataFrame:

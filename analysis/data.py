@@ -37,6 +37,13 @@ def laser_from_arrow(table, column: str = "laser") -> np.ndarray:
     return np.asarray(col.flatten(), dtype=float).reshape(len(col), -1)
 
 
+def step_seconds(con) -> float:
+    """The control step (s) of the log's trials, from its meta (eventlog.step_seconds)."""
+    from psl_repro import eventlog  # here: a process that only renders never loads duckdb
+
+    return eventlog.step_seconds(con)
+
+
 def trials(con) -> pd.DataFrame:
     return con.execute("SELECT * FROM trials ORDER BY trial_id").df()
 

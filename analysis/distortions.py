@@ -26,6 +26,7 @@ import pandas as pd
 from analysis import data, metrics
 from psl_repro import kernels as _kernels
 from psl_repro.events import WIDTH_LASER
+from psl_repro.outcomes import STEP_SECONDS
 
 STORAGE = ("storage", "tv", "storage")  # start area, goal area, room (Figure 10)
 ABBREVIATION = ("bed", "elevator")  # Figure 11
@@ -88,7 +89,7 @@ def storage_room(con, start: str = STORAGE[0], goal: str = STORAGE[1], room: str
                tests=metrics.room_error_tests(sel), tests_all_starts=metrics.room_error_tests(st),
                tests_goal_context=metrics.room_error_tests(goal_delta),
                matching=matching, steps=sel.reset_index(drop=True),
-               percepts=start_percepts(sel.reset_index(drop=True), place_in), n_runs=sel.groupby("mode")["trial_id"].nunique().to_dict())
+               percepts=start_percepts(sel.reset_index(drop=True), place_in, step_seconds=data.step_seconds(con)), n_runs=sel.groupby("mode")["trial_id"].nunique().to_dict())
     return out
 
 
@@ -328,6 +329,7 @@ def place_diagnostics(con, plan=None) -> dict:
     # (the same numbers as per-run frames, a tenth of the time: docs/performance.md, Report)
     src = pd.MultiIndex.from_arrays([st["source_demo_id"].fillna(-1).astype(int), st["source_step"].fillna(-1).astype(int)])
     rem_all = np.full(len(st), np.nan)
+    step = data.step_seconds(con)
     goals = st["goal_area"].to_numpy()
     for goal, rem_goal in remaining.items():
         m = goals == goal
@@ -343,7 +345,7 @@ def place_diagnostics(con, plan=None) -> dict:
         k = part_ways_index(gap)
         t = t_all[a:b]
         n = b - a
-        dur = max(n * 0.05, 0.05)
+        dur = max(n, 1) * step
         rows.append({"trial_id": int(tid_all[a]), "mode": modes.iloc[a], "condition": conds.iloc[a],
                      "n_steps": n, "forward_jumps": int((j == 1).sum()), "back_jumps": int((j == -1).sum()),
                      "other_jumps": int((j == 0).sum()), "back_jumps_per_s": float((j == -1).sum() / dur),
@@ -411,7 +413,8 @@ FIRST_STEPS = 10  # the imagined place over a run's first steps (issue 16: does 
 START_S = 2.0  # the start phase over which matching hypotheses are counted (issue 16, the harness table)
 
 
-def start_percepts(steps: pd.DataFrame, place_in_room, pose_in_room=None) -> pd.DataFrame:
+def start_percepts(steps: pd.DataFrame, place_in_room, pose_in_room=None,
+                   step_seconds: float = STEP_SECONDS) -> pd.DataFrame:
     """Per run, what its percepts did at the start (issue 16, item 4: what differs from the
     paper's storage room, Section 7.1): the share of its first FIRST_STEPS steps whose imagined
     place lies in the room, the last time the imagined place is in the room (0 when never), the
@@ -419,7 +422,8 @@ def start_percepts(steps: pd.DataFrame, place_in_room, pose_in_room=None) -> pd.
     the room, and the imagined place's jumps per second over the first START_S seconds.
 
     ``place_in_room`` holds, per row of ``steps``, whether the imagined place is in the room
-    (False where there is none); ``pose_in_room`` defaults to ``steps['in_room']``."""
+    (False where there is none); ``pose_in_room`` defaults to ``steps['in_room']``; ``step_seconds``:
+    the log's control step (data.step_seconds)."""
     s = steps.assign(_place_in=np.asarray(place_in_room, dtype=bool),
                      _pose_in=np.asarray(steps["in_room"] if pose_in_room is None else pose_in_room, dtype=bool))
     rows = []
@@ -435,6 +439,6 @@ def start_percepts(steps: pd.DataFrame, place_in_room, pose_in_room=None) -> pd.
                      "place_last_in_room_s": float(t[inside][-1]) if inside.any() else 0.0,
                      "matching_start": float(start["n_matching"].mean()) if len(start) else np.nan,
                      "matching_in_room": float(g.loc[g["_pose_in"], "n_matching"].mean()) if g["_pose_in"].any() else np.nan,
-                     "jumps_per_s_start": float(np.isfinite(jumps).sum() / max(len(start) * 0.05, 0.05))})
+                     "jumps_per_s_start": float(np.isfinite(jumps).sum() / (max(len(start), 1) * step_seconds))})
     return pd.DataFrame(rows, columns=["trial_id", "mode", "place_in_room_first", "place_last_in_room_s",
                                        "matching_start", "matching_in_room", "jumps_per_s_start"])

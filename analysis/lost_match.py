@@ -22,6 +22,7 @@ import pandas as pd
 
 from psl_repro import events as E
 from psl_repro.trials.history import overt_events_from_log
+from psl_repro.outcomes import Outcome
 
 
 def scaled_gaps(event: np.ndarray, stored: np.ndarray, widths: np.ndarray) -> np.ndarray:
@@ -103,7 +104,7 @@ def control_by_condition(trials: pd.DataFrame, losses: pd.DataFrame, room_of=Non
     out = []
     for cond, g in ov.groupby("condition", sort=False):
         lo = losses[losses["trial_id"].isin(g["trial_id"])] if len(losses) else losses
-        row = {"condition": cond, "runs": len(g), "correct": float((g["outcome"] == "correct").mean()),
+        row = {"condition": cond, "runs": len(g), Outcome.CORRECT: float((g["outcome"] == Outcome.CORRECT).mean()),
                "fallback_share": g["fallback_steps"].sum() / max(1, g["n_steps"].sum()),
                "runs_with_collisions": int((g["n_collisions"] > 0).sum()),
                "runs_losing_match": len(lo),

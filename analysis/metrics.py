@@ -9,9 +9,10 @@ import warnings
 import numpy as np
 import pandas as pd
 
+from psl_repro.outcomes import Outcome
 from psl_repro.trials.goals import best_membership, first_dwell  # noqa: F401 (the classifier's rules, shared)
 
-OUTCOMES = ("correct", "wrong_goal", "failed")
+OUTCOMES = (Outcome.CORRECT, Outcome.WRONG_GOAL, Outcome.FAILED)
 MODES = ("overt", "covert")
 DEFAULT_SEED = 20160330  # the paper's publication date: any fixed seed would do
 N_RESAMPLES = 2000
@@ -118,7 +119,7 @@ JUDGEMENTS: dict[str, tuple[str, str]] = {
 }
 
 
-def time_tests(trials: pd.DataFrame, outcomes=("correct", "wrong_goal"), judgement: str = "path") -> dict:
+def time_tests(trials: pd.DataFrame, outcomes=(Outcome.CORRECT, Outcome.WRONG_GOAL), judgement: str = "path") -> dict:
     """Overt against covert execution times over every run whose outcome is in ``outcomes``;
     covert runs judged by ``judgement`` (its outcome and time), overt runs by their path."""
     oc, tc = JUDGEMENTS[judgement]
@@ -266,10 +267,11 @@ def paired_test(a, b) -> dict:
     return out
 
 
-def duration_tests(trials: pd.DataFrame) -> dict:
-    """Overt (a) against covert (b) durations of every run (n_steps · 0.05 s): the paper's
-    "two-tailed t-test over all runs" (Section 7.1), which needs no judgement of the goal."""
-    d = trials["n_steps"].astype(float) * 0.05
+def duration_tests(trials: pd.DataFrame, step_seconds: float) -> dict:
+    """Overt (a) against covert (b) durations of every run (n_steps · ``step_seconds``, the
+    log's step: eventlog.step_seconds): the paper's "two-tailed t-test over all runs"
+    (Section 7.1), which needs no judgement of the goal."""
+    d = trials["n_steps"].astype(float) * step_seconds
     return ttests(d[trials["mode"] == "overt"], d[trials["mode"] == "covert"])
 
 

@@ -6,14 +6,16 @@ them from here.
 
 from __future__ import annotations
 
+from psl_repro.outcomes import Outcome
+
 CITATION = ("Billing, E. A., Svensson, H., Lowe, R. and Ziemke, T. (2016). Finding Your Way from the Bed "
             "to the Kitchen: Reenacting and Recombining Sensorimotor Episodes Learned from Human "
             "Demonstration. Frontiers in Robotics and AI 3:9. doi:10.3389/frobt.2016.00009")
 
 #: Overall goal-reach frequencies, fractions of all runs of a mode (Section 7).
-GOAL_RATES: dict[str, dict[str, float]] = {
-    "overt": {"correct": 0.65, "wrong_goal": 0.29, "failed": 0.06},
-    "covert": {"correct": 0.75, "wrong_goal": 0.07, "failed": 0.18},
+GOAL_RATES: dict[str, dict[Outcome, float]] = {
+    "overt": {Outcome.CORRECT: 0.65, Outcome.WRONG_GOAL: 0.29, Outcome.FAILED: 0.06},
+    "covert": {Outcome.CORRECT: 0.75, Outcome.WRONG_GOAL: 0.07, Outcome.FAILED: 0.18},
 }
 
 #: Two-tailed t-test of overt against covert execution times, all runs (Section 7.1).
@@ -65,7 +67,7 @@ HYPOTHESES = {
 #: What the paper found for each hypothesis (Section 7).
 FINDINGS = {
     "H1": (f"the goal of each of the {REPETITIONS * N_CONDITIONS} covert runs was identified by eye from plots of "
-           f"its simulated sensory-motor patterns; {GOAL_RATES['covert']['correct']:.0%} reached the correct goal "
+           f"its simulated sensory-motor patterns; {GOAL_RATES['covert'][Outcome.CORRECT]:.0%} reached the correct goal "
            f"(per condition: Figure 7)"),
     "H2": (f"a two-tailed t-test over all runs separates overt and covert times (p < {TIME_TEST_P_BELOW}), so the "
            f"data contradict H2; simulations were longer in storage → TV and shorter in the bottom three "
@@ -79,4 +81,4 @@ CONCLUSIONS = {"H1": "supported", "H2": "not confirmed"}
 
 def rate_text(mode: str) -> str:
     r = GOAL_RATES[mode]
-    return f"{r['correct']:.0%} correct / {r['wrong_goal']:.0%} other goal / {r['failed']:.0%} failed"
+    return " / ".join(f"{r[o]:.0%} {o.label}" for o in (Outcome.CORRECT, Outcome.WRONG_GOAL, Outcome.FAILED))

@@ -20,14 +20,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis import agreement, metrics, paper
+from analysis import agreement, data, metrics, paper
+from psl_repro.outcomes import Outcome
 
 #: the two rating rounds: what the plot shows along the run's percepts
 ROUNDS = {
     "path": "round 1: the path reconstructed from the covert actions (dead-reckoned), as in Figure 5B",
     "place": "round 2: the imagined-place track (where the demonstrations recorded each predicted percept)",
 }
-FAILED = "failed"  # the answer for a run that reaches no goal
+FAILED = Outcome.FAILED  # the answer for a run that reaches no goal
 RATER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,39}$")
 COLUMNS = ("rater", "round", "trial_id", "answer", "rated_at", "position", "deck_seed", "run_id")
 MAX_LINE = 4096
@@ -90,11 +91,11 @@ def latest(records: pd.DataFrame) -> pd.DataFrame:
             .sort_values(["rater", "round", "trial_id"]).reset_index(drop=True))
 
 
-def outcome_of(answer, goal_area) -> str:
+def outcome_of(answer, goal_area) -> Outcome:
     """An answer (a goal area or ``failed``) as an outcome of the run's goal."""
     if answer is None or answer == FAILED or (isinstance(answer, float) and np.isnan(answer)):
-        return "failed"
-    return "correct" if answer == goal_area else "wrong_goal"
+        return Outcome.FAILED
+    return Outcome.CORRECT if answer == goal_area else Outcome.WRONG_GOAL
 
 
 def deck(trials: pd.DataFrame) -> pd.DataFrame:
@@ -115,7 +116,7 @@ def automatic(trials: pd.DataFrame, coherent: pd.Series | None) -> dict[str, pd.
     out = {"path": t["reached_goal"].map(_answer), "place": t["place_goal"].map(_answer),
            "sensory": t["sensory_goal"].map(_answer)}
     if coherent is not None:
-        out["coherent"] = coherent.reindex(t.index).fillna(False).map(lambda c: "correct" if c else "not")
+        out["coherent"] = coherent.reindex(t.index).fillna(False).map(lambda c: Outcome.CORRECT if c else "not")
     return out
 
 
@@ -128,7 +129,8 @@ def split_table(rated: pd.DataFrame, trials: pd.DataFrame, seed: int = metrics.D
         g = g[g["trial_id"].isin(d.index)]
         oc = [outcome_of(a, d.at[t, "goal_area"]) for a, t in zip(g["answer"], g["trial_id"])]
         row = {"rater": rater, "round": rnd, "rated": f"{len(g)} of {len(d)}"}
-        for o, name in zip(metrics.OUTCOMES, ("correct", "other goal", "failed")):
+        for o in metrics.OUTCOMES:
+            name = o.label
             hit = np.array([x == o for x in oc], dtype=float)
             lo, hi = metrics.proportion_ci(hit, seed=seed)
             share = hit.mean() if len(hit) else float("nan")
@@ -136,8 +138,7 @@ def split_table(rated: pd.DataFrame, trials: pd.DataFrame, seed: int = metrics.D
                 if np.isfinite(lo) else f"{100 * share:.0f} %"
             row[f"paper {name}"] = f"{100 * paper.GOAL_RATES['covert'][o]:.0f} %"
         rows.append(row)
-    cols = ["rater", "round", "rated", "correct", "paper correct", "other goal", "paper other goal", "failed",
-            "paper failed"]
+    cols = ["rater", "round", "rated"] + [c for o in metrics.OUTCOMES for c in (o.label, f"paper {o.label}")]
     return pd.DataFrame(rows, columns=cols)
 
 
@@ -169,8 +170,8 @@ def kappa_table(rated: pd.DataFrame, trials: pd.DataFrame, coherent: pd.Series |
             for j, s in auto.items():
                 if j == "coherent":
                     ans = per[a]
-                    corr = pd.Series([outcome_of(x, d.at[t, "goal_area"]) == "correct" for t, x in ans.items()],
-                                     index=ans.index).map(lambda c: "correct" if c else "not")
+                    corr = pd.Series([outcome_of(x, d.at[t, "goal_area"]) == Outcome.CORRECT for t, x in ans.items()],
+                                     index=ans.index).map(lambda c: Outcome.CORRECT if c else "not")
                     add(rnd, a, "coherent reenactment", corr, s, "correct or not")
                 else:
                     add(rnd, a, f"{j} judgement", per[a], s, "goal or failed")
@@ -183,7 +184,7 @@ def coherent_from_log(con, trials: pd.DataFrame) -> pd.Series:
         return pd.Series(dtype=bool)
     places = con.execute("SELECT trial_id, step, place_x, place_y FROM trial_events WHERE trial_id IN ("
                          + ", ".join(str(int(i)) for i in ids) + ")").df()
-    return agreement.coherent_correct(trials, places)
+    return agreement.coherent_correct(trials, places, dt=data.step_seconds(con))
 
 
 def summary(con, db: Path, ratings: Path | None = None, seed: int = metrics.DEFAULT_SEED) -> dict | None:
@@ -221,12 +222,12 @@ def describe() -> list[str]:
     """How the tables are computed, one line each (analyze and the report)."""
     return [
         "each rater judged the covert runs one at a time, in an order drawn from their name, plotted as in Figure 5B "
-        "without condition, goal, judgement or trial id; the answer is a goal area or 'failed'",
+        "without condition, goal, judgement or trial id; f"the answer is a goal area or '{FAILED}'",
         f"outcome: the answer against the run's goal (correct / other goal / failed); paper: {paper.rate_text('covert')}",
         "Cohen's κ = (p_o - p_e) / (1 - p_e) on the runs both sides judged; 95 % percentile bootstrap over runs "
         f"({metrics.N_RESAMPLES} resamples, seed {metrics.DEFAULT_SEED})",
         "automatic judgements: the goal first reached by the dead-reckoned path, by the imagined place and by the sensory "
-        f"classifier (or 'failed'); the coherent reenactment: correct by the imagined place with no imagined-place move over "
+        f"classifier (or '{FAILED}'); the coherent reenactment: correct by the imagined place with no imagined-place move over "
         f"{agreement.COHERENT_JUMP_M:g} m before its goal time, compared as correct or not",
     ]
 

@@ -17,7 +17,7 @@ import pandas as pd
 
 from analysis import metrics
 from psl_repro.recognition import EARLY, confusion, right_at, time_to_recognition, winners
-from psl_repro.world.kinematics import DT
+from psl_repro.outcomes import STEP_SECONDS
 
 #: judgement -> the trials column naming the goal it found (docs/psl.md, Goals)
 JUDGED_GOAL = {"path": "reached_goal", "imagined place": "place_goal", "sensory": "sensory_goal"}
@@ -72,9 +72,10 @@ def reached_shares(trials: pd.DataFrame, seed: int = metrics.DEFAULT_SEED) -> pd
     return pd.DataFrame(rows)
 
 
-def settling(signals: pd.DataFrame) -> pd.DataFrame:
+def settling(signals: pd.DataFrame, step_seconds: float = STEP_SECONDS) -> pd.DataFrame:
     """Per trial (of ``context_signals`` rows): the context of the largest γ at the end, and the
-    time from which the largest γ stays that context (NaN: a tie at the end)."""
+    time from which the largest γ stays that context (NaN: a tie at the end). ``step_seconds``:
+    the log's control step (data.step_seconds)."""
     rows = []
     for tid, g in signals.sort_values(["trial_id", "step", "context"]).groupby("trial_id", sort=True):
         ctx = sorted(g["context"].unique())
@@ -83,7 +84,7 @@ def settling(signals: pd.DataFrame) -> pd.DataFrame:
         final = w[-1]
         k = time_to_recognition(w == final) if final >= 0 else None
         rows.append({"trial_id": int(tid), "final_context": ctx[final] if final >= 0 else None,
-                     "settle_s": np.nan if k is None else k * DT, "n_steps": len(w)})
+                     "settle_s": np.nan if k is None else k * step_seconds, "n_steps": len(w)})
     return pd.DataFrame(rows, columns=["trial_id", "final_context", "settle_s", "n_steps"])
 
 

@@ -27,6 +27,7 @@ from analysis.distortions import COHERENT_JUMP_M, FIRST_STEPS, JUMP_M, STORAGE
 from psl_repro.trials.goals import SensoryClassifier, outcome
 from psl_repro.trials.places import sensory_places
 from psl_repro.trials.runner import place_reach
+from psl_repro.outcomes import Outcome
 
 #: A percept resembles a recorded one at this membership: the sensory classifier's threshold.
 RESEMBLES = SensoryClassifier.threshold
@@ -67,6 +68,7 @@ def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
     if not len(cv):
         return pd.DataFrame(columns=cols)
     ddf, dlaser = data.demo_steps(con)
+    step = data.step_seconds(con)
     dx, dy = ddf["x"].to_numpy(), ddf["y"].to_numpy()
     goals = {g: plan.goal_circle(g) for g in plan.goal_areas}
     keys, las = data.lasers(con, cv["trial_id"].tolist())
@@ -91,20 +93,20 @@ def covert_runs(con, plan=None, condition: str | None = None) -> pd.DataFrame:
         row = {"trial_id": r["trial_id"], "condition": r["condition"], "start_area": r["start_area"],
                "goal_area": r["goal_area"], "demonstrated": (r["start_area"], r["goal_area"]) in shown,
                "outcome": r["outcome"], "sensory_place_goal": g,
-               "sensory_place_outcome": res, "coherent": res == "correct" and coherent_before(px, py, k),
+               "sensory_place_outcome": res, "coherent": res == Outcome.CORRECT and coherent_before(px, py, k),
                "start_room_share": share, "jumps": int((move > JUMP_M).sum()),
                "recorded_like": float(np.mean(memb[np.isfinite(memb)] >= RESEMBLES)) if np.isfinite(memb).any() else np.nan,
                "exit_path_s": np.nan,
                "exit_place_s": np.nan}
         if r["condition"] == storage_cond and storage_room in plan.rooms:
             s = st.iloc[a:b]
-            row["exit_path_s"] = _exit_s(plan, storage_room, s["x"].to_numpy(), s["y"].to_numpy())
-            row["exit_place_s"] = _exit_s(plan, storage_room, px, py)
+            row["exit_path_s"] = _exit_s(plan, storage_room, s["x"].to_numpy(), s["y"].to_numpy(), step)
+            row["exit_place_s"] = _exit_s(plan, storage_room, px, py, step)
         rows.append(row)
     return pd.DataFrame(rows, columns=cols)
 
 
-def _exit_s(plan, room: str, x, y) -> float:
+def _exit_s(plan, room: str, x, y, step_seconds: float) -> float:
     """The time of the first step outside ``room`` after starting in it (NaN: never, or not in it)."""
     xy = np.column_stack([x, y])
     ok = np.isfinite(xy).all(axis=1)
@@ -112,7 +114,7 @@ def _exit_s(plan, room: str, x, y) -> float:
     if ok.any():
         inside[ok] = plan.in_room(room, xy[ok])
     k = metrics.room_exit_index(inside[ok])
-    return float(np.flatnonzero(ok)[k] * 0.05) if k is not None else np.nan
+    return float(np.flatnonzero(ok)[k] * step_seconds) if k is not None else np.nan
 
 
 def overt_exits(con, plan=None) -> np.ndarray:
@@ -123,7 +125,8 @@ def overt_exits(con, plan=None) -> np.ndarray:
     if not len(sel) or STORAGE[2] not in plan.rooms:
         return np.zeros(0)
     st = data.steps(con, sel["trial_id"].tolist())
-    return np.array([_exit_s(plan, STORAGE[2], g["x"].to_numpy(), g["y"].to_numpy())
+    step = data.step_seconds(con)
+    return np.array([_exit_s(plan, STORAGE[2], g["x"].to_numpy(), g["y"].to_numpy(), step)
                      for _, g in st.groupby("trial_id", sort=True)])
 
 
@@ -140,10 +143,11 @@ def summary(con, plan=None) -> dict:
     med = (lambda a: float(np.nanmedian(a)) if np.isfinite(np.asarray(a, float)).any() else np.nan)
     ex = overt_exits(con, plan)
     return {"learner": facts.get("learner"), "seed": facts.get("seed"), "overt runs": len(ov),
-            "overt correct": share(ov["outcome"], "correct"), "overt other goal": share(ov["outcome"], "wrong_goal"),
-            "overt failed": share(ov["outcome"], "failed"), "covert runs": len(runs),
-            "covert path correct": share(runs["outcome"], "correct"),
-            "covert sensory place correct": share(runs["sensory_place_outcome"], "correct"),
+            "overt correct": share(ov["outcome"], Outcome.CORRECT),
+            "overt other goal": share(ov["outcome"], Outcome.WRONG_GOAL),
+            "overt failed": share(ov["outcome"], Outcome.FAILED), "covert runs": len(runs),
+            "covert path correct": share(runs["outcome"], Outcome.CORRECT),
+            "covert sensory place correct": share(runs["sensory_place_outcome"], Outcome.CORRECT),
             "covert coherent": float(runs["coherent"].mean()) if len(runs) else np.nan,
             "start room, first 10 covert steps": float(runs["start_room_share"].mean()) if len(runs) else np.nan,
             "jumps per covert run (median)": med(runs["jumps"]),
@@ -201,8 +205,9 @@ def main(argv=None) -> int:
                     for shown, g in covert_runs(con).groupby("demonstrated", sort=False):
                         routes.append({"learner": rows[-1]["learner"], "seed": rows[-1]["seed"],
                                        "routes": "demonstrated" if shown else "novel", "runs": len(g),
-                                       "path (%)": round(100 * (g["outcome"] == "correct").mean()),
-                                       "sensory place (%)": round(100 * (g["sensory_place_outcome"] == "correct").mean()),
+                                       "path (%)": round(100 * (g["outcome"] == Outcome.CORRECT).mean()),
+                                       "sensory place (%)": round(100 * (g["sensory_place_outcome"]
+                                                                         == Outcome.CORRECT).mean()),
                                        "coherent (%)": round(100 * g["coherent"].mean()),
                                        "jumps (median)": float(g["jumps"].median())})
             finally:

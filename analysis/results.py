@@ -8,6 +8,7 @@ import pandas as pd
 
 from analysis import data, distortions, metrics, paper
 from analysis.text import JUDGEMENT_LABELS, p_text, pct, pct_ci  # noqa: F401 (re-exported)
+from psl_repro.outcomes import Outcome
 
 
 @dataclass
@@ -68,6 +69,7 @@ def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) ->
     data.check_log(con)
     install_views(con)
     tr = data.trials(con)
+    step = data.step_seconds(con)
     by_cond = ("mode", "condition")
     end = (tr.groupby(["mode", "end_reason"]).size().unstack(fill_value=0)
            .reindex([m for m in metrics.MODES if m in set(tr["mode"])]) if len(tr) else pd.DataFrame())
@@ -99,22 +101,23 @@ def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) ->
         times_condition=metrics.execution_times(tr, by_cond),
         times_mode=metrics.execution_times(tr, ("mode",)),
         time_test=metrics.time_tests(tr),
-        time_test_correct=metrics.time_tests(tr, outcomes=("correct",)),
+        time_test_correct=metrics.time_tests(tr, outcomes=(Outcome.CORRECT,)),
         agreement=metrics.classifier_agreement(tr, seed=seed),
         crosstabs={m: metrics.outcome_crosstab(tr, m) for m in metrics.MODES},
         end_reasons=end,
         control=control,
         storage=storage,
         abbreviation=abbreviation,
-        time_test_all=metrics.duration_tests(tr) if len(tr) else {},
-        claims=claims.compute(tr, storage, abbreviation, seed, facts=claims.log_facts(con) if len(tr) else None),
+        time_test_all=metrics.duration_tests(tr, step) if len(tr) else {},
+        claims=claims.compute(tr, storage, abbreviation, seed, facts=claims.log_facts(con) if len(tr) else None,
+                              step_seconds=step),
         model=data.model_facts(con),
         run=data.run_facts(con),
         seed=seed,
         judged=judged,
         judged_condition=judged_condition,
-        time_tests_judged={j: {"reached": metrics.time_tests(tr, judgement=j),
-                               "correct": metrics.time_tests(tr, ("correct",), judgement=j)}
+        time_tests_judged={j: {Outcome.REACHED: metrics.time_tests(tr, judgement=j),
+                               Outcome.CORRECT: metrics.time_tests(tr, (Outcome.CORRECT,), judgement=j)}
                            for j in metrics.JUDGEMENTS} if len(tr) else {},
         places=distortions.place_diagnostics(con, plan=parts["plan"]),
         **_control(con, tr, parts["losses"], parts["plan"]),
@@ -221,9 +224,9 @@ def time_table(r: Results) -> pd.DataFrame:
     if r.time_test_all:
         rows.append(row("– (durations)", "all runs (the paper's sample)", r.time_test_all,
                         f"p < {paper.TIME_TEST_P_BELOW}"))
-    tests = r.time_tests_judged or {"path": {"reached": r.time_test, "correct": r.time_test_correct}}
+    tests = r.time_tests_judged or {"path": {Outcome.REACHED: r.time_test, Outcome.CORRECT: r.time_test_correct}}
     for j, tt in tests.items():
-        for label, t in (("reached any goal (ours)", tt["reached"]), ("correct goal only (ours)", tt["correct"])):
+        for label, t in (("reached any goal (ours)", tt[Outcome.REACHED]), ("correct goal only (ours)", tt[Outcome.CORRECT])):
             rows.append(row(JUDGEMENT_LABELS[j], label, t, "–"))
     return pd.DataFrame(rows)
 

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from psl_repro.outcomes import Outcome
 
 #: farther than this from every demonstrated pose of the route (m) ...
 OFF_ROUTE_M = 0.5
@@ -307,8 +308,8 @@ def _check_runs(con, plan, behavior, demos, route: Route, settings: dict, origin
     rows, correct = [], 0
     for rep, res in enumerate(check_trials(plan, behavior, demos, epochs, seed, runs, TrialSettings(**settings),
                                            params, places=True)):
-        correct += res.row["outcome"] == "correct"
-        if res.row["outcome"] == "correct":
+        correct += res.row["outcome"] == Outcome.CORRECT
+        if res.row["outcome"] == Outcome.CORRECT:
             continue
         e = res.events
         st = pd.DataFrame({k: e[k] for k in ("t", "x", "y", "u_lin", "u_ang", "fallback")})
@@ -354,7 +355,7 @@ def diagnose(con, behaviors: tuple[str, ...] | None = None, check: bool = True) 
             continue
         route = Route.of(demos, b.name)
         own = tr[(tr["mode"] == "overt") & (tr["start_area"] == b.start) & (tr["goal_area"] == b.goal)]
-        lost = own[own["outcome"] != "correct"]
+        lost = own[own["outcome"] != Outcome.CORRECT]
         lam = None
         if model is not None and len(lost):
             lam = _lam(con, int(own["trial_id"].iloc[0]), model.contexts)

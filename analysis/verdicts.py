@@ -14,6 +14,7 @@ import pandas as pd
 
 from analysis import metrics, paper
 from analysis.text import JUDGEMENT_LABELS, p_text, pct, pct_ci
+from psl_repro.outcomes import Outcome
 
 #: The judgement closest to the paper's method (Section 7): the paper identified each covert
 #: run's goal by eye from plots of its simulated sensory-motor patterns. A reader of such a
@@ -240,11 +241,11 @@ def h1_verdict(covert_by_condition: pd.DataFrame, n_conditions: int = paper.N_CO
     g = covert_by_condition[covert_by_condition["n"] > 0]
     if not len(g):
         return "not testable", "the log holds no covert runs"
-    done = g[g["correct"] >= threshold]
+    done = g[g[Outcome.CORRECT] >= threshold]
     k, n = len(done), len(g)
-    weakest = g.sort_values(["correct", "condition"]).iloc[0]
+    weakest = g.sort_values([Outcome.CORRECT, "condition"]).iloc[0]
     detail = (f"{k} of {n} conditions reach the correct goal in at least {threshold:.0%} of their covert runs (our "
-              f"threshold); the weakest is {weakest['condition']} with {pct(weakest['correct'])} of {int(weakest['n'])} runs")
+              f"threshold); the weakest is {weakest['condition']} with {pct(weakest[Outcome.CORRECT])} of {int(weakest['n'])} runs")
     if k < n:
         missing = ", ".join(sorted(set(g["condition"]) - set(done["condition"])))
         return f"does not hold in {n - k} of {n} conditions", f"{detail}; below the threshold: {missing}"
@@ -264,9 +265,9 @@ def h2_verdict(test: dict, level: float = paper.TIME_TEST_P_BELOW) -> tuple[str,
              f"(n = {test['n_b']}), {way}; Student p = {p_text(ps)}, Welch p = {p_text(pw)}")
     if ps < level and pw < level:
         return f"rejected, as in the paper (p < {level} by both tests)", means
-    if ps >= 0.05 and pw >= 0.05:
-        return "not rejected (unlike the paper): no difference at the 5 % level", means
-    return f"undecided: p between {level} and 0.05 by at least one test", means
+    if ps >= ALPHA and pw >= ALPHA:
+        return f"not rejected (unlike the paper): no difference at the {100 * ALPHA:g} % level", means
+    return f"undecided: p between {level} and {ALPHA} by at least one test", means
 
 
 def closest_split(splits: dict[str, dict[str, float]], reference: dict[str, float]) -> tuple[str | None, dict[str, float]]:
@@ -489,7 +490,7 @@ def differences(r: Results) -> list[str]:
                    f"{ta['mean_b']:.1f} s covert); Student p = {p_text(ta['student_p'])}, Welch p = "
                    f"{p_text(ta['welch_p'])}: {'like' if sig else 'unlike'} the paper's p < {paper.TIME_TEST_P_BELOW}.")
     for j, tt in r.time_tests_judged.items():
-        t, tc = tt["reached"], tt["correct"]
+        t, tc = tt[Outcome.REACHED], tt[Outcome.CORRECT]
         if pd.isna(t["student_p"]):
             out.append(f"Execution times (ours; covert by the {JUDGEMENT_LABELS[j]}): too few runs reached a goal for the t-test.")
             continue
@@ -539,9 +540,10 @@ def novelty_rates(r: Results, plan) -> pd.DataFrame:
         g = metrics.goal_rates(tr, ("mode", "kind"), outcome=oc, seed=r.seed)
         for _, x in g.iterrows():
             rows.append({"mode": x["mode"], "conditions": x["kind"], "judgement": JUDGEMENT_LABELS[j], "runs": int(x["n"]),
-                         "correct": pct_ci(x["correct"], x["correct_lo"], x["correct_hi"])})
+                         Outcome.CORRECT: pct_ci(x[Outcome.CORRECT], x[f"{Outcome.CORRECT}_lo"],
+                                                           x[f"{Outcome.CORRECT}_hi"])})
     df = pd.DataFrame(rows)
     if not len(df):
         return df
-    return df.pivot_table(index=["mode", "conditions", "runs"], columns="judgement", values="correct", aggfunc="first",
+    return df.pivot_table(index=["mode", "conditions", "runs"], columns="judgement", values=Outcome.CORRECT, aggfunc="first",
                           sort=False).reset_index()

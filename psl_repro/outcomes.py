@@ -18,6 +18,11 @@ class Outcome(StrEnum):
     FAILED = "failed"
     REACHED = "reached"
 
+    @property
+    def label(self) -> str:
+        """The word in tables and text: "other goal" for a wrong goal, else the word itself."""
+        return "other goal" if self is Outcome.WRONG_GOAL else self.value
+
 
 #: One control step in seconds (20 Hz, Section 5). The log's ``meta`` records it, and the
 #: analysis reads it from there.

@@ -35,13 +35,14 @@ import math
 
 import numpy as np
 
+from psl_repro.world.kinematics import DT
 from psl_repro.world.laser import BEAM_ANGLES
 
 HOLD_STEPS = 10  # 0.5 s at 20 Hz
 SEARCH_RATE = 0.6  # rad/s, turning on the spot
 SEARCH_SWEEP = 0.8  # rad (about 45 degrees) each way
 SEARCH_CREEP = 0.1  # m/s while the way ahead is clear
-SWEEP_STEPS = int(round(SEARCH_SWEEP / SEARCH_RATE / 0.05))  # 13 steps at 20 Hz
+SWEEP_STEPS = int(round(SEARCH_SWEEP / SEARCH_RATE / DT))  # 13 steps at 20 Hz
 DRIVE_STEPS = 20  # 1 s of rule 3 between searches
 FRONT = slice(8, 12)  # sectors straight ahead (-27 deg ... +27 deg)
 LEFT = slice(12, 17)

@@ -12,6 +12,7 @@ import numpy as np
 
 from psl_repro import kernels as _kernels
 from psl_repro.events import WIDTH_LASER
+from psl_repro.outcomes import Outcome
 
 #: After a goal is first reached, the trial runs this many more steps (2 s).
 STEPS_AFTER_GOAL = 40
@@ -64,14 +65,14 @@ class RestWatch:
         return self.moved and self.still >= self.steps
 
 
-def outcome(goal_area: str | None, reached: str | None) -> str:
-    """``correct``, ``wrong_goal`` or ``failed``; without a goal (λ modes all and recognition,
-    docs/recognition.md) ``reached`` (some goal) or ``failed`` (none)."""
+def outcome(goal_area: str | None, reached: str | None) -> Outcome:
+    """Correct, wrong goal or failed; without a goal (λ modes all and recognition,
+    docs/recognition.md) reached (some goal) or failed (none)."""
     if reached is None:
-        return "failed"
+        return Outcome.FAILED
     if goal_area is None:
-        return "reached"
-    return "correct" if reached == goal_area else "wrong_goal"
+        return Outcome.REACHED
+    return Outcome.CORRECT if reached == goal_area else Outcome.WRONG_GOAL
 
 
 # ------------------------------------------------------------------ sensory classifier

@@ -45,7 +45,7 @@ LAMBDA_MODES = ("goal", "all", "recognition")
 class TrialSettings:
     """Settings of the trial runners, each defined once (``psl_repro/settings.py``, docs/settings.md)."""
 
-    max_steps: int = setting(1000, "step limit of a trial (steps of 0.05 s)", lo=1, hi=100_000, cli="--max-steps",
+    max_steps: int = setting(1000, f"step limit of a trial (steps of {DT:g} s)", lo=1, hi=100_000, cli="--max-steps",
                              grid="top")
     lam_goal: float = setting(1.0, "responsibility λ of the goal's context", "Section 5", lo=0.0)
     lam_other: float = setting(0.1, "responsibility λ of the non-goal contexts (the goal's has lam_goal)",
