@@ -222,7 +222,7 @@ def describe() -> list[str]:
     """How the tables are computed, one line each (analyze and the report)."""
     return [
         "each rater judged the covert runs one at a time, in an order drawn from their name, plotted as in Figure 5B "
-        "without condition, goal, judgement or trial id; f"the answer is a goal area or '{FAILED}'",
+        "without condition, goal, judgement or trial id; " f"the answer is a goal area or '{FAILED}'",
         f"outcome: the answer against the run's goal (correct / other goal / failed); paper: {paper.rate_text('covert')}",
         "Cohen's κ = (p_o - p_e) / (1 - p_e) on the runs both sides judged; 95 % percentile bootstrap over runs "
         f"({metrics.N_RESAMPLES} resamples, seed {metrics.DEFAULT_SEED})",
