@@ -2,7 +2,9 @@
 functions over DataFrames (:mod:`analysis.metrics`) and the paper's numbers
 (:mod:`analysis.paper`). Everything reads only the DuckDB log.
 
-``install_views(con)`` creates the views in a log opened for writing (so users can query
+The files name an outcome as ``'{CORRECT}'`` (a member of :class:`psl_repro.outcomes.Outcome`,
+filled in by :func:`view_sql`) and read the control step from the log's ``meta``
+(``step_seconds``). ``install_views(con)`` creates the views in a log opened for writing (so users can query
 them later), or as TEMP views on a read-only connection (old logs stay untouched).
 """
 
@@ -16,7 +18,12 @@ VIEWS = ("trial_outcomes", "goal_rates", "goal_rates_overall", "execution_times"
 
 
 def view_sql(name: str) -> str:
-    return resources.files("analysis").joinpath(f"{name}.sql").read_text(encoding="utf-8")
+    """The SELECT of view ``name``, its outcome names filled in with their words (and the
+    control step for a log whose meta lacks it, as eventlog.step_seconds)."""
+    from psl_repro.outcomes import STEP_SECONDS, Outcome
+
+    text = resources.files("analysis").joinpath(f"{name}.sql").read_text(encoding="utf-8")
+    return text.format_map({"STEP_SECONDS": repr(STEP_SECONDS), **{o.name: o.value for o in Outcome}})
 
 
 def _read_only(con) -> bool:
