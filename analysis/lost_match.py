@@ -21,8 +21,8 @@ import numpy as np
 import pandas as pd
 
 from psl_repro import events as E
-from psl_repro.trials.history import overt_events_from_log
 from psl_repro.outcomes import Outcome
+from psl_repro.trials.history import overt_events_from_log
 
 
 def scaled_gaps(event: np.ndarray, stored: np.ndarray, widths: np.ndarray) -> np.ndarray:

@@ -24,10 +24,10 @@ import pandas as pd
 
 from analysis import data, metrics
 from analysis.distortions import COHERENT_JUMP_M, FIRST_STEPS, JUMP_M, STORAGE
+from psl_repro.outcomes import Outcome
 from psl_repro.trials.goals import SensoryClassifier, outcome
 from psl_repro.trials.places import sensory_places
 from psl_repro.trials.runner import place_reach
-from psl_repro.outcomes import Outcome
 
 #: A percept resembles a recorded one at this membership: the sensory classifier's threshold.
 RESEMBLES = SensoryClassifier.threshold

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
 from psl_repro.outcomes import Outcome
 
 #: farther than this from every demonstrated pose of the route (m) ...

@@ -20,6 +20,7 @@ from analysis import data, reenactment  # noqa: E402
 from paper_figures import common, style  # noqa: E402
 from paper_figures.fig04_environment import draw_plan  # noqa: E402
 from psl_repro.errors import UsageError  # noqa: E402
+from psl_repro.outcomes import Outcome  # noqa: E402
 
 FILENAME = "cmp_learner_covert_paths.png"
 CONDITION = "bed-kitchen"
@@ -35,10 +36,10 @@ def frames(con, condition: str) -> dict:
                          f"(conditions: {', '.join(sorted(set(tr['condition'])))})")
     plan = data.plan_from_log(con)
     runs = reenactment.covert_runs(con, plan, condition)
-    ok = set(runs.loc[runs["sensory_place_outcome"] == "correct", "trial_id"])
+    ok = set(runs.loc[runs["sensory_place_outcome"] == Outcome.CORRECT, "trial_id"])
     facts = data.run_facts(con)
     return {"plan": plan, "learner": facts.get("learner"), "seed": facts.get("seed"), "goal": sel["goal_area"].iloc[0],
-            "steps": data.steps(con, sel["trial_id"].tolist()), "correct": ok, "n": len(sel)}
+            "steps": data.steps(con, sel["trial_id"].tolist()), "correct_ids": ok, "n": len(sel)}
 
 
 def render(panels: list[dict], condition: str, out_dir) -> Path:
@@ -54,11 +55,11 @@ def render(panels: list[dict], condition: str, out_dir) -> Path:
 
             ax.add_patch(Circle((gx, gy), gr, fill=False, lw=2.0, ec="#1b7837", zorder=8))
             for tid, g in f["steps"].groupby("trial_id", sort=True):
-                good = tid in f["correct"]
+                good = tid in f["correct_ids"]
                 ax.plot(g["x"], g["y"], lw=0.8, alpha=0.75, color="#1b7837" if good else "#b2182b", zorder=6)
                 ax.plot(g["x"].iloc[-1], g["y"].iloc[-1], "o", ms=2.5, color="#1b7837" if good else "#b2182b", zorder=7)
             ax.set_title(f"{f['learner']} (seed {f['seed']}): {f['n']} covert runs,\n"
-                         f"{len(f['correct'])} correct by the sensory place")
+                         f"{len(f['correct_ids'])} correct by the sensory place")
         fig.suptitle(f"Dead-reckoned covert paths, {condition} (green: correct by the sensory place)")
         return style.save(fig, Path(out_dir) / FILENAME)
 

@@ -18,6 +18,7 @@ import numpy as np
 from paper_figures import style
 from psl_repro.errors import UsageError
 from psl_repro.events import N_SECTORS
+from psl_repro.outcomes import Outcome
 
 SECTOR_CENTRES = np.deg2rad(-135.0 + 13.5 * (np.arange(N_SECTORS) + 0.5))  # relative to the heading
 RAY_COLOR = "#7f7f7f"
@@ -70,6 +71,12 @@ class Log:
         from analysis import data
 
         return self._once("trials", lambda: data.trials(self.con)).copy()
+
+    def step_seconds(self) -> float:
+        """The log's control step, s (analysis.data.step_seconds: its meta)."""
+        from analysis import data
+
+        return self._once("step_seconds", lambda: data.step_seconds(self.con))
 
     def storage(self) -> dict:
         """analysis.distortions.storage_room (Figure 10)."""
@@ -153,7 +160,7 @@ def map_axes(ax, plan, pad: float = 0.5) -> None:
     ax.set_ylabel("y [m]")
 
 
-def pick(trials, condition: str, mode: str, prefer=("correct",), by="outcome"):
+def pick(trials, condition: str, mode: str, prefer=(Outcome.CORRECT,), by="outcome"):
     """The first run (by trial_id) of a condition and mode whose ``by`` column is in the first
     possible group of ``prefer``; falls back to any run. Returns (row or None, how)."""
     g = trials[(trials["condition"] == condition) & (trials["mode"] == mode)].sort_values("trial_id")
@@ -183,7 +190,7 @@ def typical(trials, condition: str, mode: str):
         return None, "no run", 0, 0
     if oc not in g:
         oc, tc = "outcome", "goal_time_s"
-    ok = g[(g[oc] == "correct") & g[tc].notna()]
+    ok = g[(g[oc] == Outcome.CORRECT) & g[tc].notna()]
     if len(ok):
         d = (ok[tc] - ok[tc].median()).abs()
         row = ok.assign(_d=d).sort_values(["_d", "trial_id"]).iloc[0]

@@ -18,6 +18,7 @@ import numpy as np  # noqa: E402
 from analysis import data  # noqa: E402
 from paper_figures import common, style  # noqa: E402
 from paper_figures.fig04_environment import draw_plan  # noqa: E402
+from psl_repro.outcomes import Outcome  # noqa: E402
 
 FILENAME = "fig05_laser_scans.png"
 CONDITION = "bed-kitchen"
@@ -31,12 +32,12 @@ def choose(trials, mode: str):
     row, how, k, n = common.typical(trials, CONDITION, mode)
     if row is not None and mode == "covert":
         g = trials[(trials["condition"] == CONDITION) & (trials["mode"] == mode)]
-        how += (f"; its dead-reckoned path {'reaches' if row['outcome'] == 'correct' else 'does not reach'} the goal, "
-                f"as in {int((g['outcome'] == 'correct').sum())} of {len(g)} runs")
+        how += (f"; its dead-reckoned path {'reaches' if row['outcome'] == Outcome.CORRECT else 'does not reach'} the "
+                f"goal, as in {int((g['outcome'] == Outcome.CORRECT).sum())} of {len(g)} runs")
     return row, how
 
 
-def panel(ax, plan, row, how: str, mode: str, st, las) -> None:
+def panel(ax, plan, row, how: str, mode: str, st, las, step_seconds: float) -> None:
     from matplotlib.collections import LineCollection
     draw_plan(ax, plan, area_names=False)
     common.map_axes(ax, plan)
@@ -44,7 +45,7 @@ def panel(ax, plan, row, how: str, mode: str, st, las) -> None:
         common.note(ax, f"no {mode} {CONDITION} run in this log")
         ax.set_title(f"{mode}: no run")
         return
-    k = max(1, int(round(EVERY_S / 0.05)))
+    k = max(1, int(round(EVERY_S / step_seconds)))
     idx = np.arange(0, len(st), k)
     segs = np.concatenate([common.rays(st["x"][i], st["y"][i], st["theta"][i], las[i]) for i in idx]) if len(idx) else []
     ax.add_collection(LineCollection(segs, colors=common.RAY_COLOR, linewidths=0.35, alpha=0.55, zorder=4))
@@ -55,7 +56,7 @@ def panel(ax, plan, row, how: str, mode: str, st, las) -> None:
     ax.plot([], [], color=c, lw=1.6, label="true path" if mode == "overt" else "dead-reckoned path")
     ax.legend(loc="upper right", fontsize=style.SMALL_SIZE, framealpha=0.9)
     oc = common.HEADLINE[mode][0] if common.HEADLINE[mode][0] in row else "outcome"
-    outcome = row[oc] if row[oc] != "wrong_goal" else "another goal"
+    outcome = row[oc] if row[oc] != Outcome.WRONG_GOAL else "another goal"
     judged = "true path" if mode == "overt" else "imagined place"
     ax.set_title(f"{mode} trial {row['trial_id']}: {outcome} by the {judged}", fontsize=style.FONT_SIZE)
     ax.text(0.02, 0.02, f"example: {how}", transform=ax.transAxes, fontsize=style.SMALL_SIZE, color="#333333",
@@ -76,7 +77,7 @@ def frames(log) -> dict:
         st, las = (None, None) if row is None else (data.steps(log.con, [row["trial_id"]]),
                                                      data.laser(log.con, row["trial_id"]))
         panels.append((mode, row, how, st, las))
-    return {"plan": log.plan(), "panels": panels}
+    return {"plan": log.plan(), "panels": panels, "step_seconds": log.step_seconds()}
 
 
 def render(f: dict, out_dir) -> Path:
@@ -86,7 +87,7 @@ def render(f: dict, out_dir) -> Path:
         fig = style.figure(11.5, 6.2)
         axes = fig.subplots(1, 2, sharex=True, sharey=True)
         for ax, (mode, row, how, st, las) in zip(axes, f["panels"]):
-            panel(ax, plan, row, how, mode, st, las)
+            panel(ax, plan, row, how, mode, st, las, f["step_seconds"])
         fig.suptitle(f"Figure 5: {CONDITION.replace('-', ' → ')}, one scan (20 sectors) per {EVERY_S:g} s "
                      "drawn from the pose\n(overt: true poses, real scans; covert: reconstructed poses, generated scans)")
         return style.save(fig, Path(out_dir) / FILENAME)

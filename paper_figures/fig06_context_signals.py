@@ -33,13 +33,13 @@ def frames(log) -> dict:
     for mode in ("overt", "covert"):
         row, how = choose(tr, mode)
         panels.append((mode, row, how, None if row is None else data.signals(log.con, [row["trial_id"]])))
-    return {"plan": log.plan(), "trials": tr, "panels": panels}
+    return {"plan": log.plan(), "trials": tr, "panels": panels, "step_seconds": log.step_seconds()}
 
 
 def render(f: dict, out_dir) -> Path:
     """Figure 6 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
-    plan, tr = f["plan"], f["trials"]
+    plan, tr, step = f["plan"], f["trials"], f["step_seconds"]
     with style.context():
         fig = style.figure(10.0, 5.8)
         axes = fig.subplots(2, 2, sharex="col")
@@ -51,14 +51,14 @@ def render(f: dict, out_dir) -> Path:
                     common.note(ax, f"no {mode} {CONDITION} run in this log")
                 ad.set_title(f"{mode}: no run")
             else:
-                sig["t"] = sig["step"] * 0.05
+                sig["t"] = sig["step"] * step
                 contexts = sorted(sig["context"].unique(), key=lambda c: (c not in style.CONTEXT_COLORS, c))
                 for c in contexts:
                     g = sig[sig["context"] == c]
                     col = style.context_color(c, plan.contexts)
                     w = 3.0 if c == row["context"] else 1.4
                     ad.plot(g["t"], g["delta"], color=col, lw=0.4, alpha=0.35)
-                    ad.plot(g["t"], g["delta"].rolling(int(SMOOTH_S / 0.05), min_periods=1).mean(), color=col, lw=w * 0.6)
+                    ad.plot(g["t"], g["delta"].rolling(int(SMOOTH_S / step), min_periods=1).mean(), color=col, lw=w * 0.6)
                     ag.plot(g["t"], g["gamma"], color=col, lw=w * 0.6)
                 extra = "" if not how.startswith(("none", "no path")) else f" ({how.replace('none ', 'no ')})"
                 ad.set_title(f"{mode}, trial {row['trial_id']}: {row['outcome'].replace('_', ' ')}{extra}")

@@ -16,14 +16,16 @@ import numpy as np  # noqa: E402
 
 from analysis import metrics, paper  # noqa: E402
 from paper_figures import common, style  # noqa: E402
+from psl_repro.outcomes import Outcome  # noqa: E402
 
 FILENAME = "fig07_goal_rates.png"
 OUTCOME_STYLE = {  # face colour, hatch: greys, so they never clash with the context colours
-    "correct": ("#3b3b3b", ""),
-    "wrong_goal": ("#a6a6a6", ""),
-    "failed": ("#ffffff", "////"),
+    Outcome.CORRECT: ("#3b3b3b", ""),
+    Outcome.WRONG_GOAL: ("#a6a6a6", ""),
+    Outcome.FAILED: ("#ffffff", "////"),
 }
-OUTCOME_LABEL = {"correct": "correct goal", "wrong_goal": "other goal", "failed": "failed (no goal)"}
+OUTCOME_LABEL = {Outcome.CORRECT: "correct goal", Outcome.WRONG_GOAL: Outcome.WRONG_GOAL.label,
+                 Outcome.FAILED: f"{Outcome.FAILED} (no goal)"}
 
 
 def stacked(ax, x, fractions, width):
@@ -92,13 +94,13 @@ def render(f: dict, out_dir) -> Path:
             r = rates[rates["mode"] == mode].set_index("condition").reindex(conds)
             x = np.arange(len(conds)) + (k - 0.5) * w
             stacked(ax, x, [row for _, row in r.iterrows()], w * 0.92)
-            lo, hi = 100 * r["correct_lo"].to_numpy(), 100 * r["correct_hi"].to_numpy()
-            c = 100 * r["correct"].to_numpy()
+            lo, hi = 100 * r[f"{Outcome.CORRECT}_lo"].to_numpy(), 100 * r[f"{Outcome.CORRECT}_hi"].to_numpy()
+            c = 100 * r[Outcome.CORRECT].to_numpy()
             ok = np.isfinite(lo)
             ax.errorbar(x[ok], c[ok], yerr=[c[ok] - lo[ok], hi[ok] - c[ok]], fmt="none", ecolor="#d4a017",
                         elinewidth=1.2, capsize=2)
             if mode == "covert":
-                sc = path_rates[path_rates["mode"] == mode].set_index("condition").reindex(conds)["correct"]
+                sc = path_rates[path_rates["mode"] == mode].set_index("condition").reindex(conds)[Outcome.CORRECT]
                 ax.plot(x, 100 * sc.to_numpy(), "D", ms=4.5, mfc="#d4a017", mec="black", mew=0.6, zorder=5)
             for xi, n in zip(x, r["n"].fillna(0).astype(int)):
                 ax.text(xi, 101.5, f"{mode[0].upper()}", ha="center", va="bottom", fontsize=style.SMALL_SIZE)
@@ -129,12 +131,12 @@ def render(f: dict, out_dir) -> Path:
         x = np.array([0, 0.9, 2.2, 3.1])
         stacked(ax2, x, fr, 0.8)
         for xi, f in zip(x, fr):
-            ax2.text(xi, 100 * np.nan_to_num(f["correct"]) / 2, f"{100 * np.nan_to_num(f['correct']):.0f}",
+            ax2.text(xi, 100 * np.nan_to_num(f[Outcome.CORRECT]) / 2, f"{100 * np.nan_to_num(f[Outcome.CORRECT]):.0f}",
                      ha="center", va="center", color="white", fontsize=style.SMALL_SIZE + 1, fontweight="bold")
         for xi, mode in ((2.2, "covert"),):
             r = path_all[path_all["mode"] == mode]
             if len(r):
-                ax2.plot([xi], [100 * r["correct"].iloc[0]], "D", ms=5, mfc="#d4a017", mec="black", mew=0.6, zorder=5)
+                ax2.plot([xi], [100 * r[Outcome.CORRECT].iloc[0]], "D", ms=5, mfc="#d4a017", mec="black", mew=0.6, zorder=5)
         ax2.set_xticks(x, names)
         ax2.set_ylim(0, 108)
         ax2.set_ylabel("runs [%]")

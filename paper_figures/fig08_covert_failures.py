@@ -16,11 +16,12 @@ if __name__ == "__main__" and not __package__:  # run as a script: import this c
 from analysis import data  # noqa: E402
 from paper_figures import common, style  # noqa: E402
 from paper_figures.fig04_environment import draw_plan  # noqa: E402
+from psl_repro.outcomes import Outcome  # noqa: E402
 
 FILENAME = "fig08_covert_failures.png"
 PER_PANEL = 4
 LINESTYLES = ("-", "--", "-.", ":")
-OUTCOMES = ("failed", "wrong_goal")  # the two panels
+OUTCOMES = (Outcome.FAILED, Outcome.WRONG_GOAL)  # the two panels
 
 
 BY = "place_outcome"
@@ -65,7 +66,7 @@ def render(f: dict, out_dir) -> Path:
             common.map_axes(ax, plan, pad=1.5)
             ex = examples(tr, outcome)
             n_all = int(((tr["mode"] == "covert") & (tr[BY] == outcome)).sum())
-            title = "failed (no goal reached)" if outcome == "failed" else "wrong goal reached"
+            title = "failed (no goal reached)" if outcome == Outcome.FAILED else "wrong goal reached"
             ax.set_title(f"covert, {title}: {len(ex)} of {n_all} runs")
             if not len(ex):
                 common.note(ax, f"no covert run in this log has place outcome '{outcome}'")
@@ -74,7 +75,7 @@ def render(f: dict, out_dir) -> Path:
             for k, (_, r) in enumerate(ex.iterrows()):
                 g = st[st["trial_id"] == r["trial_id"]]
                 c = style.context_color(r["context"], plan.contexts)
-                end = r["end_reason"] if outcome == "failed" else f"place reached {r['place_goal']} at {r['place_time_s']:.1f} s"
+                end = r["end_reason"] if outcome == Outcome.FAILED else f"place reached {r['place_goal']} at {r['place_time_s']:.1f} s"
                 path = r["reached_goal"] if isinstance(r["reached_goal"], str) else "none"
                 ax.plot(g["x"], g["y"], color=c, ls=LINESTYLES[k % 4], lw=1.4, zorder=7,
                         label=f"{r['trial_id']}: {r['condition']} ({end}; path goal: {path})")

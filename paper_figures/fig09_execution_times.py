@@ -24,9 +24,10 @@ FILENAME = "fig09_execution_times.png"
 MODE_FACE = {"overt": "#4d4d4d", "covert": "#ffffff"}
 
 
-def durations(g):
-    """Every run's duration, s: set by our end rules (a covert simulation runs on to rest or the limit)."""
-    return g["n_steps"].astype(float) * 0.05
+def durations(g, step_seconds: float):
+    """Every run's duration, s (``step_seconds``: the log's step): set by our end rules (a covert
+    simulation runs on to rest or the limit)."""
+    return g["n_steps"].astype(float) * step_seconds
 
 
 def time_to_goal(g, mode: str) -> np.ndarray:
@@ -43,11 +44,12 @@ def draw(con_or_db_path, out_dir) -> Path:
 
 def frames(log) -> dict:
     """What Figure 9 shows: the trials, the floor plan and the t-tests over all runs."""
-    tr = log.trials()
+    tr, step = log.trials(), log.step_seconds()
     tg = {m: time_to_goal(tr, m) if len(tr) else np.zeros(0) for m in metrics.MODES}
     per = {(c, m): time_to_goal(tr[tr["condition"] == c], m) for c in dict.fromkeys(tr["condition"]) for m in metrics.MODES}
     return {"trials": tr, "plan": log.plan(), "tt": metrics.ttests(tg["overt"], tg["covert"]), "per": per,
-            "tt_durations": metrics.duration_tests(tr) if len(tr) else metrics.ttests([], [])}
+            "tt_durations": metrics.duration_tests(tr, step) if len(tr) else metrics.ttests([], []),
+            "step_seconds": step}
 
 
 def render(f: dict, out_dir) -> Path:
@@ -73,7 +75,7 @@ def render(f: dict, out_dir) -> Path:
                     bp["boxes"][0].set(facecolor=MODE_FACE[mode], alpha=0.35, edgecolor="#333333")
                 ax.plot(x + rng.uniform(-w * 0.25, w * 0.25, len(t)), t, "o", ms=3.2,
                         mfc=col if mode == "overt" else "white", mec=col, mew=0.9, alpha=0.9, zorder=4)
-                d = durations(g).to_numpy()
+                d = durations(g, f["step_seconds"]).to_numpy()
                 ax.plot(np.full(len(d), x + w * 0.42), d, "_", ms=4, color="#999999", alpha=0.8, zorder=3)
                 ax.text(x, 1.0, f"{mode[0].upper()}\n{len(t)}/{len(g)}", ha="center", va="bottom",
                         fontsize=style.SMALL_SIZE - 0.5, transform=ax.get_xaxis_transform(), clip_on=False)
@@ -83,7 +85,7 @@ def render(f: dict, out_dir) -> Path:
             if goal in plan.goal_areas:
                 t.set_color(style.context_color(plan.behavior_for_goal(goal).context, plan.contexts))
         ax.set_xlim(-0.6, len(conds) - 0.4)
-        ax.set_ylim(0, max(55.0, float(np.nan_to_num(durations(tr).max() if len(tr) else 0)) + 2))  # the ticks too
+        ax.set_ylim(0, max(55.0, float(np.nan_to_num(durations(tr, f["step_seconds"]).max() if len(tr) else 0)) + 2))  # the ticks too
         ax.set_ylabel("time to goal [s] (correct runs); grey ticks: durations")
         if not len(tr):
             common.note(ax, "the log holds no trials")

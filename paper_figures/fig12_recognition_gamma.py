@@ -47,13 +47,14 @@ def frames(log) -> dict:
     st = st[(st["sigma"] == sigma)]
     ex = examples(st)
     sig = R.signals(con, run["recognition_id"], sigma, [e["stream_id"] for e in ex])
-    return {"run": run, "sigma": sigma, "examples": ex, "plan": log.plan(), "signals": sig}
+    return {"run": run, "sigma": sigma, "examples": ex, "plan": log.plan(), "signals": sig,
+            "step_seconds": log.step_seconds()}
 
 
 def render(f: dict, out_dir) -> Path:
     """Figure 12 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
-    run, sigma, ex, plan, sig = (f[k] for k in ("run", "sigma", "examples", "plan", "signals"))
+    run, sigma, ex, plan, sig, step = (f[k] for k in ("run", "sigma", "examples", "plan", "signals", "step_seconds"))
     with style.context():
         fig = style.figure(4.0 * max(1, len(ex)), 5.8)
         axes = fig.subplots(2, max(1, len(ex)), sharex="col", squeeze=False)
@@ -63,11 +64,11 @@ def render(f: dict, out_dir) -> Path:
             g0 = sig[sig["stream_id"] == e["stream_id"]]
             for c in contexts:
                 g = g0[g0["context"] == c]
-                t = g["step"] * 0.05
+                t = g["step"] * step
                 col = style.context_color(c, plan.contexts)
                 w = 3.0 if c == e["truth"] else 1.4
                 ad.plot(t, g["delta"], color=col, lw=0.4, alpha=0.35)
-                ad.plot(t, g["delta"].rolling(int(SMOOTH_S / 0.05), min_periods=1).mean(), color=col, lw=w * 0.6)
+                ad.plot(t, g["delta"].rolling(int(SMOOTH_S / step), min_periods=1).mean(), color=col, lw=w * 0.6)
                 ag.plot(t, g["gamma"], color=col, lw=w * 0.6)
             if e["recognition_s"] == e["recognition_s"]:
                 for ax in (ad, ag):
