@@ -13,20 +13,22 @@ from pathlib import Path
 import numpy as np
 
 from psl_repro.errors import UsageError
+from psl_repro.outcomes import STEP_SECONDS
 
-DT = 0.05  # s per step (the 20 Hz control loop)
 DPI = 80
 
 
-def frame_steps(n_steps: int, max_frames: int | None = None) -> tuple[np.ndarray, float]:
-    """The steps drawn and the frame rate that plays them at real time: every step at 20 fps,
-    or ``max_frames`` evenly spread steps at the rate that keeps the trial's duration."""
+def frame_steps(n_steps: int, max_frames: int | None = None,
+                step_seconds: float = STEP_SECONDS) -> tuple[np.ndarray, float]:
+    """The steps drawn and the frame rate that plays them at real time: every step at one frame
+    per step (20 fps), or ``max_frames`` evenly spread steps at the rate that keeps the trial's
+    duration. ``step_seconds``: the log's control step."""
     if n_steps <= 0:
-        return np.zeros(0, dtype=int), 1.0 / DT
+        return np.zeros(0, dtype=int), 1.0 / step_seconds
     if max_frames is None or max_frames >= n_steps:
-        return np.arange(n_steps), 1.0 / DT
+        return np.arange(n_steps), 1.0 / step_seconds
     idx = np.unique(np.linspace(0, n_steps - 1, max_frames).round().astype(int))
-    return idx, len(idx) / max(DT, n_steps * DT)
+    return idx, len(idx) / max(step_seconds, n_steps * step_seconds)
 
 
 def replay(con, trial_id: int, out: Path, max_frames: int | None = None) -> tuple[Path, int]:
@@ -58,7 +60,8 @@ def replay(con, trial_id: int, out: Path, max_frames: int | None = None) -> tupl
     imag = imagined_poses(st["x"], st["y"], st["theta"], st["place_x"], st["place_y"],
                           np.ma.filled(np.ma.masked_invalid(np.ma.asarray(heading, dtype=float)), np.nan))
     covert = row["mode"] == "covert"
-    idx, fps = frame_steps(len(st), max_frames)
+    dt = data.step_seconds(con)
+    idx, fps = frame_steps(len(st), max_frames, dt)
     c = style.context_color(row["context"], plan.contexts)
     with style.context():
         fig = style.figure(7.0, 6.4)
@@ -71,7 +74,7 @@ def replay(con, trial_id: int, out: Path, max_frames: int | None = None) -> tupl
         ax.set_title(f"trial {trial_id}: {row['condition']}, {row['mode']}: {what}", fontsize=style.FONT_SIZE)
         path, = ax.plot([], [], color=c, lw=1.4, zorder=6, ls="--" if covert else "-")
         n = max(1, len(st) - 1)
-        places = ax.scatter([], [], s=4, c=[], cmap="viridis", vmin=0, vmax=n * DT, zorder=4)
+        places = ax.scatter([], [], s=4, c=[], cmap="viridis", vmin=0, vmax=n * dt, zorder=4)
         pxy = st[["place_x", "place_y"]].to_numpy(dtype=float)
         rays = LineCollection([], colors=common.RAY_COLOR, linewidths=0.6, zorder=5)
         ax.add_collection(rays)
@@ -87,7 +90,7 @@ def replay(con, trial_id: int, out: Path, max_frames: int | None = None) -> tupl
             path.set_data(st["x"][: i + 1], st["y"][: i + 1])
             seen = np.isfinite(pxy[: i + 1, 0])
             places.set_offsets(pxy[: i + 1][seen])
-            places.set_array(np.flatnonzero(seen) * DT)
+            places.set_array(np.flatnonzero(seen) * dt)
             # the scan: the true one at the robot overtly, the imagined one at the imagined place covertly
             sx, sy, sth = imag[i] if covert else (x, y, th)
             rays.set_segments(common.rays(sx, sy, sth, las[i]) if np.isfinite(sx) else [])

@@ -68,6 +68,7 @@ def _place_goal(db: Path, px: np.ndarray, py: np.ndarray) -> str | None:
     con = eventlog.open_log(Path(db), read_only=True)
     try:
         plan = data.plan_from_log(con)
+        dt = eventlog.step_seconds(con)
     except UsageError:
         return None
     finally:
@@ -76,7 +77,7 @@ def _place_goal(db: Path, px: np.ndarray, py: np.ndarray) -> str | None:
         return None
     goal, step = place_reach(px, py, {g: plan.goal_circle(g) for g in plan.goal_areas})
     return "enters no goal circle" if goal is None else f"first enters the {goal} goal circle at step {step} " \
-                                                        f"({step * 0.05:.2f} s)"
+                                                        f"({step * dt:.2f} s)"
 
 
 def segments(demo_ids: np.ndarray, steps: np.ndarray) -> list[tuple[int, int, int, int, int]]:

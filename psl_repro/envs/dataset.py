@@ -31,6 +31,7 @@ import numpy as np
 from psl_repro import eventlog
 from psl_repro.errors import DemoError, UsageError
 from psl_repro.events import N_SECTORS
+from psl_repro.world.kinematics import DT
 
 DEMOS_ID = "psl_repro/demos-v0"
 TRIALS_ID = "psl_repro/trials-v0"
@@ -261,7 +262,7 @@ def read_minari(path: str | Path, plan=None):
             cols["u_lin"] = np.append(acts[:, 0], 0.0)
             cols["u_ang"] = np.append(acts[:, 1], 0.0)
         cols.setdefault("step", np.arange(T))
-        cols.setdefault("t", np.arange(T) * 0.05)
+        cols.setdefault("t", np.arange(T) * DT)
         behavior = em.get("behavior")
         if behavior is None:
             raise DemoError(f"{where}: its metadata names no behavior")

@@ -22,6 +22,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from psl_repro import eventlog
 from psl_repro.events import LASER_RANGE, N_SECTORS
 
 #: columns of the trial list, in the order the page shows them
@@ -92,7 +93,7 @@ def meta_json(con) -> dict:
         "seed": run[0][2] if run else None,
         "schema_version": meta.get("schema_version"),
         "contexts": contexts,
-        "dt": round(dt[1][0] - dt[0][0], 6) if len(dt) == 2 else 0.05,
+        "dt": round(dt[1][0] - dt[0][0], 6) if len(dt) == 2 else eventlog.step_seconds(con),
         "sector_centres": np.round(centres, 5).tolist(),
         "n_sectors": N_SECTORS,
         "laser_range": LASER_RANGE,

@@ -30,10 +30,11 @@ _ROUTE = re.compile(r"^/api/rate/(path|place)/(state|\d{1,6})$")
 ALLOWED = ("/api/meta",)
 
 
-def _every() -> int:
+def _every(con) -> int:
+    from psl_repro import eventlog
     from paper_figures.fig05_laser_scans import EVERY_S  # one scan per second, as Figure 5 draws them
 
-    return max(1, int(round(EVERY_S / 0.05)))
+    return max(1, int(round(EVERY_S / eventlog.step_seconds(con))))
 
 
 class Deck:
@@ -76,7 +77,7 @@ class Deck:
         tb = con.sql(data.STEP_SQL, params=[tid]).to_arrow_table()
         c = {n: data._numeric(tb, n) for n in ("x", "y", "theta", "place_x", "place_y", "place_theta")}
         imag = data.imagined_poses(c["x"], c["y"], c["theta"], c["place_x"], c["place_y"], c["place_theta"])
-        every = _every()
+        every = _every(con)
         idx = np.arange(0, tb.num_rows, every)
         laser = data.packed(np.zeros(0))
         if len(idx):
