@@ -465,7 +465,7 @@ def verification_claim(verifications: pd.DataFrame | None) -> Claim:
     else:
         passed = {b: bool(x) for b, x in zip(verifications["behavior"], verifications["passed"])}
     v, why = V.all_passed_rule(passed)
-    ours = ("; ".join(f"{b} {int(c)}/{int(n)}" for b, c, n in zip(verifications["behavior"], verifications["correct"],
+    ours = ("; ".join(f"{b} {int(c)}/{int(n)}" for b, c, n in zip(verifications["behavior"], verifications[Outcome.CORRECT],
                                                                     verifications["runs"]))
             if passed else "–")
     return Claim("verification", "all demonstrations passed the check (each behaviour reenacted overtly)", "5",
@@ -489,7 +489,7 @@ def log_facts(con) -> dict:
         FROM e JOIN trials t USING (trial_id) GROUP BY e.trial_id""").df()
     names = {r[0] for r in con.execute("SELECT table_name FROM information_schema.tables").fetchall()}
     ver = (con.execute("SELECT behavior, runs, correct, passed FROM demo_verifications ORDER BY rowid").df()
-           if "demo_verifications" in names else pd.DataFrame(columns=["behavior", "runs", "correct", "passed"]))
+           if "demo_verifications" in names else pd.DataFrame(columns=["behavior", "runs", Outcome.CORRECT, "passed"]))
     return {"jumps": jumps.set_index("trial_id")["jumps"], "verifications": ver}
 
 

@@ -20,6 +20,7 @@ from typing import Callable, Iterator, Sequence
 import numpy as np
 
 from psl_repro.errors import UsageError
+from psl_repro.outcomes import Outcome
 from psl_repro.seeding import verification_seed
 from psl_repro.learners import train_model
 from psl_repro.trials.conditions import PROFILES, Condition, TrialSpec
@@ -47,7 +48,7 @@ class Verification:
         return self.correct >= required(self.runs)
 
     def row(self) -> dict:
-        return {"behavior": self.behavior, "runs": self.runs, "correct": self.correct,
+        return {"behavior": self.behavior, "runs": self.runs, Outcome.CORRECT: self.correct,
                 "fallback_share": self.fallback_share, "collisions": self.collisions,
                 "passed": self.passed, "seconds": self.seconds}
 
@@ -64,7 +65,7 @@ def verify_behavior(plan, behavior, demos: Sequence, epochs: int, run_seed: int,
     correct = fallback = steps = collided = 0
     for result in check_trials(plan, behavior, demos, epochs, run_seed, runs, settings, params):
         row = result.row
-        correct += row["outcome"] == "correct"
+        correct += row["outcome"] == Outcome.CORRECT
         fallback += row["fallback_steps"]
         steps += row["n_steps"]
         collided += row["n_collisions"] > 0
@@ -106,7 +107,7 @@ def write_verifications(con, run_id: str, results: Sequence[Verification], epoch
     with eventlog.transaction(con):
         eventlog.append(con, "demo_verifications", {
             "run_id": [run_id] * len(results), "behavior": [v.behavior for v in results],
-            "runs": [v.runs for v in results], "correct": [v.correct for v in results],
+            "runs": [v.runs for v in results], Outcome.CORRECT: [v.correct for v in results],
             "fallback_share": [v.fallback_share for v in results], "collisions": [v.collisions for v in results],
             "passed": [v.passed for v in results], "epochs": [epochs] * len(results),
             "seconds": [v.seconds for v in results],

@@ -128,7 +128,7 @@ class RatingExplorer(Explorer):
             got = json.loads(body.decode("utf-8"))
             answer = got["answer"] if isinstance(got, dict) else None
             if not isinstance(answer, str):
-                raise ValueError('expected {"answer": AREA or "failed"}')
+                raise ValueError(f'expected {{"answer": AREA or "{AR.FAILED}"}}')
             return 200, _dumps(self.deck.rate(m.group(1), int(m.group(2)), answer))
         except data.NotFound as exc:
             return 404, _error(404, str(exc))

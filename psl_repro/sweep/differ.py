@@ -23,6 +23,7 @@ import pandas as pd
 from analysis import paired as P
 from analysis.metrics import OUTCOMES
 from psl_repro.learner import LEARNERS as LEARNER_NAMES
+from psl_repro.outcomes import Outcome
 from psl_repro.sweep.grid import format_value
 
 #: grid keys that perturb the test trials or the training set, in the report's order
@@ -65,7 +66,7 @@ def _by_condition(tr: pd.DataFrame, col: str, value: str) -> dict[str, np.ndarra
     return {c: (g[col] == value).to_numpy(float) for c, g in tr.groupby("condition", sort=True)}
 
 
-def _cells(tr: pd.DataFrame, value: str = "correct") -> dict[str, np.ndarray]:
+def _cells(tr: pd.DataFrame, value: str = Outcome.CORRECT) -> dict[str, np.ndarray]:
     """Per condition: the overt-correct rate of each seed (the runs of rliable's tasks)."""
     return {c: g.groupby("seed_point")["outcome"].apply(lambda s: float((s == value).mean())).to_numpy()
             for c, g in tr.groupby("condition", sort=True)}
@@ -89,7 +90,7 @@ def level_rows(trials: pd.DataFrame, points: pd.DataFrame, axis_keys: list[str])
             row = {"level": label, "x": x, "learner": learner, "seeds": h["seed_point"].nunique(), "overt trials": len(o)}
             for out in OUTCOMES:
                 row[out] = P.stratified_bootstrap(_by_condition(o, "outcome", out), P.pooled_mean) if len(o) else None
-            row["covert place correct"] = (P.stratified_bootstrap(_by_condition(cv, "place_outcome", "correct"),
+            row["covert place correct"] = (P.stratified_bootstrap(_by_condition(cv, "place_outcome", Outcome.CORRECT),
                                                                   P.pooled_mean) if len(cv) else None)
             row["IQM overt correct"] = P.stratified_bootstrap(_cells(o), P.iqm_of_strata) if len(o) else None
             rates.append(row)
@@ -97,16 +98,16 @@ def level_rows(trials: pd.DataFrame, points: pd.DataFrame, axis_keys: list[str])
         a, b = ov["psl"], ov["knn"]
         if len(a) and len(b):
             m = a.merge(b, on=["seed_point", "trial_id"], suffixes=("_psl", "_knn"))
-            mc = P.mcnemar(m["outcome_psl"] == "correct", m["outcome_knn"] == "correct")
+            mc = P.mcnemar(m["outcome_psl"] == Outcome.CORRECT, m["outcome_knn"] == Outcome.CORRECT)
             # reaching some goal (correct or another): the learners differ most in how often they fail outright
-            reached = P.mcnemar(m["outcome_psl"] != "failed", m["outcome_knn"] != "failed")
+            reached = P.mcnemar(m["outcome_psl"] != Outcome.FAILED, m["outcome_knn"] != Outcome.FAILED)
             poi = P.probability_of_improvement(_cells(a), _cells(b))
             by_seed = {s: g for s, g in m.groupby("seed_point", sort=True)}
-            tables = [(int((g["outcome_psl"] == "correct").sum()), int((g["outcome_psl"] != "correct").sum()),
-                       int((g["outcome_knn"] == "correct").sum()), int((g["outcome_knn"] != "correct").sum()))
+            tables = [(int((g["outcome_psl"] == Outcome.CORRECT).sum()), int((g["outcome_psl"] != Outcome.CORRECT).sum()),
+                       int((g["outcome_knn"] == Outcome.CORRECT).sum()), int((g["outcome_knn"] != Outcome.CORRECT).sum()))
                       for g in by_seed.values()]
-            ca = {s: (g["outcome_psl"] == "correct").to_numpy(float) for s, g in by_seed.items()}
-            cb = {s: (g["outcome_knn"] == "correct").to_numpy(float) for s, g in by_seed.items()}
+            ca = {s: (g["outcome_psl"] == Outcome.CORRECT).to_numpy(float) for s, g in by_seed.items()}
+            cb = {s: (g["outcome_knn"] == Outcome.CORRECT).to_numpy(float) for s, g in by_seed.items()}
             diff = P.cluster_difference(ca, cb, name=f"differ/{label}")
             diff90 = P.cluster_difference(ca, cb, level=1 - 2 * ALPHA, name=f"differ/{label}")
             pairs.append({"level": label, "x": x, "pairs": mc.n, "poi": poi, "mcnemar": mc, "mcnemar_reached": reached,
@@ -128,8 +129,8 @@ def rates_table(rates: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame({
         "level": rates["level"], "learner": rates["learner"], "seeds": rates["seeds"],
         "overt trials": rates["overt trials"],
-        "overt correct": rates["correct"].map(_ci), "overt other goal": rates["wrong_goal"].map(_ci),
-        "overt failed": rates["failed"].map(_ci), "covert place correct": rates["covert place correct"].map(_ci),
+        "overt correct": rates[Outcome.CORRECT].map(_ci), "overt other goal": rates[Outcome.WRONG_GOAL].map(_ci),
+        "overt failed": rates[Outcome.FAILED].map(_ci), "covert place correct": rates["covert place correct"].map(_ci),
         "IQM overt correct (seed × condition)": rates["IQM overt correct"].map(_ci)})
 
 
@@ -199,7 +200,7 @@ def condition_table(trials: pd.DataFrame, points: pd.DataFrame, axis_keys: list[
         label = "defaults"
     rows = []
     for c, g in tr.groupby("condition", sort=True):
-        by = {lr: {s: (h["outcome"] == "correct").to_numpy(float) for s, h in g[g["learner"] == lr].groupby("seed_point")}
+        by = {lr: {s: (h["outcome"] == Outcome.CORRECT).to_numpy(float) for s, h in g[g["learner"] == lr].groupby("seed_point")}
               for lr in LEARNERS}
         row = {"condition": c}
         for lr in LEARNERS:
@@ -220,7 +221,7 @@ def figure(rates: pd.DataFrame, axis: str, path: Path) -> Path:
     axes = fig.subplots(1, 2, sharey=True)
     numeric = rates["x"].notna().all()
     labels = list(dict.fromkeys(rates["level"]))
-    for ax, (col, title) in zip(axes, (("correct", "overt correct"), ("covert place correct", "covert place correct"))):
+    for ax, (col, title) in zip(axes, ((Outcome.CORRECT, "overt correct"), ("covert place correct", "covert place correct"))):
         for learner in [x for x in LEARNERS if x in set(rates["learner"])]:
             r = rates[rates["learner"] == learner]
             xs = r["x"].to_numpy(float) if numeric else np.array([labels.index(v) for v in r["level"]], float)
