@@ -3,12 +3,13 @@ tests, the literal 0.05 (the step, s) and each word of :class:`psl_repro.outcome
 once, in psl_repro/outcomes.py. Everything else reads ``Outcome``, ``STEP_SECONDS`` (or
 ``kinematics.DT``) or, over a log, the step its ``meta`` records.
 
-What is scanned: every Python file of psl_repro/, analysis/ and paper_figures/, tokenised
-(``tokenize``), so comments are never read; docstrings are documentation and are skipped too.
-A number token equal to 0.05 (0.05, .05, 5e-2, ...) is a hit. A string token is a hit for an
-outcome word written in quotes inside it (``"failed"``, ``f"{r['correct']}"``, the SQL
-``WHERE outcome = 'correct'``) and for the step written as text (``"0.05 s"``). The SQL files
-are read without their ``--`` comments, for quoted words and the number.
+What is scanned: every Python file of psl_repro/, analysis/ and paper_figures/, parsed
+(``ast``: comments are never read, and the expressions inside f-strings are), with its
+docstrings skipped (documentation, like comments). A number equal to 0.05 (0.05, .05, 5e-2,
+...) is a hit. A string is a hit when it is an outcome word (``"failed"``, ``f"{r['correct']}"``)
+or holds one in quotes (the SQL ``WHERE outcome = 'correct'``), and when it writes the step as
+text (``"0.05 s"``). The SQL files are read without their ``--`` comments, for quoted words and
+the number.
 
 A 0.05 that means something else (metres, a significance level, ...) is listed in
 ``OTHER_005`` with its meaning, line by line; a new 0.05 anywhere fails until it is read and
@@ -18,9 +19,7 @@ listed or replaced.
 from __future__ import annotations
 
 import ast
-import io
 import re
-import tokenize
 from pathlib import Path
 
 import pytest
@@ -78,37 +77,36 @@ STEP_TEXT = re.compile(r"(?<![\w.])0?\.050*\s*s\b")
 NUMBER_005 = re.compile(r"(?<![\w.])0?\.050*(?![\w.])")
 
 
-def _docstrings(source: str) -> set[int]:
-    """Start lines of the docstrings (module, class, function)."""
+def _docstrings(tree: ast.AST) -> set[int]:
+    """ids of the docstring nodes (module, class, function)."""
     out = set()
-    for node in ast.walk(ast.parse(source)):
+    for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
             body = node.body
             if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
                     and isinstance(body[0].value.value, str):
-                out.add(body[0].lineno)
+                out.add(id(body[0].value))
     return out
 
 
 def python_hits(source: str) -> list[tuple[int, str, str]]:
-    """(line, what, the stripped source line) of each step literal or quoted outcome word."""
+    """(line, what, the stripped source line) of each step literal or outcome word, in line order."""
     lines = source.splitlines()
-    docs = _docstrings(source)
+    tree = ast.parse(source)
+    docs = _docstrings(tree)
     hits = []
-    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
-        line = lines[tok.start[0] - 1].strip() if tok.start[0] <= len(lines) else ""
-        if tok.type == tokenize.NUMBER:
-            try:
-                value = float(tok.string.replace("_", ""))
-            except ValueError:  # complex, e.g. 1j
-                continue
-            if value == STEP_SECONDS:
-                hits.append((tok.start[0], "0.05", line))
-        elif tok.type == tokenize.STRING and tok.start[0] not in docs:
-            hits += [(tok.start[0], m.group(2), line) for m in QUOTED.finditer(tok.string)]
-            if STEP_TEXT.search(tok.string):
-                hits.append((tok.start[0], "0.05 s", line))
-    return hits
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Constant) or id(node) in docs:
+            continue
+        v, n = node.value, node.lineno
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v == STEP_SECONDS:
+            hits.append((n, "0.05", lines[n - 1].strip()))
+        elif isinstance(v, str):
+            words = [v] if v in WORDS else [m.group(2) for m in QUOTED.finditer(v)]
+            hits += [(n, w, lines[n - 1].strip()) for w in words]
+            if STEP_TEXT.search(v):
+                hits.append((n, "0.05 s", lines[n - 1].strip()))
+    return sorted(hits)
 
 
 def sql_hits(source: str) -> list[tuple[int, str, str]]:
@@ -178,6 +176,8 @@ def test_every_exception_is_still_there():
     ("t = f\"{r['correct']:.0%}\"\n", ["correct"]),
     ('q = "SELECT 1 FROM trials WHERE outcome = \'wrong_goal\'"\n', ["wrong_goal"]),
     ('h = "step limit (steps of 0.05 s)"\n', ["0.05 s"]),
+    ('h = f"{k * 0.05:.0f} s, {-0.05}"\n', ["0.05", "0.05"]),
+    ("h = f\"{', '.join(t[['behavior', 'correct']])}\"\n", ["correct"]),
     ('def f():\n    """Returns \'reached\' or 0.05 s."""\n    return 1  # "correct" 0.05\n', []),
     ('x = "correctly"; y = "reached a goal"; z = 0.5; w = 0.055\n', []),
 ])
