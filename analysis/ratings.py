@@ -189,8 +189,6 @@ def coherent_from_log(con, trials: pd.DataFrame) -> pd.Series:
 
 def summary(con, db: Path, ratings: Path | None = None, seed: int = metrics.DEFAULT_SEED) -> dict | None:
     """The split and κ tables of a log's ratings, or None when nobody has rated it."""
-    from analysis import data
-
     recs = read(ratings or ratings_path(db))
     if not len(recs):
         return None
@@ -247,8 +245,6 @@ def print_tables(s: dict, say=print) -> None:
 def csv_rows(con, db: Path, ratings: Path | None = None) -> pd.DataFrame:
     """Every answer given (not only the last), with the run's condition and goal and the answer's
     outcome: the export for the organiser (``ratings --db LOG``)."""
-    from analysis import data
-
     recs = read(ratings or ratings_path(db))
     t = data.trials(con).set_index("trial_id")
     out = recs.copy()
