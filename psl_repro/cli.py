@@ -175,9 +175,10 @@ def _add_training_options(p) -> None:
     option(p, "parent_choice")
 
 
-def _train_overrides(args) -> tuple:
-    o = [("parent_choice", args.parent_choice), ("train_order", args.train_order), ("train_skip", args.train_skip)]
-    return tuple((k, v) for k, v in o if v is not None)
+def _train_overrides(args):
+    from psl_repro.config import PSLOverrides
+
+    return PSLOverrides(parent_choice=args.parent_choice, train_order=args.train_order, train_skip=args.train_skip)
 
 
 def _add_train(sub) -> None:
@@ -191,8 +192,6 @@ def _add_train(sub) -> None:
     _add_training_options(p)
 
     def run(args) -> int:
-        from dataclasses import replace
-
         from psl_repro import eventlog
         from psl_repro.demos.record import load_demos
         from psl_repro.experiment import progress_enabled
@@ -212,7 +211,7 @@ def _add_train(sub) -> None:
         finally:
             con.close()
         eventlog.open_log(args.db).close()  # refuses a locked or unwritable log before training
-        params = replace(psl_params(), **dict(_train_overrides(args)))
+        params = psl_params(_train_overrides(args))
         psl, records, secs = train_model(demos, args.epochs, args.seed, params=params, show=progress_enabled())
         with _removed_on_failure(out):  # a full disk leaves no model, half-written or unlogged (docs/failure.md)
             psl.save(out)

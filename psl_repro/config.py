@@ -9,50 +9,64 @@ grid, ``--resume`` and ``docs/settings.md`` are generated from it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from dataclasses import asdict, dataclass, field
 
 from psl_repro.errors import UsageError
-from psl_repro.events import default_widths
+from psl_repro.events import WIDTH_LASER, default_widths
 from psl_repro.learner import LEARNERS
-from psl_repro.psl.params import CONFIDENCE_FORMS, PARENT_CHOICES, SELECTIONS, TRAIN_ORDERS, PSLParams
+from psl_repro.psl.params import PSLParams
 from psl_repro.settings import MAX_COUNT, SEED_MAX, Setting, check_fields, of, result_differences, setting
 from psl_repro.trials.conditions import Profile, get_profile
 from psl_repro.trials.runner import TrialSettings
 
 
+def _override(name: str, note: str = "", **kw) -> dataclasses.Field:
+    """A run's override of PSL parameter ``name``: its definition in ``PSLParams`` (type, bounds,
+    choices, default, help), None when the run keeps the default."""
+    s = next(x for x in of(PSLParams) if x.name == name)
+    s = dataclasses.replace(s, help=s.help + note, optional=True, grid="list", **kw)
+    return dataclasses.field(default=None, metadata={"setting": s})
+
+
 @dataclass(frozen=True)
 class PSLOverrides:
-    """PSL parameters a run may change from the paper's (None: the paper's; docs/psl.md)."""
+    """PSL parameters a run may change from the defaults (``PSLParams``; None: the default).
 
-    confidence: str | None = setting(None, "confidence form: the reference's squared confidence, or the paper's eq. 7 "
-                                     "(linear); default squared", "eq. 7",
-                                     kind=str, choices=CONFIDENCE_FORMS, optional=True, grid="list")
-    selection: str | None = setting(None, "which matching hypothesis predicts: drawn by power (roulette), or the "
-                                    "max-power one (eq. 9); default roulette (kNN: max)",
-                                    "Section 4.1", kind=str, choices=SELECTIONS, optional=True, grid="list")
-    laser_width: float | None = setting(None, "membership width ε of the laser dimensions (m; paper: 1.6)",
-                                        "Section 5", kind=float, lo=0.0, lo_open=True, optional=True, grid="list")
-    alpha_hat: float | None = setting(None, "match/prediction threshold α̂ (paper: 0.9)", "Section 4.2",
-                                      kind=float, lo=0.0, hi=1.0, lo_open=True, optional=True, grid="list")
-    train_skip: int | None = setting(None, "events after e_1 of each demonstration not taught as targets: 20 as the "
-                                     "authors' trainer did (the default), 0 teaches every event as the paper's text "
-                                     "has it; the kNN baseline leaves out the same targets",
-                                     "docs/psl.md, Paper versus reference, row 5; docs/baselines.md", kind=int, lo=0,
-                                     hi=MAX_COUNT, optional=True, cli="--train-skip", grid="list")
-    train_order: str | None = setting(None, "demonstrations in an epoch: rounds, one of every behaviour per round as "
-                                      "the authors' trainer did (the default), or shuffled, all in random order as "
-                                      "the paper's Section 5 describes it", "docs/psl.md, Paper versus reference, "
-                                      "row 6", kind=str, choices=TRAIN_ORDERS, optional=True, cli="--train-order",
-                                      grid="list")
-    parent_choice: str | None = setting(None, "which qualifying hypothesis training extends: last, the last in the authors' "
-                                        "match order, the longest, then the last in depth-first order, then the "
-                                        "newest, as their trainer did (FPrediction.teachIncorrect; the default), or "
-                                        "best, ours before: the longest, then highest α, then highest C~, then "
-                                        "lowest id",
-                                        "docs/psl.md, Paper versus reference, row 14", kind=str,
-                                        choices=PARENT_CHOICES, optional=True, cli="--parent-choice", grid="list")
+    Each is the ``PSLParams`` setting of that name; ``laser_width`` sets the width of the laser
+    dimensions in ``widths``. :func:`psl_params` applies them.
+    """
+
+    confidence: str | None = _override("confidence")
+    selection: str | None = _override("selection", " (kNN: max, docs/baselines.md)")
+    laser_width: float | None = dataclasses.field(default=None, metadata={"setting": Setting(
+        "", float, WIDTH_LASER, "membership width ε of the laser dimensions (m)", "Section 5", lo=0.0, lo_open=True,
+        optional=True, grid="list")})
+    alpha_hat: float | None = _override("alpha_hat")
+    train_skip: int | None = _override("train_skip", "; the kNN baseline leaves out the same targets "
+                                       "(docs/baselines.md)", cli="--train-skip")
+    train_order: str | None = _override("train_order", cli="--train-order")
+    parent_choice: str | None = _override("parent_choice", cli="--parent-choice")
+
+    def __post_init__(self):
+        check_fields(self)
+
+    def pairs(self) -> tuple[tuple[str, object], ...]:
+        """The overrides given, as (name, value) pairs sorted by name (how ``config_json`` stores them)."""
+        return tuple((k, getattr(self, k)) for k in PSL_OVERRIDES if getattr(self, k) is not None)
+
+    @classmethod
+    def from_pairs(cls, pairs) -> "PSLOverrides":
+        """The overrides of (name, value) pairs (``config_json``'s ``psl_overrides``, a sweep point);
+        ValueError naming an unknown parameter."""
+        d = {}
+        for k, v in pairs:
+            if k not in PSL_OVERRIDES:
+                raise ValueError(f"psl override: unknown parameter {k!r} (known: {', '.join(PSL_OVERRIDES)})")
+            d[k] = v
+        return cls(**d)
 
 
 #: PSL parameters a run (or a sweep point) may change from the paper's, sorted by name.
@@ -79,7 +93,7 @@ class RunConfig:
                            choices=LEARNERS, cli="--learner", grid="list")
     knn_k: int = setting(1, "with learner knn: neighbours per context", "docs/baselines.md", lo=1, hi=MAX_COUNT,
                          cli="--knn-k")
-    psl_overrides: tuple = ()  # ((name, value), ...) of PSL_OVERRIDES, sorted by name
+    psl_overrides: PSLOverrides = field(default_factory=PSLOverrides)
     demos_per_behavior: int = setting(4, "demonstrations per behaviour used: the first N of the 4 recorded (training, "
                                       "the check, goal percepts and places follow)", "Section 5; docs/perturbations.md",
                                       lo=1, hi=4, cli="--demos-per-behavior", grid="list", legacy=4)
@@ -106,6 +120,7 @@ class RunConfig:
         d = asdict(self)
         d["map_id"] = map_id
         d["map_path"] = None if self.map_path is None else str(self.map_path)
+        d["psl_overrides"] = [list(x) for x in self.psl_overrides.pairs()]
         p = self.resolved_profile()
         d["epochs"], d["repetitions"], d["verify_runs"] = p.epochs, p.repetitions, p.verify_runs
         return json.dumps(d, sort_keys=True)
@@ -187,14 +202,9 @@ def check_run_options(config: RunConfig) -> None:
     """The run-level settings of a RunConfig: one UsageError naming a bad value."""
     try:
         check_fields(config, _label)
-        names = [k for k, _ in config.psl_overrides]
-        for k, v in config.psl_overrides:
-            if k not in PSL_OVERRIDES:
-                raise ValueError(f"psl override: unknown parameter {k!r} (known: {', '.join(PSL_OVERRIDES)})")
-            find(k).check(v)
-        if names != sorted(set(names)):
-            raise ValueError(f"psl overrides: need unique names in sorted order, got {names}")
-        run_psl_params(config)
+        if not isinstance(config.psl_overrides, PSLOverrides):
+            raise ValueError(f"psl_overrides: expected PSLOverrides, got {type(config.psl_overrides).__name__}")
+        psl_params(config.psl_overrides)
         if config.learner == "gru":
             check_torch()
     except ValueError as exc:
@@ -212,26 +222,11 @@ def check_torch() -> None:
         raise ValueError(f"--learner gru: needs PyTorch; install it with {INSTALL}")
 
 
-#: Events after e_1 of each demonstration that the authors' trainer did not teach as targets
-#: (docs/psl.md, "Paper versus reference", row 5); the paper's text teaches them all (0).
-REFERENCE_TRAIN_SKIP = 20
-#: The authors' trainer's epoch: one demonstration of every behaviour per round (row 6).
-REFERENCE_TRAIN_ORDER = "rounds"
-#: The authors' trainer's parent: the last qualifying hypothesis in its match order (row 14).
-REFERENCE_PARENT_CHOICE = "last"
-
-
-def psl_params() -> PSLParams:
-    """The paper's parameters as run: widths 0.15 rad/s, 0.2 m/s, 1.6 m (laser); alpha-hat 0.9;
-    the authors' trainer's skip of the first 20 targets, its epoch order and its parent choice."""
-    return PSLParams(widths=tuple(default_widths()), train_skip=REFERENCE_TRAIN_SKIP, train_order=REFERENCE_TRAIN_ORDER,
-                     parent_choice=REFERENCE_PARENT_CHOICE)
-
-
-def run_psl_params(config: RunConfig) -> PSLParams:
-    """The paper's PSL parameters (as run) with the run's overrides applied."""
-    o = {"train_skip": REFERENCE_TRAIN_SKIP, "train_order": REFERENCE_TRAIN_ORDER, "parent_choice": REFERENCE_PARENT_CHOICE,
-         **{k: v for k, v in config.psl_overrides if v is not None}}
+def psl_params(overrides: PSLOverrides | None = None) -> PSLParams:
+    """The PSL parameters of a run, the one place ``train``, ``run-all``, the demonstration check
+    and a sweep point build them: ``PSLParams``' defaults (the paper's as run) with the robot's
+    widths, 0.15 rad/s, 0.2 m/s and 1.6 m per laser sector (Section 5), and ``overrides`` applied."""
+    o = dict(overrides.pairs()) if overrides is not None else {}
     widths = default_widths(laser=float(o.pop("laser_width"))) if "laser_width" in o else default_widths()
     return PSLParams(widths=tuple(widths), **o)
 

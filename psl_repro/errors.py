@@ -19,3 +19,8 @@ def plain(value) -> str:
     if callable(item) and getattr(value, "ndim", None) == 0:
         value = item()
     return repr(value) if isinstance(value, str) else str(value)
+
+
+class NotFittedError(ValueError, AttributeError):
+    """A learner asked to predict before it learned anything (``fit``, ``partial_fit``, ``teach``
+    or ``load``), as scikit-learn's ``NotFittedError``."""

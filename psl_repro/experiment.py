@@ -26,7 +26,7 @@ from tqdm import tqdm
 from psl_repro.provenance import code_version
 from psl_repro import eventlog
 from psl_repro.config import (PSL_OVERRIDES, RunConfig, check_run_options, check_workers,  # noqa: F401 (re-exported)
-                               psl_params, run_psl_params, settings_differences)
+                               psl_params, settings_differences)
 from psl_repro.errors import UsageError
 from psl_repro.learner import Learner
 from psl_repro.learners import fit_learner, load_model, model_id_of, record_model, train_model  # noqa: F401 (re-exported)
@@ -82,7 +82,7 @@ def ensure_verification(con, run_id: str, plan, demos, profile: Profile, config:
                 results, secs = pending.result()
             else:
                 results = V.verify_demonstrations(plan, demos, profile.epochs, config.seed, profile.verify_runs,
-                                                  config.settings, params=run_psl_params(config))
+                                                  config.settings, params=psl_params(config.psl_overrides))
                 secs = time.perf_counter() - t0
         V.write_verifications(con, run_id, results, profile.epochs)
         beside = " (beside training)" if pending is not None else ""
@@ -118,7 +118,7 @@ def start_verification(con, run_id: str, plan, demos, profile: Profile, config: 
     pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"), initializer=exit_with_parent)
     with signals_deferred():
         fut = pool.submit(_check_in_worker, plan.source, plan.name, list(demos), profile.epochs, config.seed,
-                          profile.verify_runs, config.settings, run_psl_params(config))
+                          profile.verify_runs, config.settings, psl_params(config.psl_overrides))
     return pool, fut
 
 

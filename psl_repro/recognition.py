@@ -242,11 +242,14 @@ def teleop_streams(plan, routes, seed: int, first_id: int, say=print) -> list[St
 
 def _run_config(con, learner: str | None, knn_k: int | None):
     """The learner as the log's run configured it (its PSL overrides), or the defaults."""
-    from psl_repro.config import RunConfig
+    from psl_repro.config import PSLOverrides, RunConfig
 
     row = eventlog.one(con, "SELECT value FROM meta WHERE key = 'config_json'")
     logged = json.loads(row[0]) if row else {}
-    overrides = tuple(sorted((k, v) for k, v in (logged.get("psl_overrides") or [])))
+    try:
+        overrides = PSLOverrides.from_pairs(logged.get("psl_overrides") or [])
+    except (TypeError, ValueError) as exc:
+        raise UsageError(f"config_json: psl_overrides: {exc}") from None
     return RunConfig(profile="paper", learner=learner or logged.get("learner", "psl"),
                      knn_k=knn_k or logged.get("knn_k", 1), psl_overrides=overrides)
 
@@ -364,7 +367,7 @@ def recognize(db: Path, settings, learner: str | None = None, knn_k: int | None 
            "sigmas_json": [json.dumps(list(map(float, settings.sigmas)))], "best_sigma": [best],
            "n_holdout": [len(holdouts)], "n_novel": [len(extra)], "train_seconds": [train_s], "seconds": [seconds],
            "config_json": [json.dumps({"learner": config.learner, "knn_k": config.knn_k,
-                                       "psl_overrides": [list(x) for x in config.psl_overrides],
+                                       "psl_overrides": [list(x) for x in config.psl_overrides.pairs()],
                                        **({"nested": nested} if nested is not None else {})}, sort_keys=True)]}
     con = eventlog.open_log(db)
     try:

@@ -123,3 +123,15 @@ def rating_order(seed: int, rater: str, round_index: int, n: int) -> np.ndarray:
     "Rating"): a permutation of 0..n-1 from the deck seed, the rater's name and the round, so each
     rater and each round has its own order and a rater who comes back gets the same one."""
     return np.random.default_rng(derive(seed, (_RATING, sha_key(rater), round_index))).permutation(int(n))
+
+
+def as_generator(random_state, name: str = "random_state") -> np.random.Generator:
+    """A numpy Generator from ``random_state``: an int seed (>= 0), None (fresh OS entropy, not
+    reproducible) or a Generator (used as it is, so its draws continue); ValueError otherwise."""
+    if isinstance(random_state, np.random.Generator):
+        return random_state
+    if random_state is None:
+        return np.random.default_rng()
+    if isinstance(random_state, (int, np.integer)) and not isinstance(random_state, bool) and random_state >= 0:
+        return np.random.default_rng(int(random_state))
+    raise ValueError(f"{name}: expected an integer seed >= 0, None or a numpy.random.Generator, got {random_state!r}")

@@ -15,6 +15,7 @@ taught without one). Every predicted event is therefore a recorded one with a kn
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass
@@ -24,10 +25,12 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from psl_repro import kernels
+from psl_repro.errors import NotFittedError
 from psl_repro.psl._storage import Adjacency, Columns, FrozenForest, Grow, RootIndex
 from psl_repro.psl.membership import alpha_columns
 from psl_repro.psl.npzfile import load_npz, save_npz
-from psl_repro.psl.params import PSLParams
+from psl_repro.psl.params import TEXT_TRAINING, PSLParams
+from psl_repro.seeding import as_generator
 
 FILE_FORMAT = "psl_repro.psl/2"
 #: Older formats :meth:`PSL.load` still reads (version 1 had no provenance).
@@ -96,20 +99,51 @@ class Simulation:
 
 
 class PSL(kernels.Backed):
-    """Predictive Sequence Learning over named contexts.
+    """Predictive Sequence Learning over named contexts (Section 4; docs/psl.md).
 
+    Parameters
+    ----------
+    params : PSLParams
+        Membership widths and the learning and prediction rules; its defaults are the paper's
+        as run (``PSLParams.text`` for the paper's text).
+    contexts : list of str
+        The context names (the paper's behaviours), unique; a responsibility λ and every
+        training sequence name one of them. A single string is refused (``"AB"`` is not
+        ``["A", "B"]``).
+    random_state : int, numpy.random.Generator or None, default None
+        Where training draws (epoch order, the roulette of Section 4.1) and predictions asked
+        without their own ``rng`` come from: a seed (each :meth:`fit` starts from it again), a
+        Generator (its draws continue) or None (fresh OS entropy, not reproducible).
+
+    Attributes
+    ----------
+    records_ : list of EpochRecord
+        One record per training epoch since the last :meth:`fit` (empty after :meth:`load`
+        or :meth:`teach` alone); set by :meth:`fit` and :meth:`partial_fit`.
+    history_length : int
+        How many of the newest events can affect a prediction (the longest hypothesis).
+
+    Examples
+    --------
     >>> import numpy as np
-    >>> psl = PSL(PSLParams(widths=(1.0,)), contexts=["A"])
+    >>> psl = PSL(PSLParams.text(widths=(1.0,)), contexts=["A"], random_state=0)
     >>> seq = np.array([[0.0], [5.0], [10.0]] * 4)
-    >>> _ = psl.fit([("A", seq)], epochs=3, rng=np.random.default_rng(0))
-    >>> psl.predict(seq[:2], {"A": 1.0}, np.random.default_rng(0)).event
+    >>> psl.fit([("A", seq)], epochs=3)
+    PSL(PSLParams.text(widths=<1 dims>), contexts=['A'], random_state=0): 3 hypotheses, 3 epochs
+    >>> psl.predict(seq[:2], {"A": 1.0}).event
     array([10.])
     """
 
-    def __init__(self, params: PSLParams, contexts: Sequence[str]):
+    def __init__(self, params: PSLParams, contexts: Sequence[str], random_state=None):
         if not isinstance(params, PSLParams):
             raise ValueError(f"params: expected PSLParams, got {type(params).__name__}")
-        contexts = tuple(contexts)
+        if isinstance(contexts, str):
+            raise ValueError(f"contexts: expected a list of context names, got the string {contexts!r} "
+                             f"(one context: [{contexts!r}])")
+        try:
+            contexts = tuple(contexts)
+        except TypeError:
+            raise ValueError(f"contexts: expected a list of context names, got {contexts!r}") from None
         if not contexts:
             raise ValueError("contexts: at least one context is needed")
         for c in contexts:
@@ -143,6 +177,9 @@ class PSL(kernels.Backed):
         self._hyp_source = Grow((2,), np.int64)
         self._kernels = kernels.load()  # None: the numpy path (psl_repro/kernels)
         self._init_indexes()
+        self.random_state = random_state
+        self._random = as_generator(random_state)
+        self._fitted = False
 
     def _init_indexes(self) -> None:
         self._roots = RootIndex(self._w)
@@ -325,9 +362,27 @@ class PSL(kernels.Backed):
         return v
 
     def _rng(self, rng) -> np.random.Generator:
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng: expected numpy.random.Generator, got {type(rng).__name__}")
-        return rng
+        """A call's generator: ``rng`` (a Generator, or an int seed), or the model's own for None."""
+        if type(rng) is np.random.Generator:
+            return rng
+        return self._random if rng is None else as_generator(rng, "rng")
+
+    def _check_fitted(self) -> None:
+        if not self._fitted:
+            raise NotFittedError("this PSL is not fitted yet: call fit, partial_fit or teach first, or PSL.load a "
+                                 "saved one")
+
+    def __repr__(self) -> str:
+        p = self.params
+        text = all(getattr(p, k) == v for k, v in TEXT_TRAINING.items())  # shown as PSLParams.text(...)
+        base = PSLParams.text(p.widths) if text else PSLParams(p.widths)
+        changed = [f"{f.name}={getattr(p, f.name)!r}" for f in dataclasses.fields(p)
+                   if f.name != "widths" and getattr(p, f.name) != getattr(base, f.name)]
+        head = (f"PSL(PSLParams{'.text' if text else ''}(widths=<{p.n_dims} dims>{''.join(', ' + c for c in changed)}), "
+                f"contexts={list(self.contexts)!r}, random_state={self.random_state!r})")
+        if not self._fitted:
+            return head + ": not fitted"
+        return head + f": {len(self)} hypotheses, {len(getattr(self, 'records_', []))} epochs"
 
     # ------------------------------------------------------------------ matching (eq. 6)
     def match(self, history) -> Match:
@@ -470,21 +525,54 @@ class PSL(kernels.Backed):
     def _power(self, m: Match, conf_combined: np.ndarray) -> np.ndarray:
         return m.alpha * m.alpha * m.length * conf_combined
 
-    def predict(self, history, lam, rng: np.random.Generator) -> Prediction:
-        """Predict ``e_{t+1}`` from ``history`` (t, D), oldest first, under responsibility ``lam``.
+    def predict(self, history, lam, rng=None) -> Prediction:
+        """Predict the next event ``e_{t+1}`` (Section 4.1, eqs. 8-9).
 
         Combined confidence (eq. 8) ``C~(h) = sum_C lam_C C_C(h) / sum_C lam_C``; power
         ``p(h) = alpha_t(h)^2 |h| C~(h)``; one hypothesis is drawn with probability
         ``p / sum p`` (``selection="roulette"``) or the max-power one (``"max"``), and its
         target is the prediction.
+
+        Parameters
+        ----------
+        history : array_like, shape (t, D)
+            The events up to ``e_t``, oldest first; NaN marks a missing dimension.
+        lam : mapping of str to float, or array_like of shape (n_contexts,)
+            The responsibilities λ (>= 0, at least one > 0); a context left out of a mapping is 0.
+        rng : numpy.random.Generator, int or None, default None
+            The roulette's draw; None: the model's own generator (``random_state``).
+
+        Returns
+        -------
+        Prediction
+            ``event`` is None when no matching hypothesis has positive power.
+
+        Raises
+        ------
+        NotFittedError
+            Before :meth:`fit`, :meth:`partial_fit`, :meth:`teach` or :meth:`load`.
         """
+        self._check_fitted()
         hist = self._check_history(history)
         lv = self._lam(lam)
         return self._predict(self._match(hist), lv, self._rng(rng))
 
+    def predict_batch(self, histories, lam, rng=None) -> list[Prediction]:
+        """:meth:`predict` for each of ``histories`` (a sequence of (t, D) arrays, or one
+        (n, t, D) array), in order, the draws from one generator; a list of Predictions."""
+        self._check_fitted()
+        if isinstance(histories, np.ndarray) and histories.ndim != 3:
+            raise ValueError(f"histories: expected (n, t, {self.n_dims}) or a list of (t, {self.n_dims}) arrays, "
+                             f"got shape {histories.shape}")
+        lv = self._lam(lam)
+        rng = self._rng(rng)
+        return [self._predict(self._match(self._check_history(h, f"histories[{i}]")), lv, rng)
+                for i, h in enumerate(histories)]
+
     def powers(self, history, lam) -> tuple[Match, np.ndarray]:
         """The matching hypotheses of ``history`` and the power ``p(h) = alpha^2 |h| C~(h)``
         of each under ``lam`` (eq. 8), the weights of :meth:`predict`'s draw."""
+        self._check_fitted()
         hist = self._check_history(history)
         m = self._match(hist)
         return m, self._power(m, self._combined(self._lam(lam))[m.ids])
@@ -518,8 +606,17 @@ class PSL(kernels.Backed):
         return Prediction(self._hyp_target.buf[h].copy(), m.n_matching, h, int(m.length[j]), float(m.alpha[j]),
                           float(p[j]), None if s0 < 0 else (s0, s1))
 
-    def predict_with_contexts(self, history, lam, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
-        """``predict`` and ``context_predictions`` from one matching pass (for the trial runners)."""
+    def predict_with_contexts(self, history, lam, rng=None) -> tuple[Prediction, dict[str, np.ndarray | None]]:
+        """:meth:`predict` and :meth:`context_predictions` from one matching pass (the trial runners).
+
+        Returns
+        -------
+        prediction : Prediction
+            As :meth:`predict` under ``lam``, drawn from ``rng`` (None: the model's generator).
+        per_context : dict of str to ndarray or None
+            Each context's own prediction (:meth:`context_predictions`).
+        """
+        self._check_fitted()
         hist = self._check_history(history)
         lv = self._lam(lam)
         m = self._match(hist)
@@ -551,6 +648,7 @@ class PSL(kernels.Backed):
         """Per context C, the target of the max-power hypothesis under C's own confidence
         ``C_C`` (deterministic; used for the prediction error, eq. 14), or None when nothing
         under C has positive power."""
+        self._check_fitted()
         return self._context_predictions(self._match(self._check_history(history)))
 
     def _context_predictions(self, m: Match) -> dict[str, np.ndarray | None]:
@@ -565,10 +663,26 @@ class PSL(kernels.Backed):
                 out[c] = self._hyp_target.buf[m.ids[j]].copy()
         return out
 
-    def simulate(self, first_event, lam, steps: int, rng: np.random.Generator) -> Simulation:
+    def simulate(self, first_event, lam, steps: int, rng=None) -> Simulation:
         """Covert rollout (Section 4.3, eqs. 12-13): each predicted event is appended to the
-        history as the next event. Ends early when nothing matches. A NaN dimension of
-        ``first_event`` is missing (``e_1 = (∅, y_1)`` leaves the motor part out)."""
+        history as the next event. Ends early when nothing matches.
+
+        Parameters
+        ----------
+        first_event : array_like, shape (D,)
+            ``e_1``; a NaN dimension is missing (``e_1 = (∅, y_1)`` leaves the motor part out).
+        lam : mapping of str to float, or array_like
+            The responsibilities λ, as in :meth:`predict`.
+        steps : int
+            Predictions to make at most.
+        rng : numpy.random.Generator, int or None, default None
+            The roulette's draws; None: the model's own generator.
+
+        Returns
+        -------
+        Simulation
+        """
+        self._check_fitted()
         first = np.asarray(first_event, dtype=float)
         if first.shape != (self.n_dims,):
             raise ValueError(f"first_event: expected shape ({self.n_dims},), got {first.shape}")
@@ -599,11 +713,25 @@ class PSL(kernels.Backed):
                           src[:t].copy())
 
     # ------------------------------------------------------------------ learning (Section 4.1)
-    def teach(self, history, target, context: str, rng: np.random.Generator,
-              source: tuple[int, int] | None = None) -> bool:
-        """One teach step: ``history`` up to ``e_t`` and the true next event ``e_{t+1}``, with
-        lambda = 1 for ``context``. Returns whether the prediction was correct. ``source``
-        (two integers >= 0) is stored as the provenance of a hypothesis this step creates."""
+    def teach(self, history, target, context: str, rng=None, source: tuple[int, int] | None = None) -> bool:
+        """One teach step (Section 4.1): ``history`` up to ``e_t`` and the true next event
+        ``e_{t+1}``, with λ = 1 for ``context``; the model counts as fitted afterwards.
+
+        Parameters
+        ----------
+        history : array_like, shape (t, D)
+        target : array_like, shape (D,)
+        context : str
+        rng : numpy.random.Generator, int or None, default None
+            The roulette's draw; None: the model's own generator.
+        source : (int, int) or None
+            Two integers >= 0 stored as the provenance of a hypothesis this step creates.
+
+        Returns
+        -------
+        bool
+            Whether the prediction was correct.
+        """
         hist = self._check_history(history)
         tgt = np.asarray(target, dtype=float)
         if tgt.shape != (self.n_dims,):
@@ -619,7 +747,9 @@ class PSL(kernels.Backed):
                 raise ValueError(f"source: expected two integers, got {source!r}") from None
             if len(src) != 2 or min(src) < 0:
                 raise ValueError(f"source: expected two integers >= 0, got {source!r}")
-        return self._teach(hist, tgt, self._ctx[context], self._rng(rng), src)
+        correct = self._teach(hist, tgt, self._ctx[context], self._rng(rng), src)
+        self._fitted = True
+        return correct
 
     def _teach(self, hist: np.ndarray, tgt: np.ndarray, c: int, rng: np.random.Generator, src=NO_SOURCE) -> bool:
         ahat = self.params.alpha_hat
@@ -732,32 +862,52 @@ class PSL(kernels.Backed):
             node = self._add_node(hist[-1], -1)
         self._add_hypothesis(node, tgt, -1, c, src)
 
-    def fit(
-        self,
-        demos: Sequence[tuple[str, np.ndarray]],
-        epochs: int,
-        rng: np.random.Generator,
-        progress: Callable[[EpochRecord], None] | None = None,
-        skip: int | None = None,
-    ) -> list[EpochRecord]:
-        """Train on ``demos`` = [(context, events (T, D)), ...] for ``epochs`` epochs (Section 5).
+    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int,
+            progress: Callable[[EpochRecord], None] | None = None) -> "PSL":
+        """Learn a new library from ``demos`` for ``epochs`` epochs (Section 5).
 
-        Each epoch presents every demonstration once, in an order drawn from ``rng``; within a
-        demonstration the history starts empty, and teach steps run for t = 1 + skip .. T-1. A
-        hypothesis created at step t of ``demos[i]`` has provenance ``(i, t)``: its target is
-        ``demos[i][1][t]``.
+        Starts over, as scikit-learn's ``fit`` does: what the model had learned is dropped and
+        the draws start again from ``random_state``. :meth:`partial_fit` adds to a library.
 
-        ``skip`` (default: ``params.train_skip``) leaves the first ``skip`` events after e_1 out
-        as targets; they still form the history of later steps. The paper's text teaches every
-        event (0); the reference trainer, which produced the published numbers, skipped 20
-        (docs/psl.md, "Paper versus reference").
+        Each epoch presents every sequence once, in the order ``params.train_order`` draws;
+        within a sequence the history starts empty, and teach steps run for
+        t = 1 + ``params.train_skip`` .. T-1 (the skipped events still form the history of
+        later steps; docs/psl.md, "Paper versus reference", row 5). A hypothesis created at
+        step t of ``demos[i]`` has provenance ``(i, t)``: its target is ``demos[i][1][t]``.
+
+        Parameters
+        ----------
+        demos : sequence of (str, array_like of shape (T, D))
+            (context, events) pairs, T >= 2, finite events.
+        epochs : int
+            Passes over ``demos`` (>= 0; the paper: 8).
+        progress : callable, optional
+            Called with each epoch's :class:`EpochRecord`.
+
+        Returns
+        -------
+        PSL
+            The model itself, fitted; its epochs are in ``records_``.
         """
-        rng = self._rng(rng)
-        skip = self.params.train_skip if skip is None else skip
+        if self._fitted:
+            backend = self._kernels
+            PSL.__init__(self, self.params, self.contexts, self.random_state)  # an empty library
+            self._kernels = backend
+        self._random = as_generator(self.random_state)
+        self.records_ = []
+        return self.partial_fit(demos, epochs, progress)
+
+    def partial_fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = 1,
+                    progress: Callable[[EpochRecord], None] | None = None) -> "PSL":
+        """Go on learning: :meth:`fit`'s epochs over ``demos``, added to the library as it is.
+
+        The draws continue from the model's generator; provenance indexes this call's
+        ``demos``; the epochs are appended to ``records_``, numbered on. Returns the model.
+        """
+        rng = self._random
+        skip = self.params.train_skip
         if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)) or epochs < 0:
             raise ValueError(f"epochs: must be an integer >= 0, got {epochs!r}")
-        if isinstance(skip, bool) or not isinstance(skip, (int, np.integer)) or skip < 0:
-            raise ValueError(f"skip: must be an integer >= 0, got {skip!r}")
         checked = []
         for i, item in enumerate(demos):
             try:
@@ -772,8 +922,11 @@ class PSL(kernels.Backed):
             if not np.isfinite(ev).all():
                 raise ValueError(f"demos[{i}]: events must be finite (no NaN or inf)")
             checked.append((self._ctx[ctx], np.ascontiguousarray(ev)))
-        records = []
-        for epoch in range(int(epochs)):
+        records = getattr(self, "records_", None)
+        if records is None:
+            records = self.records_ = []
+        done = len(records)
+        for epoch in range(done, done + int(epochs)):
             t0 = time.perf_counter()
             correct = steps = 0
             for i in self._epoch_order(checked, rng):
@@ -787,7 +940,8 @@ class PSL(kernels.Backed):
             if progress is not None:
                 progress(rec)
         self.freeze()
-        return records
+        self._fitted = True
+        return self
 
     def _epoch_order(self, checked: list, rng: np.random.Generator) -> list[int]:
         """Indices of the training sequences in one epoch's order (``params.train_order``)."""
@@ -832,6 +986,7 @@ class PSL(kernels.Backed):
             psl._restore(data)
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
+        psl._fitted, psl.records_ = True, []
         return psl
 
     def _restore(self, data: dict[str, np.ndarray]) -> None:

@@ -1,64 +1,106 @@
-"""PSL parameters (Sections 4 and 5 of the paper; docs/psl.md)."""
+"""PSL parameters (Sections 4 and 5 of the paper; docs/psl.md).
+
+Each parameter is defined once, as a setting (``psl_repro/settings.py``): its type, default,
+bounds or choices, help and the paper's reference. The run's overrides
+(``psl_repro/config.py``, ``PSLOverrides``) and ``docs/settings.md`` take them from here.
+The defaults are the parameters as run: the paper's values where its text gives them, the
+authors' trainer where the text and their code differ (docs/psl.md, "Paper versus reference");
+:meth:`PSLParams.text` gives the variant that follows the paper's text.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from psl_repro.settings import MAX_COUNT, Setting, of, setting
 
 CONFIDENCE_FORMS = ("squared", "linear")
 TRAIN_ORDERS = ("shuffled", "rounds")
 SELECTIONS = ("roulette", "max")
 #: How training picks the hypothesis to extend (docs/psl.md, "Paper versus reference", row 14).
 PARENT_CHOICES = ("best", "last")
-#: The parent choice of files written before the setting existed (left out of ``to_json``).
-LEGACY_PARENT_CHOICE = "best"
+
+#: What the paper's text has where it and the authors' trainer differ (rows 5 and 6); the text
+#: gives no rule for the parent (row 14): "best", the library's choice before the authors' was known.
+TEXT_TRAINING = {"train_skip": 0, "train_order": "shuffled", "parent_choice": "best"}
 
 
 @dataclass(frozen=True)
 class PSLParams:
-    """Parameters of a PSL library.
+    """Parameters of a PSL library; the defaults are those the paper's runs use.
 
-    widths
+    Parameters
+    ----------
+    widths : sequence of float
         Membership width ``w_d`` per event dimension: where the triangular membership
-        ``mu_d(a, b) = max(0, 1 - |a - b| / w_d)`` reaches zero (the paper's epsilon).
-    alpha_hat
-        The match/prediction threshold alpha-hat of Section 4.2 (0.9 in the paper).
-    confidence
-        ``"squared"`` (the reference: ``(hits / (hits + misses))**2``) or ``"linear"``
-        (the paper's eq. 7: the unsquared ratio).
-    selection
-        ``"roulette"``: draw one matching hypothesis with probability proportional to its
-        power (Section 4.1, probabilistic defuzzification); ``"max"``: the max-power one.
-    growth_hits, growth_misses
+        ``mu_d(a, b) = max(0, 1 - |a - b| / w_d)`` reaches zero (the paper's epsilon, eq. 5).
+        The robot's are ``psl_repro.events.default_widths()``.
+    alpha_hat : float, default 0.9
+        The match/prediction threshold alpha-hat (Section 4.2).
+    confidence : {"squared", "linear"}, default "squared"
+        The reference's ``(hits / (hits + misses))**2``, or the paper's eq. 7 (the unsquared ratio).
+    selection : {"roulette", "max"}, default "roulette"
+        Draw one matching hypothesis with probability proportional to its power (Section 4.1,
+        the reference's ``SelectionWheel``), or take the max-power one (eq. 9).
+    growth_hits, growth_misses : float, default 3.0
         A parent is only extended once its combined hits or misses reach these (docs/psl.md, Learning).
-    max_length
-        Optional cap on hypothesis length; ``None`` (default) means no cap.
-    train_skip
-        Events after e_1 of each training sequence that are not taught as targets (they still
-        form the history). 0 (default) teaches every event, as the paper's text does; the
-        reference trainer skipped 20 (docs/psl.md, "Paper versus reference").
-    train_order
-        ``"shuffled"`` (default) or ``"rounds"`` (the reference trainer's epoch).
-    parent_choice
-        Among the matching hypotheses that qualify as the parent of a new, longer one:
-        ``"best"`` (default) the longest, then highest alpha, then highest C~, then lowest id;
-        ``"last"`` the last one in the reference's match order (``FPrediction.teachIncorrect``):
-        the longest, then the last in depth-first order of the LHS forest, then the newest.
+    max_length : int or None, default None
+        A cap on hypothesis length; None: no cap.
+    train_skip : int, default 20
+        Events after e_1 of each training sequence not taught as targets (they still form the
+        history). The authors' trainer skipped 20; the paper's text teaches every event (0).
+    train_order : {"rounds", "shuffled"}, default "rounds"
+        The sequences of an epoch: one of every context per round, contexts shuffled in each
+        (the authors' trainer), or all in random order (the paper's Section 5).
+    parent_choice : {"last", "best"}, default "last"
+        Which qualifying hypothesis training extends: ``"last"``, the last in the reference's
+        match order (``FPrediction.teachIncorrect``): the longest, then the last in depth-first
+        order of the LHS forest, then the newest; or ``"best"``: the longest, then highest
+        alpha, then highest C~, then lowest id.
+
+    See Also
+    --------
+    PSLParams.text : the variant that follows the paper's text.
+
+    Examples
+    --------
+    >>> PSLParams(widths=(1.0, 2.0)).train_skip
+    20
+    >>> PSLParams.text(widths=(1.0, 2.0)).train_skip
+    0
     """
 
-    widths: tuple[float, ...]
-    alpha_hat: float = 0.9
-    confidence: str = "squared"
-    selection: str = "roulette"
-    growth_hits: float = 3.0
-    growth_misses: float = 3.0
-    max_length: int | None = None
-    train_skip: int = 0
-    train_order: str = "shuffled"
-    parent_choice: str = "best"
+    widths: tuple[float, ...] = dataclasses.field(metadata={"setting": Setting(
+        "", float, None, "membership width ε per event dimension, each > 0", "eq. 5; Section 5")})
+    alpha_hat: float = setting(0.9, "match/prediction threshold α̂", "Section 4.2", lo=0.0, hi=1.0, lo_open=True)
+    confidence: str = setting("squared", "confidence form: the reference's squared confidence, or the paper's "
+                              "eq. 7 (linear)", "eq. 7; docs/psl.md, Paper versus reference, row 1",
+                              choices=CONFIDENCE_FORMS)
+    selection: str = setting("roulette", "which matching hypothesis predicts: drawn by power (roulette), or the "
+                             "max-power one (eq. 9)", "Section 4.1; docs/psl.md, Paper versus reference, row 2",
+                             choices=SELECTIONS)
+    growth_hits: float = setting(3.0, "combined hits a parent needs before it is extended", "docs/psl.md, Learning",
+                                 lo=0.0)
+    growth_misses: float = setting(3.0, "combined misses a parent needs before it is extended",
+                                   "docs/psl.md, Learning", lo=0.0)
+    max_length: int | None = setting(None, "longest hypothesis (None: no cap)", kind=int, lo=1, optional=True)
+    train_skip: int = setting(20, "events after e_1 of each demonstration not taught as targets: 20 as the authors' "
+                              "trainer did, 0 teaches every event as the paper's text has it",
+                              "docs/psl.md, Paper versus reference, row 5", lo=0, hi=MAX_COUNT, legacy=0)
+    train_order: str = setting("rounds", "demonstrations in an epoch: rounds, one of every behaviour per round as the "
+                               "authors' trainer did, or shuffled, all in random order as the paper's Section 5 "
+                               "describes it", "docs/psl.md, Paper versus reference, row 6", choices=TRAIN_ORDERS,
+                               legacy="shuffled")
+    parent_choice: str = setting("last", "which qualifying hypothesis training extends: last, the last in the "
+                                 "authors' match order, the longest, then the last in depth-first order, then the "
+                                 "newest, as their trainer did (FPrediction.teachIncorrect), or best, ours before: "
+                                 "the longest, then highest α, then highest C~, then lowest id",
+                                 "docs/psl.md, Paper versus reference, row 14", choices=PARENT_CHOICES,
+                                 legacy="best")
 
     def __post_init__(self) -> None:
         try:
@@ -72,30 +114,20 @@ class PSLParams:
             i = int(np.flatnonzero(bad)[0])
             raise ValueError(f"widths: must be positive and finite, got {float(w[i])} at dimension {i}")
         object.__setattr__(self, "widths", tuple(float(x) for x in w))
-        a = _number("alpha_hat", self.alpha_hat)
-        if not 0.0 < a <= 1.0:
-            raise ValueError(f"alpha_hat: must lie in (0, 1], got {self.alpha_hat!r}")
-        object.__setattr__(self, "alpha_hat", a)
-        if self.confidence not in CONFIDENCE_FORMS:
-            raise ValueError(f"confidence: unknown form {self.confidence!r} (known: {', '.join(CONFIDENCE_FORMS)})")
-        if self.selection not in SELECTIONS:
-            raise ValueError(f"selection: unknown rule {self.selection!r} (known: {', '.join(SELECTIONS)})")
-        for name in ("growth_hits", "growth_misses"):
-            v = _number(name, getattr(self, name))
-            if v < 0:
-                raise ValueError(f"{name}: must be >= 0, got {v!r}")
-            object.__setattr__(self, name, v)
-        if self.max_length is not None:
-            if isinstance(self.max_length, bool) or not isinstance(self.max_length, (int, np.integer)) or self.max_length < 1:
-                raise ValueError(f"max_length: must be None or an integer >= 1, got {self.max_length!r}")
-            object.__setattr__(self, "max_length", int(self.max_length))
-        if isinstance(self.train_skip, bool) or not isinstance(self.train_skip, (int, np.integer)) or self.train_skip < 0:
-            raise ValueError(f"train_skip: must be an integer >= 0, got {self.train_skip!r}")
-        object.__setattr__(self, "train_skip", int(self.train_skip))
-        if self.train_order not in TRAIN_ORDERS:
-            raise ValueError(f"train_order: unknown order {self.train_order!r} (known: {', '.join(TRAIN_ORDERS)})")
-        if self.parent_choice not in PARENT_CHOICES:
-            raise ValueError(f"parent_choice: unknown rule {self.parent_choice!r} (known: {', '.join(PARENT_CHOICES)})")
+        for s in of(PSLParams)[1:]:
+            v = getattr(self, s.name)
+            if isinstance(v, np.generic):  # numpy scalars count as the Python number they hold
+                v = v.item()
+            if s.kind is float and isinstance(v, int) and not isinstance(v, bool):
+                v = float(v)
+            object.__setattr__(self, s.name, s.check(v))
+
+    @classmethod
+    def text(cls, widths, **kw) -> "PSLParams":
+        """The parameters as the paper's text has them: every event taught (``train_skip=0``),
+        epochs in random order (``"shuffled"``) and ``parent_choice="best"`` (the text gives no
+        rule); ``kw`` sets any other parameter."""
+        return cls(widths=widths, **{**TEXT_TRAINING, **kw})
 
     @property
     def n_dims(self) -> int:
@@ -103,25 +135,18 @@ class PSLParams:
 
     def to_json(self) -> str:
         d = asdict(self)
-        if d["parent_choice"] == LEGACY_PARENT_CHOICE:
+        if d["parent_choice"] == _LEGACY["parent_choice"]:
             del d["parent_choice"]  # files of this choice stay byte-identical to those written before it existed
         return json.dumps(d, sort_keys=True)
 
     @classmethod
     def from_json(cls, text: str) -> "PSLParams":
+        """The parameters of :meth:`to_json`; a parameter a file predates takes the value the code
+        of its time used (``Setting.legacy``)."""
         d = json.loads(text)
         d["widths"] = tuple(d["widths"])
-        d.setdefault("parent_choice", LEGACY_PARENT_CHOICE)
-        return cls(**d)
+        return cls(**{**_LEGACY, **d})
 
 
-def _number(name: str, value) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name}: must be a number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-    return v
+#: The value of each parameter that files written before it existed used.
+_LEGACY = {s.name: s.legacy for s in of(PSLParams) if s.has_legacy}

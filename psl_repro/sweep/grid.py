@@ -180,12 +180,12 @@ def load_grid(path: str | Path) -> Grid:
 
 def point_config(grid: Grid, point: Point, map_path: str | None = None):
     """The RunConfig of one point: the profile, with the point's values applied."""
-    from psl_repro.config import PSL_OVERRIDES, SETTINGS, RunConfig
+    from psl_repro.config import PSL_OVERRIDES, SETTINGS, PSLOverrides, RunConfig
     from psl_repro.trials.runner import TrialSettings
 
     v = point.as_dict()
     run = {s.name: v[s.name] for s in SETTINGS["run"] if s.name in v}
     settings = {s.name: v[s.name] for s in SETTINGS["trial"] if s.name in v}
-    overrides = tuple(sorted((k, v[k]) for k in PSL_OVERRIDES if k in v))
+    overrides = PSLOverrides(**{k: v[k] for k in PSL_OVERRIDES if k in v})
     return RunConfig(profile=grid.profile, map_path=map_path, settings=TrialSettings(max_steps=grid.max_steps, **settings),
                      psl_overrides=overrides, **run)
