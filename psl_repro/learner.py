@@ -58,10 +58,16 @@ def responsibilities(lam, contexts: Sequence[str], positive_sum: bool = False) -
 
 @runtime_checkable
 class Learner(Protocol):
-    """A next-event predictor over named contexts, driven by the responsibilities λ (Section 4)."""
+    """A next-event predictor over named contexts, driven by the responsibilities λ (Section 4).
+
+    Its implementations (``PSL``, ``KNN``, ``GRU``) are built as ``Cls(params, contexts,
+    random_state=None)``; a prediction asked without ``rng`` draws from the model's own
+    generator, and asking one before ``fit`` (or ``load``) raises ``NotFittedError``.
+    """
 
     contexts: tuple[str, ...]
-    params: object  # has ``widths``: the membership width per event dimension
+    params: object  # has ``widths``: the membership width per event dimension, and ``to_json()``
+    random_state: object  # an int seed, None or a numpy Generator
 
     @property
     def history_length(self) -> int:
@@ -70,11 +76,13 @@ class Learner(Protocol):
     def __len__(self) -> int:
         """Number of hypotheses (kNN: stored successors; GRU: 1, the network)."""
 
-    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = ..., rng=..., progress=...) -> list:
-        """Learn from (context, events) pairs; one record per epoch."""
+    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int, progress=None) -> "Learner":
+        """Learn from (context, events) pairs, replacing what was learned; returns the model,
+        with one ``EpochRecord`` per epoch in ``records_``. ``progress`` is called with each."""
 
-    def predict_with_contexts(self, history, lam: Mapping[str, float], rng: np.random.Generator):
-        """(prediction under ``lam``, each context's own prediction or None)."""
+    def predict_with_contexts(self, history, lam: Mapping[str, float], rng=None):
+        """(prediction under ``lam``, each context's own prediction or None); ``rng``: a Generator,
+        a seed or None (the model's own)."""
 
     def sources(self) -> np.ndarray:
         """(n, 2) provenance of every target: (training sequence, step), -1 where unknown."""
@@ -87,45 +95,58 @@ class Learner(Protocol):
 
     @classmethod
     def load(cls, path: str | Path) -> "Learner":
-        """The model saved at ``path``."""
+        """The model saved at ``path``, fitted."""
+
+
+class ConformanceError(AssertionError):
+    """A learner that breaks the contract; the message names the part. Raised explicitly, so the
+    check also works under ``python -O`` (which drops ``assert`` statements)."""
+
+
+def _require(ok, message: str) -> None:
+    if not ok:
+        raise ConformanceError(message)
 
 
 def check_conformance(model, history: np.ndarray, tmp_dir: str | Path, rng_seed: int = 0) -> None:
-    """Raise AssertionError naming the first part of the contract a fitted ``model`` breaks.
+    """Raise ConformanceError naming the first part of the contract a fitted ``model`` breaks.
 
     ``history``: a few events (T, D) to predict from. Checks the attributes, the prediction's
     fields and per-context predictions, that ``sources()`` covers every hypothesis id a
     prediction names, that ``summary()`` has ``SUMMARY_KEYS``, and that save/load round-trips
     to a model with the same predictions.
     """
-    assert isinstance(model, Learner), f"{type(model).__name__}: does not have the Learner methods"
+    _require(isinstance(model, Learner), f"{type(model).__name__}: does not have the Learner methods")
     contexts = tuple(model.contexts)
-    assert contexts and all(isinstance(c, str) for c in contexts), f"contexts: {contexts!r}"
+    _require(contexts and all(isinstance(c, str) for c in contexts), f"contexts: {contexts!r}")
     widths = np.asarray(model.params.widths, dtype=float)
-    assert widths.ndim == 1 and widths.size == history.shape[1], f"params.widths: {widths.shape} vs {history.shape}"
-    assert isinstance(model.history_length, int) and model.history_length >= 1, "history_length"
+    _require(widths.ndim == 1 and widths.size == history.shape[1], f"params.widths: {widths.shape} vs {history.shape}")
+    _require(isinstance(model.history_length, int) and model.history_length >= 1,
+             f"history_length: {model.history_length!r}")
+    records = getattr(model, "records_", None)
+    _require(isinstance(records, list), f"records_: a fitted model has a list, got {records!r}")
     lam = {c: (1.0 if i == 0 else 0.1) for i, c in enumerate(contexts)}
     window = history[-model.history_length:]
     pred, per = model.predict_with_contexts(window, lam, np.random.default_rng(rng_seed))
-    assert set(per) == set(contexts), f"per-context predictions: {sorted(per)} vs {sorted(contexts)}"
+    _require(set(per) == set(contexts), f"per-context predictions: {sorted(per)} vs {sorted(contexts)}")
     for c, e in per.items():
-        assert e is None or np.shape(e) == (widths.size,), f"context {c}: prediction of shape {np.shape(e)}"
-    assert isinstance(pred.n_matching, (int, np.integer)) and pred.n_matching >= 0, "n_matching"
+        _require(e is None or np.shape(e) == (widths.size,), f"context {c}: prediction of shape {np.shape(e)}")
+    _require(isinstance(pred.n_matching, (int, np.integer)) and pred.n_matching >= 0, f"n_matching: {pred.n_matching!r}")
     src = model.sources()
-    assert src.ndim == 2 and src.shape == (len(model), 2), f"sources(): shape {src.shape}, {len(model)} hypotheses"
+    _require(src.ndim == 2 and src.shape == (len(model), 2), f"sources(): shape {src.shape}, {len(model)} hypotheses")
     if pred.event is not None:
-        assert np.shape(pred.event) == (widths.size,), "prediction event"
-        assert 0 <= pred.hypothesis_id < len(model), f"hypothesis_id {pred.hypothesis_id} of {len(model)}"
+        _require(np.shape(pred.event) == (widths.size,), f"prediction event: shape {np.shape(pred.event)}")
+        _require(0 <= pred.hypothesis_id < len(model), f"hypothesis_id {pred.hypothesis_id} of {len(model)}")
         if pred.source is not None:
-            assert tuple(src[pred.hypothesis_id]) == tuple(pred.source), "prediction source vs sources()"
+            _require(tuple(src[pred.hypothesis_id]) == tuple(pred.source), "prediction source vs sources()")
     s = model.summary()
     missing = [k for k in SUMMARY_KEYS if k not in s]
-    assert not missing, f"summary(): missing {missing}"
-    assert s["n_hypotheses"] == len(model), "summary()['n_hypotheses'] vs len()"
+    _require(not missing, f"summary(): missing {missing}")
+    _require(s["n_hypotheses"] == len(model), "summary()['n_hypotheses'] vs len()")
     path = model.save(Path(tmp_dir) / "model.npz")
     again = type(model).load(path)
-    assert tuple(again.contexts) == contexts, "load(): contexts"
+    _require(tuple(again.contexts) == contexts, "load(): contexts")
     p2, _ = again.predict_with_contexts(window, lam, np.random.default_rng(rng_seed))
     same = (pred.event is None and p2.event is None) or (
         pred.event is not None and p2.event is not None and np.array_equal(pred.event, p2.event, equal_nan=True))
-    assert same, "load(): predictions differ from the saved model's"
+    _require(same, "load(): predictions differ from the saved model's")

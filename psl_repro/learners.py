@@ -39,7 +39,7 @@ def train_model(demos, epochs: int, seed: int, params=None, show: bool = False, 
 
     training = demo_training_set(demos)
     contexts = tuple(dict.fromkeys(c for c, _ in training))
-    psl = PSL(params or psl_params(), contexts)
+    psl = PSL(params or psl_params(), contexts, random_state=train_seed(seed))
     bar = tqdm(total=epochs, desc=label, unit="epoch", disable=not show, leave=False)
     from psl_repro.progress import Lines
 
@@ -51,21 +51,22 @@ def train_model(demos, epochs: int, seed: int, params=None, show: bool = False, 
         lines.tick()
 
     t0 = time.perf_counter()
-    records = psl.fit(training, epochs=epochs, rng=np.random.default_rng(train_seed(seed)), progress=tick)
+    records = psl.fit(training, epochs=epochs, progress=tick).records_
     bar.close()
     return psl, records, time.perf_counter() - t0
 
 
-def fit_knn(demos, widths, k: int = 1, selection: str = "max", skip: int = 0):
-    """A kNN baseline on ``demos``' events (``skip``: as PSL's training skip); returns (model,
-    records, seconds) like train_model."""
+def fit_knn(demos, widths, k: int = 1, selection: str | None = None, skip: int = 0):
+    """A kNN baseline on ``demos``' events (``skip``: as PSL's training skip; ``selection``
+    None: KNNParams' default, max); returns (model, records, seconds) like train_model."""
     from psl_repro.baselines.knn import KNN, KNNParams
     from psl_repro.demos.record import demo_training_set
 
     training = demo_training_set(demos)
-    knn = KNN(KNNParams(widths=tuple(widths), k=k, selection=selection), tuple(dict.fromkeys(c for c, _ in training)))
+    knn = KNN(KNNParams(widths=tuple(widths), k=k, **({} if selection is None else {"selection": selection})),
+              tuple(dict.fromkeys(c for c, _ in training)))
     t0 = time.perf_counter()
-    records = knn.fit(training, skip=skip)
+    records = knn.fit(training, skip=skip).records_
     return knn, records, time.perf_counter() - t0
 
 
@@ -80,17 +81,17 @@ def fit_gru(demos, widths, seed: int, skip: int = 0, lam_goal: float = 1.0, lam_
 
     training = demo_training_set(demos)
     gru = GRU(GRUParams(widths=tuple(widths), lam_goal=lam_goal, lam_other=lam_other),
-              tuple(dict.fromkeys(c for c, _ in training)))
+              tuple(dict.fromkeys(c for c, _ in training)), random_state=gru_seed(seed))
     t0 = time.perf_counter()
-    records = gru.fit(training, epochs=max_epochs or 0, rng=np.random.default_rng(gru_seed(seed)), skip=skip)
+    records = gru.fit(training, epochs=max_epochs or 0, skip=skip).records_
     return gru, records, time.perf_counter() - t0
 
 
 def fit_learner(config, demos, epochs: int, seed: int, show: bool = False):
     """Train the run's learner (``config.learner``); (model, epoch records, seconds)."""
-    from psl_repro.config import run_psl_params
+    from psl_repro.config import psl_params
 
-    params = run_psl_params(config)
+    params = psl_params(config.psl_overrides)
     if config.learner == "gru":
         s = config.settings
         # PSL's epochs are not the network's: only an explicit --epochs caps its early stopping
@@ -98,7 +99,7 @@ def fit_learner(config, demos, epochs: int, seed: int, show: bool = False):
                        max_epochs=config.epochs)
     if config.learner == "knn":
         return fit_knn(demos, params.widths, k=config.knn_k,
-                       selection=dict(config.psl_overrides).get("selection", "max"), skip=params.train_skip)
+                       selection=config.psl_overrides.selection, skip=params.train_skip)
     return train_model(demos, epochs, seed, params=params, show=show)
 
 

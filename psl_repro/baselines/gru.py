@@ -26,10 +26,12 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from psl_repro.errors import NotFittedError
 from psl_repro.events import LASER_RANGE
 from psl_repro.psl.library import EpochRecord, Prediction
 from psl_repro.learner import context_names, responsibilities
 from psl_repro.psl.npzfile import load_npz, save_npz
+from psl_repro.seeding import as_generator
 
 FILE_FORMAT = "psl_repro.gru/1"
 INSTALL = 'pip install -e ".[neural]" (PyTorch 2.13.0, the CPU build: README)'
@@ -103,8 +105,10 @@ class GRU:
     history_length = HISTORY
     place_estimate = "sensory"
 
-    def __init__(self, params: GRUParams, contexts: Sequence[str]):
+    def __init__(self, params: GRUParams, contexts: Sequence[str], random_state=None):
         contexts = context_names(contexts)
+        as_generator(random_state)  # refuses what is not a seed, None or a Generator
+        self.random_state = random_state
         self.params = params
         self.contexts = contexts
         self._w = np.asarray(params.widths)
@@ -134,9 +138,9 @@ class GRU:
         return v
 
     # ------------------------------------------------------------------ training
-    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = 0, rng=None, progress=None,
-            skip: int = 0) -> list:
-        """Train on ``demos`` = [(context, events (T, D)), ...]. ``rng`` (a numpy Generator) draws
+    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = 0, progress=None, skip: int = 0) -> "GRU":
+        """Train on ``demos`` = [(context, events (T, D)), ...]; returns the model, its epochs in
+        ``records_``. ``random_state`` draws
         the validation demonstrations (one per context with two or more) and the initial weights.
         Phase 1 trains on the others and stops when the validation loss has not improved for
         ``patience`` epochs; phase 2 trains the same initial weights on every demonstration for
@@ -145,7 +149,7 @@ class GRU:
         torch = _torch()
         if isinstance(skip, bool) or not isinstance(skip, (int, np.integer)) or skip < 0:
             raise ValueError(f"skip: must be an integer >= 0, got {skip!r}")
-        rng = np.random.default_rng(0) if rng is None else rng
+        rng = as_generator(self.random_state)
         idx = {c: i for i, c in enumerate(self.contexts)}
         seqs = []
         for i, (c, ev) in enumerate(demos):
@@ -209,7 +213,8 @@ class GRU:
         self.facts = {"validation_demos": val, "best_epoch": best_epoch, "best_val_loss": float(best_val),
                       "train_seconds": time.perf_counter() - t_all, "curve": curve, "skip": int(skip)}
         self._reset()
-        return records
+        self.records_ = records
+        return self
 
     def _net(self, torch, seed: int):
         torch.manual_seed(seed)
@@ -316,7 +321,7 @@ class GRU:
         """The next event after ``history`` (T, D) under ``lam``, and each context's own (under its
         training λ). Deterministic: ``rng`` is not used."""
         if self._weights is None or "command.weight" not in self._weights:
-            raise ValueError("GRU: not fitted")
+            raise NotFittedError("GRU: not fitted yet: call fit first, or GRU.load a saved one")
         h = np.asarray(history, dtype=float)
         if h.ndim != 2 or h.shape[1] != self._w.size or not len(h):
             raise ValueError(f"history: need (T >= 1, {self._w.size}) events, got {h.shape}")
@@ -359,7 +364,7 @@ class GRU:
 
     def save(self, path: str | Path) -> Path:
         if self._weights is None:
-            raise ValueError("GRU: not fitted")
+            raise NotFittedError("GRU: not fitted yet: call fit first")
         meta = {"format": FILE_FORMAT, "params": json.loads(self.params.to_json()), "contexts": list(self.contexts),
                 "facts": {k: v for k, v in self.facts.items() if k not in ("curve", "train_seconds")}}
         return save_npz(path, meta, {k: np.asarray(v, dtype=np.float64) for k, v in sorted(self._weights.items())})
@@ -371,6 +376,7 @@ class GRU:
         g = cls(GRUParams(**{**p, "widths": tuple(p["widths"])}), meta["contexts"])
         g._weights = {k: np.asarray(v, dtype=np.float64) for k, v in data.items()}
         g.facts = dict(meta.get("facts", {}))
+        g.records_ = []
         return g
 
 

@@ -26,9 +26,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from psl_repro import kernels
+from psl_repro.errors import NotFittedError
 from psl_repro.learner import context_names, responsibilities
 from psl_repro.psl.npzfile import load_npz, save_npz
 from psl_repro.psl.library import Prediction
+from psl_repro.seeding import as_generator
 
 FILE_FORMAT = "psl_repro.knn/1"
 SELECTIONS = ("max", "roulette")
@@ -37,7 +39,11 @@ SELECTIONS = ("max", "roulette")
 @dataclass(frozen=True)
 class KNNParams:
     """widths: PSL's membership widths per dimension; k: neighbours per context; radius: the
-    largest scaled distance (exclusive) a neighbour may have; selection: max or roulette."""
+    largest scaled distance (exclusive) a neighbour may have; selection: max or roulette.
+
+    ``selection`` defaults to "max", not PSL's "roulette": a run's ``selection`` override, when
+    given, applies to both learners; without it kNN takes the heaviest neighbour
+    (docs/baselines.md)."""
 
     widths: tuple[float, ...]
     k: int = 1
@@ -71,15 +77,21 @@ class KNN(kernels.Backed):
 
     >>> import numpy as np
     >>> knn = KNN(KNNParams(widths=(1.0,)), contexts=["A"])
-    >>> _ = knn.fit([("A", np.array([[0.0], [5.0], [10.0]]))])
-    >>> knn.predict_with_contexts(np.array([[4.6]]), {"A": 1.0}, np.random.default_rng(0))[0].event
+    >>> knn = knn.fit([("A", np.array([[0.0], [5.0], [10.0]]))])
+    >>> knn.predict_with_contexts(np.array([[4.6]]), {"A": 1.0})[0].event
     array([10.])
+
+    ``random_state`` (a seed, None or a Generator) draws the roulette of a prediction asked
+    without its own ``rng``.
     """
 
     history_length = 1
 
-    def __init__(self, params: KNNParams, contexts: Sequence[str]):
+    def __init__(self, params: KNNParams, contexts: Sequence[str], random_state=None):
         contexts = context_names(contexts)
+        self.random_state = random_state
+        self._random = as_generator(random_state)
+        self._fitted = False
         self.params = params
         self.contexts = contexts
         self._w = np.asarray(params.widths)
@@ -97,18 +109,18 @@ class KNN(kernels.Backed):
         return int(self._keys.shape[0])
 
     # ------------------------------------------------------------------ training
-    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = 1, rng=None, progress=None,
-            skip: int = 0) -> list:
-        """Store every (event, successor) pair of ``demos`` = [(context, events (T, D)), ...].
+    def fit(self, demos: Sequence[tuple[str, np.ndarray]], epochs: int = 1, progress=None, skip: int = 0) -> "KNN":
+        """Store every (event, successor) pair of ``demos`` = [(context, events (T, D)), ...]
+        (what was stored before is replaced); returns the model.
 
         ``skip`` leaves out the pairs whose successor is one of the first ``skip`` events after
-        e_1, exactly the targets PSL's ``fit(skip=...)`` does not teach (the authors' trainer
-        skipped 20, docs/psl.md "Paper versus reference", row 5), so both learners are trained on
-        the same targets. ``epochs`` and ``rng`` are accepted for PSL's signature and unused (one
+        e_1, exactly the targets PSL with ``PSLParams(train_skip=skip)`` does not teach (the authors'
+        trainer skipped 20, docs/psl.md "Paper versus reference", row 5), so both learners are
+        trained on the same targets. ``epochs`` is accepted for PSL's signature and unused (one
         pass, no draws).
-        Returns one EpochRecord whose correct fraction is the share of steps for which the
-        learner, asked at the step's own event under its own context, predicts the stored
-        successor within every width (below 1 where equal keys have different successors).
+        ``records_`` then holds one EpochRecord whose correct fraction is the share of steps for
+        which the learner, asked at the step's own event under its own context, predicts the
+        stored successor within every width (below 1 where equal keys have different successors).
         """
         from psl_repro.psl import EpochRecord
 
@@ -136,9 +148,11 @@ class KNN(kernels.Backed):
         rec = EpochRecord(1, len(self), correct, time.perf_counter() - t0)
         if progress is not None:
             progress(rec)
-        return [rec]
+        self.records_ = [rec]
+        return self
 
     def _set(self, keys, values, ctx, seq, step) -> None:
+        self._fitted = True
         self._keys, self._values = keys.astype(float), values.astype(float)
         self._ctx, self._seq, self._step = (np.asarray(a, dtype=np.int64) for a in (ctx, seq, step))
         self._trees, self._blocks = {}, {}
@@ -219,9 +233,13 @@ class KNN(kernels.Backed):
     def _lam(self, lam) -> np.ndarray:
         return responsibilities(lam, self.contexts, positive_sum=True)
 
-    def predict_with_contexts(self, history, lam, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
+    def predict_with_contexts(self, history, lam, rng=None) -> tuple[Prediction, dict[str, np.ndarray | None]]:
         """The prediction from the last event of ``history`` under ``lam``, and per context the
-        value of that context's nearest key (None when none lies within the radius)."""
+        value of that context's nearest key (None when none lies within the radius). ``rng``
+        draws the roulette (None: the model's own generator)."""
+        if not self._fitted:
+            raise NotFittedError("KNN: not fitted yet: call fit first, or KNN.load a saved one")
+        rng = self._random if rng is None else as_generator(rng, "rng")
         e = np.asarray(history, dtype=float)[-1]
         if e.shape != self._w.shape or not np.isfinite(e).any():
             raise ValueError(f"history: last event must have {self._w.size} dimensions, not all NaN")
@@ -275,4 +293,5 @@ class KNN(kernels.Backed):
         p = {k: v for k, v in meta["params"].items() if k != "learner"}
         knn = cls(KNNParams(**{**p, "widths": tuple(p["widths"])}), meta["contexts"])
         knn._set(data["keys"], data["values"], data["ctx"], data["seq"], data["step"])
+        knn.records_ = []
         return knn

@@ -18,7 +18,7 @@ def run(seed: int = 0, quick: bool = True, part=print) -> None:
     import importlib.util
 
     from psl_repro.benches import describe_us, target
-    from psl_repro.config import REFERENCE_TRAIN_SKIP
+    from psl_repro.config import psl_params
     from psl_repro.demos.record import record_demonstrations
     from psl_repro.events import default_widths
     from psl_repro.experiment import demo_classifier, demo_places
@@ -35,7 +35,7 @@ def run(seed: int = 0, quick: bool = True, part=print) -> None:
     part("training")
     cap = 5 if quick else None
     c0 = time.process_time()
-    gru, recs, secs = fit_gru(demos, default_widths(), seed, skip=REFERENCE_TRAIN_SKIP, max_epochs=cap)
+    gru, recs, secs = fit_gru(demos, default_widths(), seed, skip=psl_params().train_skip, max_epochs=cap)
     cpu = time.process_time() - c0
     best = gru.facts.get("best_epoch")
     verdict = f"  ({target(secs, 60.0, 's')})" if cap is None else "  (capped at 5 epochs: no verdict; --full trains as a run)"

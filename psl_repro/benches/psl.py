@@ -53,9 +53,9 @@ def synthetic_demos(seed: int = 0, per_context: int = 4) -> list[tuple[str, np.n
 
 def _train(demos, seed: int, epochs: int = 8) -> tuple[PSL, list, float]:
     contexts = tuple(dict.fromkeys(c for c, _ in demos))
-    psl = PSL(PSLParams(widths=WIDTHS), contexts)
+    psl = PSL(PSLParams.text(widths=WIDTHS), contexts, random_state=seed)  # every event taught, as before
     t0 = time.perf_counter()
-    recs = psl.fit(demos, epochs=epochs, rng=np.random.default_rng(seed))
+    recs = psl.fit(demos, epochs=epochs).records_
     return psl, recs, time.perf_counter() - t0
 
 

@@ -3,18 +3,22 @@
 A library of fuzzy rules ("hypotheses") that map a short history of sensory-motor events
 to the next event, learned under named contexts and driven by a responsibility signal
 lambda. Depends on numpy only (numba, when installed, compiles its matching: psl_repro/kernels);
-use it on your own (T, D) event arrays.
+use it on your own (T, D) event arrays, as a scikit-learn estimator:
 
     from psl_repro.psl import PSL, PSLParams
-    psl = PSL(PSLParams(widths=[0.15, 0.2] + [1.6] * 20), contexts=["A", "B"])
-    psl.fit([("A", events_a), ("B", events_b)], epochs=8, rng=np.random.default_rng(0))
-    pred = psl.predict(history, {"A": 1.0, "B": 0.1}, rng)
+    psl = PSL(PSLParams(widths=[0.15, 0.2] + [1.6] * 20), contexts=["A", "B"], random_state=0)
+    psl.fit([("A", events_a), ("B", events_b)], epochs=8)   # returns psl; psl.records_: the epochs
+    pred = psl.predict(history, {"A": 1.0, "B": 0.1})
     pred.source  # (index into the list given to fit, step): where the predicted event came from
+
+``PSLParams``' defaults are the paper's as run (the authors' trainer); ``PSLParams.text(widths)``
+follows the paper's text.
 
 ``docs/psl.md`` describes the exact semantics and where they follow the authors' reference
 implementation rather than the paper's text.
 """
 
+from psl_repro.errors import NotFittedError
 from psl_repro.psl.library import PSL, EpochRecord, Match, Prediction, Simulation
 from psl_repro.psl.membership import alpha_columns, dim_membership, membership
 from psl_repro.psl.params import PSLParams
@@ -23,6 +27,7 @@ from psl_repro.psl.signals import ContextConfidence, prediction_error, predictio
 __all__ = [
     "PSL",
     "PSLParams",
+    "NotFittedError",
     "Prediction",
     "Match",
     "EpochRecord",
