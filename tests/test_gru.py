@@ -20,8 +20,9 @@ SEQ_A2, SEQ_B2 = SEQ_A + 0.02, SEQ_B - 0.02
 
 
 def small(max_epochs=4, **kw) -> GRU:
-    g = GRU(GRUParams(widths=(0.15, 0.2, 1.6), hidden=8, max_epochs=max_epochs, chunk=10, **kw), ["A", "B"])
-    g.fit([("A", SEQ_A), ("B", SEQ_B), ("A", SEQ_A2), ("B", SEQ_B2)], rng=np.random.default_rng(0), skip=2)
+    g = GRU(GRUParams(widths=(0.15, 0.2, 1.6), hidden=8, max_epochs=max_epochs, chunk=10, **kw), ["A", "B"],
+            random_state=0)
+    g.fit([("A", SEQ_A), ("B", SEQ_B), ("A", SEQ_A2), ("B", SEQ_B2)], skip=2)
     return g
 
 

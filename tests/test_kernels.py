@@ -32,9 +32,9 @@ def _sequences(rng, n_seq=4, D=3):
 def _train(name: str, seed: int, skip: int = 0, confidence: str = "linear"):
     rng = np.random.default_rng(seed)
     demos = _sequences(rng)
-    params = PSLParams(widths=(1.0, 0.8, 1.2), train_skip=skip, confidence=confidence)
-    psl = _with_backend(PSL(params, ["A", "B"]), name)
-    psl.fit(demos, epochs=3, rng=np.random.default_rng(seed + 1))
+    params = PSLParams.text(widths=(1.0, 0.8, 1.2), train_skip=skip, confidence=confidence)
+    psl = _with_backend(PSL(params, ["A", "B"], random_state=seed + 1), name)
+    psl.fit(demos, epochs=3)
     return psl, demos
 
 

@@ -88,7 +88,7 @@ def test_k_nearest_within_a_context():
 def test_save_load_roundtrip_and_fit_record(tmp_path):
     knn = KNN(KNNParams(widths=(1.0, 1.0), k=2), ["A", "B"])
     # in A, key (0, 0) occurs twice with successors (1, 1) and (2, 2): the second is not reproduced
-    rec = knn.fit([("A", np.array([[0.0], [1.0], [0.0], [2.0]]).repeat(2, axis=1)), ("B", np.array([[0.0, 0.0], [5.0, 5.0]]))])
+    rec = knn.fit([("A", np.array([[0.0], [1.0], [0.0], [2.0]]).repeat(2, axis=1)), ("B", np.array([[0.0, 0.0], [5.0, 5.0]]))]).records_
     assert len(rec) == 1 and rec[0].correct_fraction == pytest.approx(3 / 4)
     p = knn.save(tmp_path / "m.npz")
     assert p.read_bytes() == knn.save(tmp_path / "m2.npz").read_bytes()
@@ -138,7 +138,7 @@ def test_runner_gives_identical_logs_for_one_and_two_workers(tmp_path, default_p
 
 
 def test_the_training_skip_leaves_out_the_same_targets_as_psl():
-    """skip = 1: the successor e_1 (0-based) is not a target, as PSL's fit(skip=1) does not teach it;
+    """skip = 1: the successor e_1 (0-based) is not a target, as PSL with train_skip=1 does not teach it;
     the key e_1 -> e_2 stays (e_1 still forms the history)."""
     from psl_repro.psl import PSL, PSLParams
 
@@ -151,8 +151,8 @@ def test_the_training_skip_leaves_out_the_same_targets_as_psl():
     pred, _ = knn.predict_with_contexts(np.array([[5.1]]), {"A": 1.0}, RNG)
     np.testing.assert_array_equal(pred.event, [10.0])
     assert pred.source == (0, 2)  # provenance: the target's index, as PSL's
-    psl = PSL(PSLParams(widths=(1.0,)), ["A"])
-    psl.fit([("A", seq)], epochs=1, rng=np.random.default_rng(0), skip=1)
+    psl = PSL(PSLParams.text(widths=(1.0,), train_skip=1), ["A"], random_state=0)
+    psl.fit([("A", seq)], epochs=1)
     assert sorted(int(s[1]) for s in psl.sources()) == [2, 3]  # PSL's targets: e_2 and e_3 too
     knn.fit([("A", seq)], skip=5)
     assert len(knn) == 0

@@ -14,15 +14,11 @@ SEQ_B = np.array([[10.0, 5.0], [11.0, 5.5], [12.0, 6.0]])
 
 
 def _psl():
-    psl = PSL(PSLParams(widths=(1.0, 1.0)), ["A", "B"])
-    psl.fit([("A", SEQ_A), ("B", SEQ_B)], epochs=3, rng=np.random.default_rng(0))
-    return psl
+    return PSL(PSLParams.text(widths=(1.0, 1.0)), ["A", "B"], random_state=0).fit([("A", SEQ_A), ("B", SEQ_B)], epochs=3)
 
 
 def _knn():
-    knn = KNN(KNNParams(widths=(1.0, 1.0)), ["A", "B"])
-    knn.fit([("A", SEQ_A), ("B", SEQ_B)])
-    return knn
+    return KNN(KNNParams(widths=(1.0, 1.0)), ["A", "B"]).fit([("A", SEQ_A), ("B", SEQ_B)])
 
 
 @pytest.mark.parametrize("make", [_psl, _knn], ids=["psl", "knn"])

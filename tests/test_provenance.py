@@ -20,9 +20,7 @@ SEQ_B = np.array([[20.0], [25.0]])
 
 
 def fitted(epochs=1, seed=0) -> PSL:
-    psl = PSL(PSLParams(widths=(1.0,)), ["A", "B"])
-    psl.fit([("A", SEQ_A), ("B", SEQ_B)], epochs=epochs, rng=np.random.default_rng(seed))
-    return psl
+    return PSL(PSLParams.text(widths=(1.0,)), ["A", "B"], random_state=seed).fit([("A", SEQ_A), ("B", SEQ_B)], epochs)
 
 
 def test_each_target_knows_its_sequence_and_step():
@@ -38,9 +36,9 @@ def test_each_target_knows_its_sequence_and_step():
 
 
 def test_simulate_reports_sources_and_accepts_a_missing_dimension():
-    psl = PSL(PSLParams(widths=(1.0, 1.0)), ["A"])
+    psl = PSL(PSLParams.text(widths=(1.0, 1.0)), ["A"], random_state=0)
     seq = np.array([[0.0, 0.0], [1.0, 5.0], [1.0, 10.0], [1.0, 15.0]])
-    psl.fit([("A", seq)], epochs=2, rng=np.random.default_rng(0))
+    psl.fit([("A", seq)], epochs=2)
     sim = psl.simulate([np.nan, 0.0], {"A": 1.0}, 5, np.random.default_rng(0))  # e_1 = (∅, y_1)
     assert sim.ended_early and len(sim.events) == 4
     np.testing.assert_array_equal(sim.sources, [[0, 1], [0, 2], [0, 3]])
@@ -53,8 +51,8 @@ def test_simulate_reports_sources_and_accepts_a_missing_dimension():
 def test_every_target_is_the_recorded_event_at_its_source(seed, n_seqs):
     g = np.random.default_rng(seed)
     demos = [(c, np.round(np.cumsum(g.normal(0, 1, (int(g.integers(3, 30)), 2)), axis=0), 1)) for c in "AB"[:1] * n_seqs]
-    psl = PSL(PSLParams(widths=(1.0, 1.5)), ["A"])
-    psl.fit(demos, epochs=3, rng=np.random.default_rng(seed))
+    psl = PSL(PSLParams.text(widths=(1.0, 1.5)), ["A"], random_state=seed)
+    psl.fit(demos, epochs=3)
     src = psl.sources()
     assert (src[:, 0] >= 0).all() and (src[:, 1] >= 1).all()  # a target is never the first event
     for h, (i, t) in enumerate(src):

@@ -10,8 +10,9 @@ from psl_repro.psl import PSL, PSLParams, membership
 A, B, C = np.array([0.0]), np.array([5.0]), np.array([10.0])
 
 
-def lib1d(contexts=("ctx",), **kw) -> PSL:
-    return PSL(PSLParams(widths=(1.0,), **kw), contexts)
+def lib1d(contexts=("ctx",), random_state=0, **kw) -> PSL:
+    """A 1-D library with the paper's text's training (every event taught, shuffled epochs)."""
+    return PSL(PSLParams.text(widths=(1.0,), **kw), contexts, random_state=random_state)
 
 
 def rng(seed=0):
@@ -44,7 +45,7 @@ def test_membership_broadcasts_over_rows():
 
 # ---------------------------------------------------------------- matching (eq. 6)
 def test_match_root_alpha_and_missing_dimension():
-    psl = PSL(PSLParams(widths=(1.0, 2.0)), ["ctx"])
+    psl = PSL(PSLParams.text(widths=(1.0, 2.0)), ["ctx"])
     a, b = np.array([0.0, 0.0]), np.array([4.0, 4.0])
     psl.teach(a[None], b, "ctx", rng())  # empty library: a new root a, hypothesis a => b
     assert len(psl) == 1 and psl.n_nodes == 1
@@ -61,8 +62,8 @@ def test_match_root_alpha_and_missing_dimension():
 def second_order_library(selection="max", epochs=6) -> PSL:
     """B A C A B A C A ...: after A comes C if B came before, else B (not first-order Markov)."""
     seq = np.array([B, A, C, A] * 6)
-    psl = lib1d(selection=selection)
-    psl.fit([("ctx", seq)], epochs=epochs, rng=rng(1))
+    psl = lib1d(selection=selection, random_state=1)
+    psl.fit([("ctx", seq)], epochs=epochs)
     return psl
 
 
@@ -81,8 +82,8 @@ def test_match_depth_two_alpha_is_min_over_levels():
 def test_repeating_sequence_is_replayed_exactly_in_covert_mode():
     cycle = np.array([[0.0, 0.0], [3.0, 1.0], [6.0, 2.0], [9.0, 1.0], [12.0, 0.0]])
     seq = np.tile(cycle, (6, 1))
-    psl = PSL(PSLParams(widths=(1.0, 0.5)), ["ctx"])
-    psl.fit([("ctx", seq)], epochs=3, rng=rng(3))
+    psl = PSL(PSLParams.text(widths=(1.0, 0.5)), ["ctx"], random_state=3)
+    psl.fit([("ctx", seq)], epochs=3)
     sim = psl.simulate(seq[0], {"ctx": 1.0}, steps=len(seq) - 1, rng=rng(4))
     assert not sim.ended_early
     np.testing.assert_array_equal(sim.events, seq)
@@ -108,8 +109,8 @@ def test_non_markov_sequence_forces_second_order_hypotheses():
 def test_a_first_order_library_cannot_disambiguate():
     """With hypotheses capped at length 1, the same data stay ambiguous (the mechanism matters)."""
     seq = np.array([B, A, C, A] * 6)
-    psl = lib1d(max_length=1)
-    psl.fit([("ctx", seq)], epochs=6, rng=rng(1))
+    psl = lib1d(max_length=1, random_state=1)
+    psl.fit([("ctx", seq)], epochs=6)
     assert set(psl.summary()["length_histogram"]) == {1}
     g = rng(7)
     right = sum(np.array_equal(psl.predict(np.array([B, A]), {"ctx": 1.0}, g).event, C) for _ in range(400))
@@ -119,8 +120,8 @@ def test_a_first_order_library_cannot_disambiguate():
 # ---------------------------------------------------------------- contexts and lambda
 def context_library(**kw) -> PSL:
     P, X, Y = np.array([0.0]), np.array([5.0]), np.array([-5.0])
-    psl = lib1d(contexts=("A", "B"), **kw)
-    psl.fit([("A", np.array([P, X])), ("B", np.array([P, Y]))], epochs=4, rng=rng(2))
+    psl = lib1d(contexts=("A", "B"), random_state=2, **kw)
+    psl.fit([("A", np.array([P, X])), ("B", np.array([P, Y]))], epochs=4)
     return psl
 
 
@@ -222,7 +223,7 @@ def test_parent_record_fallback():
 
 
 def test_no_prediction_is_explicit():
-    psl = lib1d()
+    psl = lib1d().fit([("ctx", np.array([[0.0], [5.0]]))], epochs=0)  # fitted, and empty
     pred = psl.predict(np.array([[0.0]]), {"ctx": 1.0}, rng())
     assert pred.event is None and pred.n_matching == 0 and not pred.matched
     psl.teach(np.array([[0.0]]), np.array([5.0]), "ctx", rng())
@@ -234,7 +235,8 @@ def test_no_prediction_is_explicit():
 def test_epoch_records():
     seq = np.array([B, A, C, A] * 3)
     psl = lib1d()
-    recs = psl.fit([("ctx", seq)], epochs=3, rng=rng())
+    assert psl.fit([("ctx", seq)], epochs=3) is psl
+    recs = psl.records_
     assert [r.epoch for r in recs] == [1, 2, 3]
     assert recs[-1].n_hypotheses == len(psl)
     assert all(0.0 <= r.correct_fraction <= 1.0 and r.seconds >= 0 for r in recs)
@@ -256,22 +258,21 @@ def test_train_skip_leaves_the_first_targets_out_but_keeps_their_history():
     """The reference trainer's skip (docs/psl.md): no target from steps 1..skip."""
     rng = np.random.default_rng(0)
     seq = rng.uniform(0, 10, size=(30, 2))
-    plain = PSL(PSLParams(widths=(0.5, 0.5)), ["A"])
-    plain.fit([("A", seq)], epochs=1, rng=np.random.default_rng(1))
+    plain = PSL(PSLParams.text(widths=(0.5, 0.5)), ["A"], random_state=1)
+    plain.fit([("A", seq)], epochs=1)
     steps = sorted({int(s[1]) for s in plain.sources() if s[0] >= 0})
     assert steps[0] == 1
-    skipped = PSL(PSLParams(widths=(0.5, 0.5), train_skip=5), ["A"])
-    skipped.fit([("A", seq)], epochs=1, rng=np.random.default_rng(1))
+    skipped = PSL(PSLParams.text(widths=(0.5, 0.5), train_skip=5), ["A"], random_state=1)
+    skipped.fit([("A", seq)], epochs=1)
     steps = sorted({int(s[1]) for s in skipped.sources() if s[0] >= 0})
     assert steps[0] == 6 and len(skipped) < len(plain)
-    # an explicit skip wins over the parameter
-    again = PSL(PSLParams(widths=(0.5, 0.5), train_skip=5), ["A"])
-    again.fit([("A", seq)], epochs=1, rng=np.random.default_rng(1), skip=0)
-    assert len(again) == len(plain)
+    # the skip is a parameter only: fit takes none
+    with pytest.raises(TypeError):
+        plain.fit([("A", seq)], epochs=1, skip=0)
     with pytest.raises(ValueError, match="train_skip"):
         PSLParams(widths=(1.0,), train_skip=-1)
-    with pytest.raises(ValueError, match="skip"):
-        plain.fit([("A", seq)], epochs=1, rng=np.random.default_rng(1), skip=1.5)
+    with pytest.raises(ValueError, match="train_skip"):
+        PSLParams(widths=(1.0,), train_skip=1.5)
     # parameters of files written before the setting existed read as 0
     import json
     d = json.loads(PSLParams(widths=(1.0,)).to_json())
@@ -282,13 +283,13 @@ def test_train_skip_leaves_the_first_targets_out_but_keeps_their_history():
 def test_train_order_rounds_presents_one_sequence_of_every_context_per_round():
     """The reference trainer's epoch (docs/psl.md): round k holds the k-th sequence of each context."""
     seqs = [("A", np.zeros((3, 1)))] * 3 + [("B", np.ones((3, 1)))] * 2 + [("C", np.full((3, 1), 2.0))]
-    psl = PSL(PSLParams(widths=(1.0,), train_order="rounds"), ["A", "B", "C"])
+    psl = PSL(PSLParams(widths=(1.0,)), ["A", "B", "C"])  # rounds: the default
     checked = [(psl.contexts.index(c), ev) for c, ev in seqs]
     for seed in range(5):
         order = psl._epoch_order(checked, np.random.default_rng(seed))
         assert sorted(order) == list(range(6))
         assert sorted(order[:3]) == [0, 3, 5] and sorted(order[3:5]) == [1, 4] and order[5] == 2
-    shuffled = PSL(PSLParams(widths=(1.0,)), ["A", "B", "C"])._epoch_order(checked, np.random.default_rng(0))
+    shuffled = PSL(PSLParams.text(widths=(1.0,)), ["A", "B", "C"])._epoch_order(checked, np.random.default_rng(0))
     assert shuffled == [int(i) for i in np.random.default_rng(0).permutation(6)]  # unchanged draw
     with pytest.raises(ValueError, match="train_order"):
         PSLParams(widths=(1.0,), train_order="sorted")

@@ -27,8 +27,8 @@ def random_walk_demos(seed: int, n_demos: int, T: int, D: int, contexts) -> list
 @pytest.fixture(scope="module")
 def small_lib():
     demos = [(c, e[:150]) for c, e in synthetic_demos(5)]
-    psl = PSL(PSLParams(widths=WIDTHS), CONTEXTS)
-    psl.fit(demos, epochs=3, rng=np.random.default_rng(0))
+    psl = PSL(PSLParams.text(widths=WIDTHS), CONTEXTS, random_state=0)
+    psl.fit(demos, epochs=3)
     return psl, demos
 
 
@@ -69,8 +69,8 @@ def test_prediction_is_target_of_a_matching_hypothesis(small_lib, seed, t, noise
 @settings(max_examples=15)
 def test_save_load_round_trip(tmp_path_factory, seed):
     demos = random_walk_demos(seed, 3, 40, 2, ["x", "y"])
-    psl = PSL(PSLParams(widths=(1.5, 1.5), confidence="linear"), ["x", "y"])
-    psl.fit(demos, epochs=2, rng=np.random.default_rng(seed))
+    psl = PSL(PSLParams.text(widths=(1.5, 1.5), confidence="linear"), ["x", "y"], random_state=seed)
+    psl.fit(demos, epochs=2)
     path = tmp_path_factory.mktemp("rt") / "lib.npz"
     psl.save(path)
     back = PSL.load(path)
@@ -90,8 +90,8 @@ def test_save_load_round_trip(tmp_path_factory, seed):
 def test_library_identical_to_naive_spec_implementation(seed):
     """The indexed, vectorised learner builds exactly what a line-by-line reading of docs/psl.md builds (tests/psl_reference.py)."""
     demos = random_walk_demos(seed, 4, 45, 3, ["x", "y"])
-    fast = PSL(PSLParams(widths=(1.5, 1.5, 2.5)), ["x", "y"])
-    fast.fit(demos, epochs=4, rng=np.random.default_rng(seed))
+    fast = PSL(PSLParams.text(widths=(1.5, 1.5, 2.5)), ["x", "y"], random_state=seed)
+    fast.fit(demos, epochs=4)
     naive = NaivePSL((1.5, 1.5, 2.5), ["x", "y"])
     naive.fit(demos, epochs=4, rng=np.random.default_rng(seed))
     assert len(fast) == len(naive.hyps) and fast.n_nodes == len(naive.nodes)
@@ -138,15 +138,15 @@ def test_same_seed_same_library_bytes_and_predictions(tmp_path):
     demos = [(c, e[:60]) for c, e in synthetic_demos(2)]
     paths, preds = [], []
     for i in range(2):
-        psl = PSL(PSLParams(widths=WIDTHS), CONTEXTS)
-        psl.fit(demos, epochs=2, rng=np.random.default_rng(42))
+        psl = PSL(PSLParams.text(widths=WIDTHS), CONTEXTS, random_state=42)
+        psl.fit(demos, epochs=2)
         paths.append(psl.save(tmp_path / f"lib{i}.npz"))
         g = np.random.default_rng(7)
         preds.append([psl.predict(demos[0][1][: t + 1], {"ToTV": 1.0, "ToKitchen": 0.1, "GoOut": 0.1}, g).hypothesis_id for t in range(40)])
     assert paths[0].read_bytes() == paths[1].read_bytes()
     assert preds[0] == preds[1]
-    other = PSL(PSLParams(widths=WIDTHS), CONTEXTS)
-    other.fit(demos, epochs=2, rng=np.random.default_rng(43))
+    other = PSL(PSLParams.text(widths=WIDTHS), CONTEXTS, random_state=43)
+    other.fit(demos, epochs=2)
     assert other.save(tmp_path / "other.npz").read_bytes() != paths[0].read_bytes()
 
 
@@ -199,18 +199,20 @@ def test_bad_input_raises_clear_value_errors(small_lib):
     with pytest.raises(ValueError, match="finite"):
         psl.predict(good, {"ToTV": float("nan")}, g)
     with pytest.raises(ValueError, match="rng"):
-        psl.predict(good, lam, 3)
+        psl.predict(good, lam, "3")
+    with pytest.raises(ValueError, match="rng"):
+        psl.predict(good, lam, -1)
     fresh = PSL(PSLParams(widths=WIDTHS), CONTEXTS)
     with pytest.raises(ValueError, match=r"demos\[0\]: unknown context 'ToBed'"):
-        fresh.fit([("ToBed", good)], 1, g)
+        fresh.fit([("ToBed", good)], 1)
     with pytest.raises(ValueError, match=r"demos\[0\]: events must have shape"):
-        fresh.fit([("ToTV", good[:, :3])], 1, g)
+        fresh.fit([("ToTV", good[:, :3])], 1)
     nan_demo = good.copy()
     nan_demo[2, 4] = np.nan
     with pytest.raises(ValueError, match=r"demos\[0\]: events must be finite"):
-        fresh.fit([("ToTV", nan_demo)], 1, g)
+        fresh.fit([("ToTV", nan_demo)], 1)
     with pytest.raises(ValueError, match="epochs"):
-        fresh.fit([("ToTV", good)], -1, g)
+        fresh.fit([("ToTV", good)], -1)
     assert len(fresh) == 0  # nothing was learned from bad input
     with pytest.raises(ValueError, match="contexts"):
         PSL(PSLParams(widths=(1.0,)), ["a", "a"])

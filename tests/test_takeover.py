@@ -85,7 +85,8 @@ def test_parent_choice_last_takes_the_newest_hypothesis_of_a_node():
 
 
 def test_parent_choice_in_the_params_json():
-    best = PSLParams(widths=(1.0,))
+    assert PSLParams(widths=(1.0,)).parent_choice == "last"  # the default: the authors' trainer's
+    best = PSLParams(widths=(1.0,), parent_choice="best")
     assert "parent_choice" not in json.loads(best.to_json())  # files of ours stay as they were
     assert PSLParams.from_json(best.to_json()).parent_choice == "best"
     last = PSLParams(widths=(1.0,), parent_choice="last")
@@ -100,8 +101,8 @@ def test_parent_choice_changes_training_only_where_candidates_tie_in_length():
     demos = [(c, base + rng.normal(size=base.shape) * 0.1) for c in "AB" for _ in range(2)]
     libs = {}
     for choice in ("best", "last"):
-        p = PSL(PSLParams(widths=(1.0, 1.0), parent_choice=choice), ["A", "B"])
-        p.fit(demos, 3, np.random.default_rng(1))
+        p = PSL(PSLParams.text(widths=(1.0, 1.0), parent_choice=choice), ["A", "B"], random_state=1)
+        p.fit(demos, 3)
         libs[choice] = p
     a, b = libs["best"]._hyp_parent.a, libs["last"]._hyp_parent.a
     n = min(len(a), len(b))
