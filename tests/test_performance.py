@@ -80,7 +80,7 @@ def test_the_check_beside_training_gives_the_checks_own_result(default_plan, def
     finally:
         pool.shutdown()
     alone = V.verify_demonstrations(default_plan, default_demos, 1, 0, 1, config.settings,
-                                    params=X.run_psl_params(config))
+                                    params=X.psl_params(config.psl_overrides))
     assert [(v.behavior, v.runs, v.correct, v.fallback_share, v.collisions) for v in beside] == \
            [(v.behavior, v.runs, v.correct, v.fallback_share, v.collisions) for v in alone]
     # one worker, --strict-verify (the check must stop the run before training) or no check: in order

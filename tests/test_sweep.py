@@ -245,12 +245,12 @@ def test_point_config_carries_every_key():
     assert p.point_id == ("learner=knn,confidence=linear,selection=max,overt_history=sensors,fallback=straight,"
                           "lam_other=0,"
                           "laser_width=1.2,alpha_hat=0.8,epochs=3,repetitions=2,seed=4")
-    from psl_repro.experiment import run_psl_params
+    from psl_repro.experiment import psl_params
 
     c = point_config(g, p)
     assert (c.seed, c.epochs, c.repetitions, c.learner) == (4, 3, 2, "knn")
     assert (c.settings.lam_other, c.settings.overt_history, c.settings.max_steps) == (0.0, "sensors", 50)
     assert c.settings.fallback == "straight"
-    pp = run_psl_params(c)
+    pp = psl_params(c.psl_overrides)
     assert (pp.alpha_hat, pp.confidence, pp.selection, pp.widths[2]) == (0.8, "linear", "max", 1.2)
     assert '"learner": "knn"' in c.to_json("m")
