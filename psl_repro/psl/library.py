@@ -382,7 +382,8 @@ class PSL(kernels.Backed):
                 f"contexts={list(self.contexts)!r}, random_state={self.random_state!r})")
         if not self._fitted:
             return head + ": not fitted"
-        return head + f": {len(self)} hypotheses, {len(getattr(self, 'records_', []))} epochs"
+        epochs = len(getattr(self, "records_", []))  # none after load or teach alone
+        return head + f": {len(self)} hypotheses" + (f", {epochs} epochs" if epochs else "")
 
     # ------------------------------------------------------------------ matching (eq. 6)
     def match(self, history) -> Match:
