@@ -25,8 +25,8 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from psl_repro import kernels
 from psl_repro.errors import NotFittedError
+from psl_repro import kernels
 from psl_repro.learner import context_names, responsibilities
 from psl_repro.psl.npzfile import load_npz, save_npz
 from psl_repro.psl.library import Prediction

@@ -3,7 +3,7 @@
 A library of fuzzy rules ("hypotheses") that map a short history of sensory-motor events
 to the next event, learned under named contexts and driven by a responsibility signal
 lambda. Depends on numpy only (numba, when installed, compiles its matching: psl_repro/kernels);
-use it on your own (T, D) event arrays, as a scikit-learn estimator:
+use it on your own (T, D) event arrays.
 
     from psl_repro.psl import PSL, PSLParams
     psl = PSL(PSLParams(widths=[0.15, 0.2] + [1.6] * 20), contexts=["A", "B"], random_state=0)
@@ -11,7 +11,8 @@ use it on your own (T, D) event arrays, as a scikit-learn estimator:
     pred = psl.predict(history, {"A": 1.0, "B": 0.1})
     pred.source  # (index into the list given to fit, step): where the predicted event came from
 
-``PSLParams``' defaults are the paper's as run (the authors' trainer); ``PSLParams.text(widths)``
+``PSL`` is a scikit-learn-like estimator (docs/psl.md, "Using it: the API"); ``PSLParams``'
+defaults are the paper's as run (the authors' trainer); ``PSLParams.text(widths)``
 follows the paper's text.
 
 ``docs/psl.md`` describes the exact semantics and where they follow the authors' reference

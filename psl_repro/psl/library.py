@@ -24,8 +24,8 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from psl_repro import kernels
 from psl_repro.errors import NotFittedError
+from psl_repro import kernels
 from psl_repro.psl._storage import Adjacency, Columns, FrozenForest, Grow, RootIndex
 from psl_repro.psl.membership import alpha_columns
 from psl_repro.psl.npzfile import load_npz, save_npz
