@@ -118,8 +118,8 @@ class PSL(kernels.Backed):
     Attributes
     ----------
     records_ : list of EpochRecord
-        One record per training epoch since the last :meth:`fit` (empty after :meth:`load`
-        or :meth:`teach` alone); set by :meth:`fit` and :meth:`partial_fit`.
+        One record per training epoch since the last :meth:`fit`; set by :meth:`fit` and
+        :meth:`partial_fit` (empty after :meth:`load`).
     history_length : int
         How many of the newest events can affect a prediction (the longest hypothesis).
 
@@ -902,8 +902,18 @@ class PSL(kernels.Backed):
                     progress: Callable[[EpochRecord], None] | None = None) -> "PSL":
         """Go on learning: :meth:`fit`'s epochs over ``demos``, added to the library as it is.
 
-        The draws continue from the model's generator; provenance indexes this call's
-        ``demos``; the epochs are appended to ``records_``, numbered on. Returns the model.
+        Parameters
+        ----------
+        demos : sequence of (str, array_like of shape (T, D))
+            As for :meth:`fit`; provenance indexes this call's list.
+        epochs : int, default 1
+        progress : callable, optional
+
+        Returns
+        -------
+        PSL
+            The model itself; the draws continued from its generator, the epochs appended
+            to ``records_`` and numbered on.
         """
         rng = self._random
         skip = self.params.train_skip
@@ -973,13 +983,34 @@ class PSL(kernels.Backed):
         }
 
     def save(self, path: str | Path) -> Path:
-        """Write the library to a compact ``.npz`` whose bytes depend only on its contents."""
+        """Write the library to a compact ``.npz`` whose bytes depend only on its contents.
+
+        Parameters
+        ----------
+        path : str or Path
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
         meta = {"format": FILE_FORMAT, "params": json.loads(self.params.to_json()), "contexts": list(self.contexts)}
         return save_npz(path, meta, self._arrays())
 
     @classmethod
     def load(cls, path: str | Path) -> "PSL":
-        """Read a library written by :meth:`save` (format 1 files load without provenance)."""
+        """Read a library written by :meth:`save` (format 1 files load without provenance).
+
+        Parameters
+        ----------
+        path : str or Path
+
+        Returns
+        -------
+        PSL
+            Fitted (``records_`` empty), ``random_state`` None; a parameter the file predates
+            takes the value of its time (:meth:`PSLParams.from_json`).
+        """
         meta, data = load_npz(path, "PSL library", READABLE_FORMATS)
         params = PSLParams.from_json(json.dumps(meta["params"]))
         psl = cls(params, meta["contexts"])
