@@ -749,7 +749,8 @@ class PSL(kernels.Backed):
             if len(src) != 2 or min(src) < 0:
                 raise ValueError(f"source: expected two integers >= 0, got {source!r}")
         correct = self._teach(hist, tgt, self._ctx[context], self._rng(rng), src)
-        self._fitted = True
+        if not self._fitted:
+            self._fitted, self.records_ = True, getattr(self, "records_", [])
         return correct
 
     def _teach(self, hist: np.ndarray, tgt: np.ndarray, c: int, rng: np.random.Generator, src=NO_SOURCE) -> bool:
