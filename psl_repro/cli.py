@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from psl_repro import __version__
-from psl_repro.errors import UsageError
+from psl_repro import api
+from psl_repro.errors import CheckFailed, UsageError
 from psl_repro.paths import arg as path_arg
 from psl_repro.settings import MAX_COUNT, SEED_MAX, Setting, add_option, parse_int  # noqa: F401 (SEED_MAX)
 
@@ -40,15 +41,18 @@ def _add_bench(sub) -> None:
     size.add_argument("--quick", action="store_true", help="the quick sizes (the default; kept for old scripts)")
     option(p, "learner", default="psl", help="with trial: knn times the nearest-neighbour baseline's steps beside PSL's, gru the "
            "recurrent baseline's training and steps")
-    # a bench flag, not the run's --profile setting (tests/test_settings.py knows this one)
-    p.add_argument("--profile", action="store_true", dest="profile_steps",
+    p.add_argument("--cprofile", action="store_true",
                    help="with trial: where an overt and a covert step spend their time (cProfile)")
+    p.add_argument("--enforce", action="store_true", help="exit 1 when any target is MISSED (default: 0, the "
+                   "figures are printed)")
+    # --profile names a run profile (run-all); bench's profiler flag was renamed --cprofile
+    p.add_argument("--profile", default=None, help=argparse.SUPPRESS)
 
     def run(args) -> int:
-        from psl_repro import benches
-
-        return benches.main(args.what, seed=args.seed, quick=not args.full, learner=args.learner,
-                            profile=args.profile_steps)
+        if args.profile is not None:
+            raise UsageError("bench --profile: renamed --cprofile (--profile names a run profile, as in run-all)")
+        return api.bench(args.what, seed=args.seed, full=args.full, learner=args.learner, cprofile=args.cprofile,
+                         enforce=args.enforce)
 
     p.set_defaults(func=run)
 
@@ -80,6 +84,20 @@ def _out_file(text: str) -> Path:
     if text.endswith(("/", os.sep)) or (os.altsep and text.endswith(os.altsep)):
         raise UsageError(f"--out {text}: names a folder (it ends in a slash); give a file name")
     return path_arg(text)
+
+
+def _out_folder(command: str, old_suffixes: set[str], hint: str):
+    """An argparse type for ``--out DIR``, a folder in every command: a name ending in one of the
+    ``old_suffixes`` (the file ``--out`` named before) is refused with ``hint``, the new option."""
+
+    def parse(text: str) -> Path:
+        path = path_arg(text)
+        if path.suffix.lower() in old_suffixes and not path.is_dir():
+            raise UsageError(f"{command} --out {text}: --out names a folder in every command; {hint}")
+        return path
+
+    parse.__name__ = "folder"
+    return parse
 
 
 def _add_parser(sub, name: str, help: str, description: str | None = None):
@@ -148,22 +166,14 @@ def _add_run_all(sub) -> None:
     _add_verify_options(p)
 
     def run(args) -> int:
-        from psl_repro.experiment import RunConfig, run_all
-        from psl_repro.trials.conditions import get_profile
-
-        from psl_repro import paths
-        from psl_repro.experiment import default_out
-
-        get_profile(args.profile)
-        paths.out_dir(args.out or default_out(args.profile, args.seed))
-        cfg = RunConfig(profile=args.profile, seed=args.seed, map_path=None if args.map is None else str(args.map),
+        cfg = api.RunConfig(profile=args.profile, seed=args.seed, map_path=None if args.map is None else str(args.map),
                         settings=_settings(args), epochs=args.epochs, repetitions=args.repetitions,
                         learner=args.learner, knn_k=args.knn_k, verify_runs=_verify_runs(args),
                         demos_per_behavior=args.demos_per_behavior,
                         strict_verify=args.strict_verify,
                         psl_overrides=_train_overrides(args))
-        run_all(cfg, out=args.out, workers=args.workers, resume=args.resume, verbose=args.verbose,
-                report=not args.no_report)
+        api.run_all(cfg, args.out, workers=args.workers, resume=args.resume, verbose=args.verbose,
+                    report=not args.no_report)
         return 0
 
     p.set_defaults(func=run)
@@ -181,51 +191,33 @@ def _train_overrides(args) -> tuple:
 
 
 def _add_train(sub) -> None:
-    p = _add_parser(sub, "train", "train and save a PSL model from a log's demonstrations")
+    p = _add_parser(sub, "train", "train and save a model (PSL, or a baseline) from a log's demonstrations")
     p.add_argument("--db", type=path_arg, required=True, help="a log holding demonstrations (from demonstrate or run-all)")
-    p.add_argument("--out", type=_out_file, default=None, help="model file to write (default: model.npz beside the log)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--out", type=_out_folder("train", {".npz"}, "name the model file with --model-file FILE"),
+                       default=None, metavar="DIR", help="folder for DIR/model.npz (default: the log's folder)")
+    where.add_argument("--model-file", type=_out_file, default=None, metavar="FILE",
+                       help="the model file to write instead (a new .npz)")
+    option(p, "learner", default="psl")
+    option(p, "knn_k", default=1)
     from psl_repro.trials.conditions import PROFILES
 
-    option(p, "epochs", default=PROFILES["paper"].epochs, help="training epochs")
+    option(p, "epochs", help=f"training epochs (default: the paper profile's {PROFILES['paper'].epochs} for psl; "
+                              "for gru a cap on early stopping)")
     option(p, "seed", default=0, help="seed")
     _add_training_options(p)
 
     def run(args) -> int:
-        from dataclasses import replace
-
-        from psl_repro import eventlog
-        from psl_repro.demos.record import load_demos
-        from psl_repro.experiment import progress_enabled
-        from psl_repro.config import psl_params
-        from psl_repro.learners import record_model, train_model
-        from psl_repro.seeding import train_seed
-
-        from psl_repro import paths
-
-        out = paths.new_file(args.out or args.db.parent / "model.npz")
-        if out.suffix != ".npz":
-            raise UsageError(f"--out {out}: must end in .npz")
-        # missing, truncated, corrupt, not a log, no demonstrations: refused before training, nothing created
-        con = eventlog.open_checked(args.db, "train", ("demonstrations",))
-        try:
-            demos = load_demos(con)
-        finally:
-            con.close()
-        eventlog.open_log(args.db).close()  # refuses a locked or unwritable log before training
-        params = replace(psl_params(), **dict(_train_overrides(args)))
-        psl, records, secs = train_model(demos, args.epochs, args.seed, params=params, show=progress_enabled())
-        with _removed_on_failure(out):  # a full disk leaves no model, half-written or unlogged (docs/failure.md)
-            psl.save(out)
-            con = eventlog.open_log(args.db)
-            try:
-                model_id = record_model(con, None, psl, records, secs, out, train_seed(args.seed), args.db.parent)
-            finally:
-                con.close()
-        s = psl.summary()
-        print(f"{model_id}: {len(psl)} hypotheses, {s['n_roots']} roots, lengths {s['length_histogram']}; "
-              f"{len(records)} epochs in {secs:.1f} s -> {out}")
-        for r in records:
-            print(f"  epoch {r.epoch}: {r.n_hypotheses} hypotheses, {r.correct_fraction:.1%} correct, {r.seconds:.1f} s")
+        got = api.train(args.db, args.out, model_file=args.model_file, learner=args.learner, epochs=args.epochs,
+                        seed=args.seed, knn_k=args.knn_k, overrides=_train_overrides(args))
+        s = got.model.summary()
+        roots = f", {s['n_roots']} roots" if "n_roots" in s else ""
+        lengths = f", lengths {s['length_histogram']}" if "length_histogram" in s else ""
+        print(f"{got.model_id}: {len(got.model)} {'hypotheses' if args.learner == 'psl' else 'entries'}{roots}{lengths}; "
+              f"{len(got.records)} epochs in {got.seconds:.1f} s -> {got.path}")
+        for r in got.records:
+            if hasattr(r, "n_hypotheses"):
+                print(f"  epoch {r.epoch}: {r.n_hypotheses} hypotheses, {r.correct_fraction:.1%} correct, {r.seconds:.1f} s")
         return 0
 
     p.set_defaults(func=run)
@@ -245,16 +237,18 @@ def _add_trial(sub) -> None:
     p.add_argument("--condition", default=None, help="with --seed: start-goal, e.g. bed-kitchen")
     p.add_argument("--mode", default=None, choices=("overt", "covert"), help="with --seed: overt or covert")
     p.add_argument("--model", type=path_arg, default=None, help="model file (default: the log's newest model)")
-    p.add_argument("--out", type=_out_file, default=None, help="also write the trial to this new log file")
+    p.add_argument("--out", type=_out_folder("trial", {".duckdb", ".db"}, "give a folder: the trial is written "
+                                             "to DIR/log.duckdb"),
+                   default=None, metavar="DIR", help="also write the trial to DIR/log.duckdb (a new log)")
     _add_trial_options(p)
 
     def run(args) -> int:
-        from psl_repro import paths
-        from psl_repro import eventlog
+        from psl_repro import eventlog, paths
         from psl_repro.single import logged_settings, run_single, trial_of
 
+        log_out = None
         if args.out is not None:
-            paths.new_file(args.out)
+            log_out = paths.new_file(paths.out_dir(args.out) / "log.duckdb")
         # missing, truncated, corrupt, not a log, no demonstrations or map: one line, before the trial
         eventlog.open_checked(args.db, "trial", ("demonstrations", "map")).close()
         if args.trial_id is not None:
@@ -268,29 +262,13 @@ def _add_trial(sub) -> None:
                 raise UsageError(f"--seed: needs {' and '.join(missing)} (or give --trial-id instead)")
             condition, mode, seed, trial_id = args.condition, args.mode, args.seed, 0
         settings = _settings(args, logged_settings(args.db))
-        with _removed_on_failure(args.out, args.out and Path(f"{args.out}.wal")):
-            run_single(args.db, condition, mode, seed, settings, model=args.model, trial_id=trial_id, out=args.out)
+        if log_out is not None:
+            log_out.parent.mkdir(parents=True, exist_ok=True)
+        with api.removed_on_failure(log_out, log_out and Path(f"{log_out}.wal")):
+            run_single(args.db, condition, mode, seed, settings, model=args.model, trial_id=trial_id, out=log_out)
         return 0
 
     p.set_defaults(func=run)
-
-
-class _removed_on_failure:
-    """New output files that did not exist before are removed again if the command fails
-    (a full disk, Ctrl-C): nothing half-written is left, and rerunning the command works."""
-
-    def __init__(self, *paths):
-        self.paths = [Path(p) for p in paths if p]
-        self.new = [p for p in self.paths if not p.exists()]
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, *exc):
-        if exc_type is not None:
-            for p in self.new:
-                p.unlink(missing_ok=True)
-        return False
 
 
 def _add_query(sub) -> None:
@@ -415,22 +393,7 @@ def _add_analyze(sub) -> None:
     option(p, "seed", help="bootstrap seed (default: the analysis' fixed seed)")
 
     def run(args) -> int:
-        from analysis import metrics, results
-
-        con = _open_log_ro(args.db, "analyze", ("trials",))
-        try:
-            from psl_repro.progress import heartbeat
-
-            seed = metrics.DEFAULT_SEED if args.seed is None else args.seed
-            with heartbeat("analyze"):  # off a terminal: a line every 10 s (docs/failure.md)
-                r = results.compute(con, seed=seed)
-            results.print_tables(r)
-            from analysis import ratings  # the runs rated by eye (explore --rate), when anyone has
-
-            if (got := ratings.summary(con, args.db, seed=seed)) is not None:
-                ratings.print_tables(got)
-        finally:
-            con.close()
+        api.analyze(args.db, seed=args.seed)
         return 0
 
     p.set_defaults(func=run)
@@ -444,21 +407,27 @@ def _add_digest(sub) -> None:
     p.add_argument("--db", type=path_arg, required=True, help="the log (opened read-only)")
 
     def run(args) -> int:
-        from psl_repro.eventlog.digest import log_digest
-
-        con = _open_log_ro(args.db, "digest")
-        try:
-            for table, digest in log_digest(con).items():
-                print(f"{table:<16} {digest}")
-        finally:
-            con.close()
+        for table, digest in api.digest(args.db).items():
+            print(f"{table:<16} {digest}")
         return 0
 
     p.set_defaults(func=run)
 
 
+def _figures_help() -> str:
+    """The figures that exist, named from the report's list (psl_repro/report/figures.py)."""
+    from psl_repro.report.figures import DIAGNOSTICS, FIGURES, RECOGNITION_FIGURES
+
+    def numbers(names):
+        return ", ".join(str(int(n[3:5])) for n in names)
+
+    return (f"draw every figure of a run's log into a folder: Figures {numbers(FIGURES)}, the "
+            f"{' and '.join(n.removeprefix('diag_').replace('_', ' ') for n in DIAGNOSTICS)} diagnostics, and "
+            f"{numbers(RECOGNITION_FIGURES)} when the log holds recognize results (a log without goals: Figure 4)")
+
+
 def _add_figures(sub) -> None:
-    p = _add_parser(sub, "figures", "draw every figure (4-11) of a run's log into a folder")
+    p = _add_parser(sub, "figures", _figures_help())
     p.add_argument("--db", type=path_arg, required=True, help="the run's log.duckdb (opened read-only)")
     p.add_argument("--out", type=path_arg, required=True, metavar="DIR",
                    help="folder for the PNGs; with --report, the folder for report.md and report.html, "
@@ -466,24 +435,12 @@ def _add_figures(sub) -> None:
     p.add_argument("--report", action="store_true", help="also write DIR/report.md and DIR/report.html")
 
     def run(args) -> int:
-        from psl_repro import paths
-        from psl_repro.report import draw_figures, write_report
-
-        paths.out_dir(args.out)
-        con = _open_log_ro(args.db, "figures", ("trials",))
-        try:
-            from psl_repro.progress import heartbeat
-
-            if args.report:
-                with heartbeat("figures"):
-                    md, htm = write_report(con, args.out)
-                figs = {p.name: (p, "") for p in sorted((args.out / "figures").glob("fig*.png"))}
-                print(f"report: {md}, {htm}")
-            else:
-                with heartbeat("figures"):
-                    figs = draw_figures(con, args.out)
-        finally:
-            con.close()
+        if args.report:
+            md, htm = api.report(args.db, args.out)
+            figs = {p.name: (p, "") for p in sorted((args.out / "figures").glob("fig*.png"))}
+            print(f"report: {md}, {htm}")
+        else:
+            figs = api.figures(args.db, args.out)
         bad = 0
         for name, (path, err) in figs.items():
             print(path if path is not None else f"{name}: not drawn ({err})")
@@ -497,7 +454,10 @@ def _add_replay(sub) -> None:
     p = _add_parser(sub, "replay", "draw an animated GIF of one trial (robot or imagined robot, laser rays, matching hypotheses)")
     p.add_argument("--db", type=path_arg, required=True, help="the run's log.duckdb (opened read-only)")
     p.add_argument("--trial", type=_int_option("--trial", 0, TRIAL_ID_MAX), required=True, help="trial_id (see: query --db FILE \"SELECT * FROM trials\")")
-    p.add_argument("--out", type=_out_file, required=True, help="the GIF to write, e.g. trial.gif")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--out", type=_out_folder("replay", {".gif"}, "name the GIF with --gif FILE"), metavar="DIR",
+                       help="folder for DIR/trial-<trial>.gif")
+    where.add_argument("--gif", type=_out_file, metavar="FILE", help="the GIF to write instead, e.g. trial.gif")
     p.add_argument("--frames", type=_int_option("--frames", 1, MAX_COUNT), default=None, help="at most this many frames, spread evenly at real time (default: every step, 20 per second)")
 
     def run(args) -> int:
@@ -505,44 +465,23 @@ def _add_replay(sub) -> None:
 
         from psl_repro import paths
 
-        if args.out.suffix.lower() != ".gif":
-            raise UsageError(f"--out {args.out}: must end in .gif")
-        paths.new_file(args.out, replace=True)
+        if args.gif is not None and args.gif.suffix.lower() != ".gif":
+            raise UsageError(f"--gif {args.gif}: must end in .gif")
+        gif = args.gif or paths.out_dir(args.out) / f"trial-{args.trial}.gif"
+        paths.new_file(gif, "--gif" if args.gif else "--out", replace=True)
         con = _open_log_ro(args.db, "replay", ("trials",))
         try:
             from psl_repro.progress import heartbeat
 
             with heartbeat("replay"):  # off a terminal: a line every 10 s (docs/failure.md)
-                path, n = replay(con, args.trial, args.out, args.frames)
+                gif.parent.mkdir(parents=True, exist_ok=True)
+                path, n = replay(con, args.trial, gif, args.frames)
         finally:
             con.close()
         print(f"{path}: {n} frames")
         return 0
 
     p.set_defaults(func=run)
-
-
-def _progress(total: int, desc: str):
-    """A tqdm bar on a terminal only (quiet in CI logs)."""
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="demo", disable=not sys.stderr.isatty(), leave=False)
-
-
-def _refuse_if_demos(log_path: Path) -> None:
-    """Refuse (before anything is written) when the log already holds demonstrations."""
-    if not log_path.exists():
-        return
-    from psl_repro.demos.record import count_demos
-    from psl_repro.eventlog import open_log
-
-    con = open_log(log_path, read_only=True)
-    try:
-        n = count_demos(con)
-    finally:
-        con.close()
-    if n:
-        raise UsageError(f"{log_path} already holds {n} demonstrations; choose another --out")
 
 
 def _add_demonstrate(sub) -> None:
@@ -556,54 +495,8 @@ def _add_demonstrate(sub) -> None:
     _add_verify_options(p)
 
     def run(args) -> int:
-        from paper_figures import fig04_environment
-        from psl_repro import verification as V
-        from psl_repro.demos.record import behavior_overlaps, record_demonstrations, route_spread, write_demos
-        from psl_repro.eventlog import open_log
-        from psl_repro.world.floorplan import load_map
-
-        from psl_repro import paths
-
-        seed = args.seed
-        plan = load_map(args.map)
-        out = paths.out_dir(args.out)
-        log_path = out / "log.duckdb"
-        _refuse_if_demos(log_path)
-        n = len(plan.behaviors) * 4
-        from psl_repro.progress import heartbeat
-
-        with _progress(n, "demonstrations") as bar, heartbeat("demonstrations"):  # off a terminal: a line every 10 s
-            demos = record_demonstrations(plan, seed=seed, progress=lambda d: bar.update(1))
-        con = open_log(log_path)
-        try:
-            write_demos(con, plan, demos)
-            fig = fig04_environment.draw(con, out / "figures")
-        finally:
-            con.close()
-        print(f"recorded {len(demos)} verified demonstrations on map {plan.name!r} ({plan.map_id}), seed {seed}")
-        for b in plan.behaviors:
-            ds = [d.duration_s for d in demos if d.behavior == b.name]
-            print(f"  {b.name:<12} {b.start} -> {b.goal}: {len(ds)} demos, {min(ds):.1f}-{max(ds):.1f} s")
-        for (a, b), (lo, med) in behavior_overlaps(demos).items():
-            flag = "" if lo >= 2.0 else "   (warning: under 2 m, recombining these routes will be hard)"
-            print(f"  shared stretch {a}/{b}: {lo:.1f} m (smallest over demo pairs), median {med:.1f} m{flag}")
-        for name, sp in route_spread(plan, demos).items():
-            print(f"  spread of {name}'s demonstrations across the route: median {sp['median']:.2f} m, "
-                  f"90th percentile {sp['p90']:.2f} m, at doors {sp['doors']:.2f} m ({sp['stations']} stations)")
-        runs = _verify_runs(args)
-        runs = V.DEFAULT_RUNS if runs is None else runs
-        if runs:
-            with _progress(len(plan.behaviors), "demonstration check") as bar, heartbeat("demonstration check"):
-                results = V.verify_demonstrations(plan, demos, V.PAPER_EPOCHS, seed, runs, progress=lambda v: bar.update(1))
-            con = open_log(log_path)
-            try:
-                V.write_verifications(con, "demonstrate", results, V.PAPER_EPOCHS)
-            finally:
-                con.close()
-            print(f"demonstration check (paper, Section 5: PSL trained on one behaviour drives it, {V.PAPER_EPOCHS} epochs):")
-            V.announce(results, args.strict_verify, print, lambda line: print(line, file=sys.stderr))
-        print(f"log: {log_path}")
-        print(f"figure: {fig}")
+        api.demonstrate(args.out, args.map, seed=args.seed, verify_runs=_verify_runs(args),
+                        strict_verify=args.strict_verify, warn=lambda line: print(line, file=sys.stderr))
         return 0
 
     p.set_defaults(func=run)
@@ -619,39 +512,7 @@ def _add_import_demos(sub) -> None:
                    help="floor plan the demonstrations belong to (stored in the log; enables Figure 4)")
 
     def run(args) -> int:
-        from psl_repro.demos.importer import import_demos
-        from psl_repro.demos.record import write_demos
-        from psl_repro.eventlog import open_log
-        from psl_repro.world.floorplan import load_map
-
-        from psl_repro import paths
-
-        plan = load_map(args.map) if args.map else None
-        out = paths.out_dir(args.out)
-        log_path = out / "log.duckdb"
-        _refuse_if_demos(log_path)
-        if Path(args.file).is_dir():  # a Minari dataset (docs/gymnasium.md); without --map, its own map
-            from psl_repro.envs.dataset import read_minari
-
-            demos, plan = read_minari(args.file, plan)
-        else:
-            demos = import_demos(args.file, plan)
-        con = open_log(log_path)
-        try:
-            write_demos(con, plan, demos)
-            fig = None
-            if plan is not None and any(np.isfinite(d.x).any() for d in demos):
-                from paper_figures import fig04_environment
-
-                fig = fig04_environment.draw(con, out / "figures")
-        finally:
-            con.close()
-        n_steps = sum(d.n_steps for d in demos)
-        print(f"imported {len(demos)} demonstrations ({n_steps} steps) from {args.file} into {log_path}")
-        for d in demos:
-            print(f"  demo {d.demo_id}: {d.behavior} (context {d.context}), {d.n_steps} steps, {d.duration_s:.1f} s")
-        if fig is not None:
-            print(f"figure: {fig}")
+        api.import_demos(args.file, args.out, args.map)
         return 0
 
     p.set_defaults(func=run)
@@ -673,13 +534,9 @@ def _add_sweep(sub) -> None:
     p.add_argument("--map", type=path_arg, default=None, help="a floor-plan TOML file (default: the built-in apartment)")
 
     def run(args) -> int:
-        from psl_repro.sweep.run import run_sweep
-
-        from psl_repro.sweep.run import failed_points
-
-        out = run_sweep(args.grid, args.out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
-                        resume=args.resume, map_path=None if args.map is None else str(args.map))
-        return 1 if failed_points(out) else 0  # a sweep with a failed point is no success (docs/sweeps.md)
+        api.sweep(args.grid, args.out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
+                  resume=args.resume, map_path=args.map)  # a failed point: CheckFailed, exit 1 (docs/sweeps.md)
+        return 0
 
     p.set_defaults(func=run)
 
@@ -707,15 +564,9 @@ def _add_recognize(sub) -> None:
                    help="only the held-out demonstrations: no novel overt trials, no drives along novel routes")
 
     def run(args) -> int:
-        from psl_repro.config import RECOGNITION_SIGMAS, RecognitionSettings, check_workers
-        from psl_repro.progress import heartbeat
-        from psl_repro.recognition import recognize
-
-        settings = RecognitionSettings(args.holdout, tuple(args.sigmas or RECOGNITION_SIGMAS), args.nested)
-        workers = (os.cpu_count() or 1) if args.workers is None else check_workers(args.workers)
-        with heartbeat("recognize"):
-            recognize(args.db, settings, learner=args.learner, knn_k=args.knn_k, epochs=args.epochs, seed=args.seed,
-                      workers=workers, novel=not args.no_novel, routes=args.routes)
+        api.recognize(args.db, args.holdout, tuple(args.sigmas or ()), args.nested, learner=args.learner,
+                      knn_k=args.knn_k, epochs=args.epochs, seed=args.seed, workers=args.workers,
+                      novel=not args.no_novel, routes=args.routes)
         return 0
 
     p.set_defaults(func=run)
@@ -770,7 +621,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             args = parser.parse_args(argv)
             return int(args.func(args) or 0)
-        except (UsageError, KeyboardInterrupt, BrokenPipeError):
+        except (UsageError, CheckFailed, KeyboardInterrupt, BrokenPipeError):
             raise
         except Exception as exc:  # a full disk or a signal inside DuckDB: one line (docs/failure.md)
             from psl_repro import crash
@@ -785,6 +636,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except CheckFailed as exc:  # a check the user asked to enforce failed: not a usage error
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:  # e.g. `query ... --csv | head`: the reader left; stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + signal.SIGPIPE

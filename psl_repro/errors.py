@@ -1,4 +1,5 @@
-"""The exception types the command line turns into a one-line message and exit status 2."""
+"""The exception types the command line turns into a one-line message: exit status 2 for bad
+usage (:class:`UsageError`), 1 for a check that failed (:class:`CheckFailed`)."""
 
 
 class UsageError(Exception):
@@ -7,6 +8,11 @@ class UsageError(Exception):
 
 class MapError(UsageError):
     """A floor plan that cannot be used; the message names the file, the key and the problem."""
+
+
+class CheckFailed(Exception):
+    """A check the user asked to enforce failed (``--strict-verify``, a sweep point, ``bench
+    --enforce``): the CLI prints ``error: <message>`` and exits with status 1."""
 
 
 class DemoError(UsageError):

@@ -19,7 +19,7 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
-from psl_repro.errors import UsageError
+from psl_repro.errors import CheckFailed, UsageError
 from psl_repro.seeding import verification_seed
 from psl_repro.learners import train_model
 from psl_repro.trials.conditions import PROFILES, Condition, TrialSpec
@@ -135,7 +135,7 @@ def announce(results: Sequence[Verification], strict: bool, say: Callable[[str],
         say("  " + line)
     bad = failure_message(results)
     if bad and strict:
-        raise UsageError(bad)
+        raise CheckFailed(bad)
     if bad:
         (warn or say)("warning: " + bad + " (--strict-verify makes this an error)")
 

@@ -22,8 +22,10 @@ LAYERS = [
                 "psl_repro.verification", "psl_repro.single", "psl_repro.recognition", "psl_repro.envs"]),
     ("analysis", ["analysis"]),
     ("figures", ["paper_figures"]),
-    ("composition", ["psl_repro.report", "psl_repro.replay", "psl_repro.sweep", "psl_repro.experiment",
+    ("composition", ["psl_repro.report", "psl_repro.report.figures", "psl_repro.report.render",
+                     "psl_repro.report.inputs", "psl_repro.report.sections", "psl_repro.replay", "psl_repro.sweep", "psl_repro.experiment",
                      "psl_repro.benches", "psl_repro.explore", "psl_repro.simulate"]),
+    ("api", ["psl_repro.api"]),  # what the command line does, callable from Python (a notebook)
     ("command line", ["psl_repro.cli", "psl_repro.__main__", "psl_repro.envs_cli"]),
 ]
 RANK = {name: i for i, (name, _) in enumerate(LAYERS)}

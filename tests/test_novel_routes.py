@@ -172,8 +172,8 @@ def test_recognize_drives_the_default_apartments_novel_routes(demos_log):
         rec = (runs, AR.streams(con, runs["recognition_id"]))
     finally:
         con.close()
-    md = report.build(None, None, {}, {}, sections=[report.section_recognition],
-                      extras={"_recognition": rec}).markdown(demos_log.parent)
+    md = report.build(report.ReportInputs(recognition=rec),
+                      sections=[report.sections.section_recognition]).markdown(demos_log.parent)
     assert "The teleoperator's drives along the novel routes (6 drives" in md
     assert "| route | truth | duration (s) | final guess | final right | steps right |" in md
     assert "| storage-tv | ToTV |" in md

@@ -298,13 +298,15 @@ def test_the_report_section_shows_the_ratings(rated_copy):
 
     import duckdb
 
-    from psl_repro.report import Doc, section_ratings
+    from psl_repro.report import Doc, ReportInputs
+    from psl_repro.report.inputs import rated
+    from psl_repro.report.sections import section_ratings
 
     d, rows = rated_copy
     con = duckdb.connect(str(d), read_only=True)
     try:
         doc = Doc()
-        section_ratings(doc, con, SimpleNamespace(has_trials=True, seed=0))
+        section_ratings(doc, ReportInputs(ratings=rated(con, SimpleNamespace(has_trials=True, seed=0))))
     finally:
         con.close()
     md = doc.markdown(d.parent)
@@ -313,7 +315,7 @@ def test_the_report_section_shows_the_ratings(rated_copy):
     empty = Doc()
     con = duckdb.connect(str(d), read_only=True)
     try:
-        section_ratings(empty, con, SimpleNamespace(has_trials=False, seed=0))
+        section_ratings(empty, ReportInputs(ratings=rated(con, SimpleNamespace(has_trials=False, seed=0))))
     finally:
         con.close()
     assert empty.blocks == []  # nothing without trials (or without ratings)

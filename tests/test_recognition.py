@@ -137,6 +137,7 @@ def test_recognize_end_to_end_with_knn(log_copy):
 
 def test_the_report_shows_the_recognition_results(log_copy, tmp_path):
     """After recognize, the report's recognition section and Figures 12-13 read its tables."""
+    import importlib
     from types import SimpleNamespace
 
     from analysis import data
@@ -146,14 +147,14 @@ def test_the_report_shows_the_recognition_results(log_copy, tmp_path):
     con = duckdb.connect(str(log_copy), read_only=True)
     try:
         r = SimpleNamespace(trials=data.trials(con))
-        extras = report._extras(con, r)
-        assert "_goalless" not in extras and len(extras["_recognition"][0]) == 1
+        inputs = report.gather(con, r, ratings=False)
+        assert not inputs.goalless and len(inputs.recognition[0]) == 1
         assert report.figure_names(con)[-2:] == report.RECOGNITION_FIGURES
-        figs = {n: (report.importlib.import_module(f"paper_figures.{n}").draw(con, tmp_path), "")
-                for n in report.RECOGNITION_FIGURES}
-        md = report.build(r, data.plan_from_log(con), figs, {}, sections=[report.section_recognition,
-                                                                          report.section_some_figures],
-                          extras=extras).markdown(tmp_path)
+        inputs.figures = {n: (importlib.import_module(f"paper_figures.{n}").draw(con, tmp_path), "")
+                          for n in report.RECOGNITION_FIGURES}
+        inputs.plan = data.plan_from_log(con)
+        md = report.build(inputs, sections=[report.sections.section_recognition,
+                                            report.sections.section_some_figures]).markdown(tmp_path)
     finally:
         con.close()
     assert "## Recognising a behaviour while it is shown" in md and "| knn | 0.2 | 12 |" in md

@@ -165,7 +165,7 @@ def test_figures_drawn_beside_the_analysis_give_the_serial_report(quick_run, tmp
     give the same PNGs byte for byte and the same report.md, apart from its run-time line."""
     from psl_repro import eventlog, report
 
-    monkeypatch.setattr(report, "FIGURE_WORKERS", 0)
+    monkeypatch.setattr(report.figures, "FIGURE_WORKERS", 0)
     con = eventlog.open_log(quick_run / "log.duckdb", read_only=True)
     try:
         md, _ = report.write_report(con, tmp_path)

@@ -74,19 +74,28 @@ def describe_us(samples: np.ndarray) -> str:
     return f"median {np.median(samples):8.1f} µs   p95 {np.percentile(samples, 95):8.1f} µs   (n={len(samples)})"
 
 
+#: the targets missed in this process since ``main`` started (``bench --enforce`` fails on any)
+MISSED: list[str] = []
+
+
 def target(value: float, limit: float, unit: str = "µs") -> str:
     """``target <= limit unit`` with the verdict: ``ok``, or ``MISSED`` when ``value`` exceeds it."""
+    if value > limit:
+        MISSED.append(f"{value:g} > {limit:g} {unit}")
     return f"target <= {limit:g} {unit}: {'ok' if value <= limit else 'MISSED'}"
 
 
-def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "psl", profile: bool = False) -> int:
+def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "psl", profile: bool = False,
+         enforce: bool = False) -> int:
+    """Run the benchmarks ``names`` (all by default); 0, or with ``enforce`` a CheckFailed naming the
+    targets missed."""
     if learner in ("knn", "gru"):  # ``bench trial --learner knn``: the baseline's steps (kNN's beside PSL's)
         names = [learner if n == "trial" else n for n in names] or [learner]
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise UsageError(f"unknown benchmark {unknown[0]!r} (known: {', '.join(BENCHMARKS)})")
     if profile and any(n != "trial" for n in names):
-        raise UsageError(f"--profile: only bench trial has a profile, not {next(n for n in names if n != 'trial')!r}")
+        raise UsageError(f"--cprofile: only bench trial has a profile, not {next(n for n in names if n != 'trial')!r}")
     chosen = names or (["trial"] if profile else list(BENCHMARKS))
     size = "quick sizes; --full runs the full sizes, about 10 minutes" if quick else "full sizes"
     print(f"bench: {', '.join(chosen)} ({size})", flush=True)
@@ -94,6 +103,7 @@ def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "ps
     print(f"calibration unit: {unit:.1f} µs (a fixed numpy and Python workload timed now, in this process; "
           "ratios to it travel between machines and busy days better than absolute times)", flush=True)
     t_all = time.perf_counter()
+    MISSED.clear()
     for name in chosen:
         t0 = time.perf_counter()
         print(f"== bench {name} ==", flush=True)
@@ -110,4 +120,8 @@ def main(names: list[str], seed: int = 0, quick: bool = True, learner: str = "ps
         print(f"== bench {name}: {time.perf_counter() - t0:.1f} s ==", flush=True)
         print(flush=True)
     print(f"bench: done in {time.perf_counter() - t_all:.1f} s", flush=True)
+    if enforce and MISSED:
+        from psl_repro.errors import CheckFailed
+
+        raise CheckFailed(f"bench --enforce: {len(MISSED)} target(s) MISSED ({'; '.join(MISSED)})")
     return 0

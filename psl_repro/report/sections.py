@@ -1,342 +1,26 @@
-"""The end of ``run-all``: install the analysis views, print the key tables, draw every figure
-and write ``report.md`` and ``report.html`` (figures embedded). Reads only the log.
-"""
+"""The report's sections: each a function ``section(doc, inputs)`` of one typed
+:class:`~psl_repro.report.inputs.ReportInputs`, run in ``SECTIONS`` order (or
+``GOALLESS_SECTIONS`` for a log without goals) by :func:`psl_repro.report.build`."""
 
 from __future__ import annotations
 
-import base64
-import concurrent.futures as cf
-import html
-import importlib
-import multiprocessing as mp
-import threading
-import time
-import traceback
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from psl_repro import atomic, crash
-
-FIGURES = ("fig04_environment", "fig05_laser_scans", "fig06_context_signals", "fig07_goal_rates",
-           "fig08_covert_failures", "fig09_execution_times", "fig10_storage_room", "fig11_bed_elevator")
-CAPTIONS = {
-    "fig04_environment": "Figure 4: the floor plan, its numbered areas and the demonstrated paths.",
-    "fig05_laser_scans": "Figure 5: bed → kitchen, laser scans along the path; overt real scans at the true poses, "
-                         "covert generated scans at the reconstructed (dead-reckoned) poses; dotted: the imagined-place "
-                         "track (where the demonstrations recorded each predicted percept). Each example is the "
-                         "median-time correct run by the headline judgement (overt: true path, covert: imagined place).",
-    "fig06_context_signals": "Figure 6: per-context prediction error δ and confidence γ over time in the runs of Figure 5.",
-    "fig07_goal_rates": "Figure 7: goal-reach frequencies per condition and mode, overt by the true path, covert by the "
-                        "imagined place (the headline judgement); diamonds: the covert dead-reckoned path's correct rate.",
-    "fig08_covert_failures": "Figure 8: examples of covert runs that failed or reached another goal by the imagined "
-                             "place; solid: the dead-reckoned path, dotted: the imagined-place track.",
-    "fig09_execution_times": "Figure 9: overt against covert time to goal per condition (the correct goal first "
-                             "reached: overt by the true path, covert by the imagined place; correct runs); grey "
-                             "ticks: the durations of all runs, which our end rules set.",
-    "fig10_storage_room": "Figure 10: storage → TV: paths (dotted: imagined places), matching hypotheses over time "
-                          "and δ in the storage room.",
-    "fig11_bed_elevator": "Figure 11: bed → elevator: the dead-reckoned path and the imagined-place track, a jump "
-                          "ahead of the imagined places in the covert run of median jump time (magnified: places as "
-                          "points coloured by time), and the resemblance to the elevator-approach percepts.",
-    "diag_lost_matches": "Diagnostic (not in the paper): where overt runs first lose their match, joined to the "
-                         "nearest demonstrated event, and which dimensions that event missed (docs/world.md).",
-}
-CAPTIONS["diag_takeover"] = (
-    "Diagnostic (not in the paper): the demonstrated condition with the most lost overt runs. Left: its route "
-    "(first demonstration) coloured by the power share of hypotheses whose targets come from other behaviours' "
-    "demonstrations, for a robot driving it exactly; where each lost run's take-over began (open circles) and where "
-    "it turned away from the route (crosses, by the goal reached); where the demonstration check's failed runs turned "
-    "away (triangles). Middle: matching hypotheses per origin along the route. Right: who drew the targets in the 2 s "
-    "before each lost run turned away (analysis/takeover.py).")
-DIAGNOSTICS = ("diag_lost_matches", "diag_takeover")
-#: drawn when the log holds recognize results (docs/recognition.md)
-RECOGNITION_FIGURES = ("fig12_recognition_gamma", "fig13_recognition_sigma")
-CAPTIONS.update({
-    "fig12_recognition_gamma": "Figure 12 (not in the paper): δ and γ per context while a held-out demonstration is "
-                               "shown (leave-one-out, at the best σ), one per behaviour: the one of median time to "
-                               "recognition; dotted: from here on the largest γ stays the true behaviour's.",
-    "fig13_recognition_sigma": "Figure 13 (not in the paper): recognition of the held-out demonstrations against σ "
-                               "(eq. 15) per learner: final accuracy, share of steps right, median time to "
-                               "recognition (dashed: the 40 % target).",
-})
-#: goal-free figures: what a log of λ mode all or recognition can show (the others judge a goal)
-GOALLESS_FIGURES = ("fig04_environment",)
-
-
-def figure_names(con) -> tuple[str, ...]:
-    """The figures a log can show: Figures 4-11 and the diagnostic, or only the goal-free ones for a log
-    without goals (λ modes all, recognition); Figures 12-13 when it holds recognize results."""
-    from analysis import recognition as AR
-
-    row = con.execute("SELECT count(*), count(goal_area) FROM trials").fetchone()
-    names = GOALLESS_FIGURES if row[0] and not row[1] else FIGURES + DIAGNOSTICS
-    return names + (RECOGNITION_FIGURES if AR.has_results(con) else ())
-
-
-#: Worker processes that draw figures beside this one, which draws too once its own work is done:
-#: two drawers for two cores, and one worker to start (docs/performance.md, Report).
-FIGURE_WORKERS = 1
-#: Figures drawn from analysis.results.figure_parts, and from the whole analysis (the others need only the log).
-FROM_PARTS = ("fig10_storage_room", "fig11_bed_elevator", "diag_lost_matches", "diag_takeover")
-FROM_RESULTS = ("fig07_goal_rates",)  # its goal rates are the analysis' (paper_figures/fig07_goal_rates.py)
-#: Slowest first, so that the last figures to start are short ones (about 0.4-1 s each on the paper profile).
-DRAW_ORDER = ("fig10_storage_room", "fig05_laser_scans", "fig11_bed_elevator", "fig08_covert_failures",
-              "fig06_context_signals", "diag_lost_matches", "diag_takeover", "fig04_environment", "fig09_execution_times",
-              "fig07_goal_rates")
-
-
-def draw_figures(con, out_dir: Path, results=None, workers: int | None = None) -> dict[str, tuple[Path | None, str]]:
-    """Every figure into ``out_dir``; a figure that fails is reported, not fatal. ``workers``: figure
-    worker processes (default FIGURE_WORKERS; 0: all drawn in this process)."""
-    from paper_figures.common import Log
-
-    names = figure_names(con)
-    with Drawing(out_dir, workers) as drawing:
-        log = Log(con, results)
-        for name in names:
-            drawing.add(name, log)
-        return drawing.results()
-
-
-def _render(name: str, frames: dict, out_dir: Path) -> tuple[Path | None, str]:
-    """One figure from its frames (in a worker or here); a full disk is raised, other errors reported."""
-    try:
-        return Path(importlib.import_module(f"paper_figures.{name}").render(frames, out_dir)), ""
-    except Exception as exc:  # a broken figure must not lose the report
-        if crash.disk_full(exc):  # but a full disk stops the report: one line (docs/failure.md)
-            raise
-        traceback.print_exc()
-        return None, f"{type(exc).__name__}: {exc}".splitlines()[0]
-
-
-def _warm() -> None:
-    """A worker's first task: import what drawing needs, before the first figure arrives."""
-    for name in FIGURES + DIAGNOSTICS:  # light: matplotlib is imported where a figure is drawn
-        importlib.import_module(f"paper_figures.{name}")
-    importlib.import_module("paper_figures.style").preload()
-
-
-class Drawing:
-    """Figures drawn from frames read here: this process keeps the log (its only connection) and
-    runs each figure's ``frames(log)``; ``render`` runs in a spawned worker process, or here once
-    :meth:`results` is called (docs/performance.md, Report). Each worker is fed one figure at a
-    time by a thread of its own, so whatever no worker has started is left for this process;
-    both take the slowest first (DRAW_ORDER). A figure's PNG does not depend on where it is drawn."""
-
-    def __init__(self, out_dir: Path, workers: int | None = None):
-        self.out_dir = Path(out_dir)
-        self.workers = FIGURE_WORKERS if workers is None else workers
-        self.pool = None
-        self.names: list[str] = []  # in the order added
-        self.todo: list[tuple[int, str, dict]] = []  # not started: (rank, name, frames), by rank
-        self.done: dict = {}  # name -> (path, error) or the exception the worker raised
-        self.feeders: list[threading.Thread] = []
-        self.closed = False
-        self.cv = threading.Condition()
-        self.closer: threading.Thread | None = None  # shuts the pool down once results() has every figure
-
-    def __enter__(self):
-        if self.workers:
-            from psl_repro.workers import exit_with_parent, signals_deferred
-
-            with signals_deferred():  # a Ctrl-C while the workers start lands after it (docs/failure.md)
-                self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"),
-                                                   initializer=exit_with_parent)
-                for _ in range(self.workers):  # started now: they import while this process reads frames
-                    self.pool.submit(_warm)
-            for _ in range(self.workers):
-                self.feeders.append(threading.Thread(target=self._feed, name="figure-feeder", daemon=True))
-                self.feeders[-1].start()
-        return self
-
-    def __exit__(self, kind, exc, tb):
-        with self.cv:
-            self.closed = True
-            self.todo.clear()
-            self.cv.notify_all()
-        if self.pool is not None:
-            if exc is None or crash.disk_full(exc):
-                if self.closer is not None:  # started by results(): no worker outlives the report
-                    self.closer.join()
-                else:
-                    self.pool.shutdown(wait=True)  # the figures being drawn finish: none is left half-written
-            else:  # Ctrl-C, SIGTERM, an error: no worker outlives the report
-                from psl_repro.workers import stop_pool
-
-                stop_pool(self.pool)
-                if self.closer is not None:
-                    self.closer.join(timeout=5)
-        for t in self.feeders:
-            t.join()
-        return False
-
-    def add(self, name: str, log) -> None:
-        """Read figure ``name``'s frames from ``log`` (paper_figures.common.Log) and queue it."""
-        self.names.append(name)
-        try:
-            frames = importlib.import_module(f"paper_figures.{name}").frames(log)
-        except Exception as exc:  # as a failed render: reported, not fatal
-            if crash.disk_full(exc):
-                raise
-            traceback.print_exc()
-            self.done[name] = (None, f"{type(exc).__name__}: {exc}".splitlines()[0])
-            return
-        rank = DRAW_ORDER.index(name) if name in DRAW_ORDER else len(DRAW_ORDER)
-        with self.cv:
-            self.todo.append((rank, name, frames))
-            self.todo.sort(key=lambda job: job[0])  # stable: equal ranks keep the order added
-            self.cv.notify()
-
-    def _take(self, wait: bool):
-        with self.cv:
-            while wait and not self.todo and not self.closed:
-                self.cv.wait()
-            return self.todo.pop(0) if self.todo else None
-
-    def _feed(self) -> None:
-        """One worker's feeder: the next figure once the worker is free, until results() is called and
-        nothing is left."""
-        while (job := self._take(wait=True)) is not None:
-            _, name, frames = job
-            try:
-                out = self.pool.submit(_render, name, frames, self.out_dir).result()
-            except BaseException as exc:  # a full disk, or the worker gone: results() decides
-                out = (exc, frames)
-            with self.cv:
-                self.done[name] = out
-                self.cv.notify_all()
-
-    def results(self, order=None) -> dict[str, tuple[Path | None, str]]:
-        """Every figure added, in ``order`` (default: as added): what no worker has started is drawn
-        here, slowest first, then the workers' figures are waited for."""
-        with self.cv:
-            self.closed = True
-            self.cv.notify_all()
-        while (job := self._take(wait=False)) is not None:
-            _, name, frames = job
-            self.done[name] = _render(name, frames, self.out_dir)
-        with self.cv:
-            self.cv.wait_for(lambda: all(n in self.done for n in self.names))
-        if self.pool is not None and self.closer is None:  # nothing left to draw: the workers exit
-            # while the report is written, and __exit__ waits for this thread
-            self.closer = threading.Thread(target=self.pool.shutdown, name="figure-pool-closer", daemon=True)
-            self.closer.start()
-        out = {}
-        for name in [n for n in order if n in self.done] if order is not None else self.names:
-            res = self.done[name]
-            if isinstance(res[0], BaseException):
-                exc, frames = res
-                if crash.disk_full(exc) or not isinstance(exc, Exception):
-                    raise exc
-                res = _render(name, frames, self.out_dir)  # the worker failed, not the figure: draw it here
-            out[name] = res
-        return out
-
-
-# ------------------------------------------------------------------ document blocks
-class Doc:
-    """Blocks rendered to both Markdown and HTML (no markdown library)."""
-
-    def __init__(self):
-        self.blocks: list[tuple] = []
-
-    def h(self, level: int, text: str):
-        self.blocks.append(("h", level, text))
-
-    def p(self, text: str):
-        self.blocks.append(("p", text))
-
-    def ul(self, items):
-        self.blocks.append(("ul", list(items)))
-
-    def table(self, df: pd.DataFrame, index: bool = False):
-        self.blocks.append(("table", df.reset_index() if index else df))
-
-    def img(self, path: Path | None, caption: str, error: str = ""):
-        self.blocks.append(("img", path, caption, error))
-
-    def markdown(self, base: Path) -> str:
-        out = []
-        for b in self.blocks:
-            if b[0] == "h":
-                out.append("#" * b[1] + " " + b[2])
-            elif b[0] == "p":
-                out.append(b[1])
-            elif b[0] == "ul":
-                out.append("\n".join(f"- {x}" for x in b[1]))
-            elif b[0] == "table":
-                out.append(_md_table(b[1]))
-            elif b[0] == "img":
-                _, path, caption, error = b
-                if path is None:
-                    out.append(f"**{caption}** — not drawn: {error}")
-                else:
-                    out.append(f"![{caption}]({path.relative_to(base).as_posix() if path.is_relative_to(base) else path})\n\n*{caption}*")
-        return "\n\n".join(out) + "\n"
-
-    def html(self, title: str) -> str:
-        e = html.escape
-        out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(title)}</title><style>"
-               "body{font-family:sans-serif;max-width:1200px;margin:2em auto;line-height:1.4}"
-               "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 8px;"
-               "text-align:right}th{background:#eee}img{max-width:100%}figcaption{font-style:italic}"
-               ".missing{color:#9b1c1c}</style></head><body>"]
-        for b in self.blocks:
-            if b[0] == "h":
-                out.append(f"<h{b[1]}>{e(b[2])}</h{b[1]}>")
-            elif b[0] == "p":
-                out.append(f"<p>{_inline(b[1])}</p>")
-            elif b[0] == "ul":
-                out.append("<ul>" + "".join(f"<li>{_inline(x)}</li>" for x in b[1]) + "</ul>")
-            elif b[0] == "table":
-                df = b[1]
-                head = "".join(f"<th>{e(str(c))}</th>" for c in df.columns)
-                rows = "".join("<tr>" + "".join(f"<td>{e(_cell(v))}</td>" for v in r) + "</tr>"
-                               for r in df.itertuples(index=False))
-                out.append(f"<table><tr>{head}</tr>{rows}</table>")
-            elif b[0] == "img":
-                _, path, caption, error = b
-                if path is None:
-                    out.append(f"<p class='missing'><b>{e(caption)}</b> — not drawn: {e(error)}</p>")
-                else:
-                    data = base64.b64encode(path.read_bytes()).decode("ascii")
-                    out.append(f"<figure><img alt='{e(caption)}' src='data:image/png;base64,{data}'>"
-                               f"<figcaption>{e(caption)}</figcaption></figure>")
-        out.append("</body></html>")
-        return "\n".join(out)
-
-
-def _cell(v) -> str:
-    if isinstance(v, float):
-        return "–" if pd.isna(v) else f"{v:.4g}"
-    return "–" if v is None else str(v)
-
-
-def _md_table(df: pd.DataFrame) -> str:
-    cols = [str(c) for c in df.columns]
-    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
-    for r in df.itertuples(index=False):
-        lines.append("| " + " | ".join(_cell(v).replace("|", "/") for v in r) + " |")
-    return "\n".join(lines)
-
-
-def _inline(text: str) -> str:
-    """Markdown **bold** and `code` to HTML, everything else escaped."""
-    import re
-
-    t = html.escape(text)
-    t = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", t)
-    return re.sub(r"`(.+?)`", r"<code>\1</code>", t)
-
+from psl_repro.outcomes import STEP_SECONDS, Outcome
+from psl_repro.report.figures import CAPTIONS, DIAGNOSTICS, FIGURES
+from psl_repro.report.inputs import ReportInputs
+from psl_repro.report.render import Doc
 
 # ------------------------------------------------------------------ the report
-# Each section is a function (doc, results, plan, figures, timing) -> None; build() runs them in
+# Each section is a function (doc, inputs: ReportInputs) -> None; build() runs them in
 # SECTIONS order, so a new section is one function and one entry.
-def section_title(d: Doc, r, plan, figures, timing) -> None:
+def section_title(d: Doc, x: ReportInputs) -> None:
     from analysis import paper, results as R, verdicts
 
+    r, plan = x.results, x.plan
     run = r.run
     d.h(1, f"psl_repro report: {run.get('run_id') or 'run'}")
     if r.claims:
@@ -389,9 +73,10 @@ def as_run_facts(settings: dict, params: dict) -> list[str]:
     return lines
 
 
-def section_claims(d: Doc, r, plan, figures, timing) -> None:
+def section_claims(d: Doc, x: ReportInputs) -> None:
     from analysis import results as R, verdicts as V
 
+    r = x.results
     d.h(2, "Claims of Sections 7, 7.1 and 8")
     if not r.claims:
         d.p("**Not available:** the log holds no trials.")
@@ -414,9 +99,10 @@ def section_claims(d: Doc, r, plan, figures, timing) -> None:
     d.table(R.claims_table(r))
 
 
-def section_hypotheses(d: Doc, r, plan, figures, timing) -> None:
+def section_hypotheses(d: Doc, x: ReportInputs) -> None:
     from analysis import paper, verdicts
 
+    r = x.results
     d.h(2, "The paper's hypotheses (Section 6)")
     items = []
     for name, verdict, why in verdicts.hypotheses(r):
@@ -425,9 +111,10 @@ def section_hypotheses(d: Doc, r, plan, figures, timing) -> None:
     d.ul(items)
 
 
-def section_goal_rates(d: Doc, r, plan, figures, timing) -> None:
+def section_goal_rates(d: Doc, x: ReportInputs) -> None:
     from analysis import results as R, verdicts
 
+    r, plan = x.results, x.plan
     d.h(2, "Goal-reach rates")
     d.p("Three judgements of a covert run, each seeing the whole simulation (a covert trial ends when the "
         "simulation comes to rest, when nothing matches, or at the step limit): the **dead-reckoned path** (the "
@@ -450,12 +137,13 @@ def section_goal_rates(d: Doc, r, plan, figures, timing) -> None:
     d.h(3, "Per condition (overt: true path; covert: imagined place)")
     d.table(R.condition_table(r, judgement=verdicts.CLOSEST_METHOD))
     d.h(3, "Demonstrated against novel conditions (correct goal)")
-    d.table(timing["_novelty"] if "_novelty" in timing else verdicts.novelty_rates(r, plan))
+    d.table(x.novelty if x.novelty is not None else verdicts.novelty_rates(r, plan))
 
 
-def section_times(d: Doc, r, plan, figures, timing) -> None:
+def section_times(d: Doc, x: ReportInputs) -> None:
     from analysis import paper, results as R
 
+    r = x.results
     d.h(2, "Execution times: overt against covert")
     d.p(f"Two-tailed two-sample t-tests, overt against covert. The first row is the paper's sample (Section 7.1: "
         f"\"over all runs\", p < {paper.TIME_TEST_P_BELOW}): the duration of every run, which needs no judgement of "
@@ -465,9 +153,10 @@ def section_times(d: Doc, r, plan, figures, timing) -> None:
     d.table(R.time_table(r))
 
 
-def section_agreement(d: Doc, r, plan, figures, timing) -> None:
+def section_agreement(d: Doc, x: ReportInputs) -> None:
     from analysis import results as R
 
+    r = x.results
     d.h(2, "Classifier agreement")
     d.p("How often the path-based goal equals the sensory classifier's goal (runs where neither finds a goal agree).")
     d.table(R.agreement_table(r))
@@ -476,9 +165,10 @@ def section_agreement(d: Doc, r, plan, figures, timing) -> None:
         d.table(r.crosstabs[mode], index=True)
 
 
-def section_places(d: Doc, r, plan, figures, timing) -> None:
+def section_places(d: Doc, x: ReportInputs) -> None:
     from analysis import distortions, results as R
 
+    r = x.results
     d.h(2, "Distortions seen in the imagined-place track (Section 7.1)")
     pl = r.places
     if not pl.get("available"):
@@ -496,9 +186,10 @@ def section_places(d: Doc, r, plan, figures, timing) -> None:
     d.table(R.places_table(r))
 
 
-def section_storage(d: Doc, r, plan, figures, timing) -> None:
+def section_storage(d: Doc, x: ReportInputs) -> None:
     from analysis import results as R
 
+    r = x.results
     d.h(2, "Storage-room distortion (Section 7.1, Figure 10)")
     s = r.storage
     if s.get("available"):
@@ -512,7 +203,7 @@ def section_storage(d: Doc, r, plan, figures, timing) -> None:
         d.p("The paper's own δ comparison (Section 7.1): δ of overt against covert runs over their room periods, "
             "each run's mean over the paper's window (p = 0.24 in the paper, no difference); the test is in the claims "
             "table.")
-        d.table(timing["_windows"] if "_windows" in timing else R.window_table(r))
+        d.table(x.windows if x.windows is not None else R.window_table(r))
         d.p("What the percepts do at the start (medians over runs): the number of matching hypotheses over the first "
             "seconds and while the pose is in the room (the paper: \"a relatively large number\" until the exit, "
             "Figure 10C, D), how much of the first steps the imagined place spends in the room, when it is last there, "
@@ -530,9 +221,10 @@ def section_storage(d: Doc, r, plan, figures, timing) -> None:
         d.p(f"**Not available:** {s.get('note')}.")
 
 
-def section_abbreviation(d: Doc, r, plan, figures, timing) -> None:
+def section_abbreviation(d: Doc, x: ReportInputs) -> None:
     from analysis import distortions, results as R
 
+    r = x.results
     d.h(2, "Bed → elevator abbreviation (Figure 11)")
     a = r.abbreviation
     if a.get("available"):
@@ -548,9 +240,10 @@ def section_abbreviation(d: Doc, r, plan, figures, timing) -> None:
         d.p(f"**Not available:** {a.get('note')}.")
 
 
-def section_model_and_run(d: Doc, r, plan, figures, timing) -> None:
+def section_model_and_run(d: Doc, x: ReportInputs) -> None:
     from analysis import results as R
 
+    r = x.results
     d.h(2, "Model and run")
     run = r.run
     if r.model:
@@ -560,7 +253,7 @@ def section_model_and_run(d: Doc, r, plan, figures, timing) -> None:
         d.p("Hypothesis lengths: " + ", ".join(f"{k}: {v}" for k, v in m["length_histogram"].items()) + ".")
         curve = m["training_curve"].rename(columns={"correct_fraction": "correct fraction", "n_hypotheses": "hypotheses"})
         d.table(curve)
-    d.p("Run time: " + "; ".join(run_time_parts(run, timing)) + ".")
+    d.p("Run time: " + "; ".join(run_time_parts(run, x.timing)) + ".")
     d.table(r.control.assign(fallback_share=r.control["fallback_share"].map(R.pct)) if len(r.control) else r.control)
 
 
@@ -572,21 +265,23 @@ def run_time_parts(run: dict, timing: dict) -> list[str]:
              if k.endswith("_seconds") and k != "trial_wall_seconds" and pd.notna(v)]
     parts.append(f"{run.get('n_trials', 0)} trials, {run.get('trial_steps', 0) or 0} steps, "
                  f"{(run.get('trial_wall_seconds') or 0):.1f} s of worker time")
-    parts += [f"{k}: {v:.1f} s" for k, v in timing.items() if v is not None and not k.startswith("_")]
+    parts += [f"{k}: {v:.1f} s" for k, v in timing.items() if v is not None]
     return parts
 
 
-def section_differences(d: Doc, r, plan, figures, timing) -> None:
+def section_differences(d: Doc, x: ReportInputs) -> None:
     from analysis import verdicts
 
+    r = x.results
     d.h(2, "Differences from the paper")
     d.ul(verdicts.differences(r))
 
 
-def section_control(d: Doc, r, plan, figures, timing) -> None:
+def section_control(d: Doc, x: ReportInputs) -> None:
     from analysis.results import pct
     from psl_repro.verification import required
 
+    r, figures = x.results, x.figures
     d.h(2, "Overt control")
     v = r.verifications
     if len(v):
@@ -612,7 +307,7 @@ def section_control(d: Doc, r, plan, figures, timing) -> None:
             "touched a wall or furniture, runs that lost their match at least once, and where they first lost it "
             "(median place, commonest room), and how far the imagined place lagged behind the robot there (median, m).")
         t = c.assign(correct=c["correct"].map(pct), fallback_share=c["fallback_share"].map(pct),
-                     first_loss=[("–" if np.isnan(x) else f"({x:.1f}, {y:.1f})") for x, y in
+                     first_loss=[("–" if np.isnan(lx) else f"({lx:.1f}, {ly:.1f})") for lx, ly in
                                  zip(c["first_loss_x"], c["first_loss_y"])])
         cols = ["condition", "runs", "correct", "fallback_share", "runs_with_collisions", "runs_losing_match", "first_loss"]
         if "place_lag_m" in t:
@@ -640,11 +335,12 @@ def section_control(d: Doc, r, plan, figures, timing) -> None:
     d.img(path, CAPTIONS["diag_lost_matches"], err)
 
 
-def section_takeover(d: Doc, r, plan, figures, timing) -> None:
+def section_takeover(d: Doc, x: ReportInputs) -> None:
     """Why overt runs of the demonstrated conditions miss their goal (analysis/takeover.py)."""
     from analysis import takeover as T
     from analysis.text import pct
 
+    r, figures = x.results, x.figures
     diag = getattr(r, "takeover", None) or {}
     d.h(2, "The take-over of demonstrated routes")
     if not diag.get("available"):
@@ -653,9 +349,9 @@ def section_takeover(d: Doc, r, plan, figures, timing) -> None:
     d.p(f"Each lost overt run of a demonstrated condition (start → goal of a behaviour, every context trained, "
         f"λ as logged) is read step by step. Its course *turns away* from the route at the first step from which "
         f"it stays over {T.OFF_ROUTE_M} m from every demonstrated pose of the behaviour for "
-        f"{T.OFF_ROUTE_STEPS * 0.05:.0f} s. A hypothesis's *origin* is the behaviour whose demonstration recorded its "
+        f"{T.OFF_ROUTE_STEPS * STEP_SECONDS:.0f} s. A hypothesis's *origin* is the behaviour whose demonstration recorded its "
         f"target: a target of another origin drives the robot as that demonstration drove. In the "
-        f"{T.WINDOW_STEPS * 0.05:.0f} s before the turn-away the log gives the drawn origins; the matching set and "
+        f"{T.WINDOW_STEPS * STEP_SECONDS:.0f} s before the turn-away the log gives the drawn origins; the matching set and "
         "the powers of each draw are recomputed from the model and the logged events through the engine's own rules "
         "(the runner's history, `PSL.powers`: eq. 8 under the logged λ), and checked against the logged number of "
         "matches at every step. A run is *taken over* when at least half of those draws were of another origin; its "
@@ -715,7 +411,7 @@ def captions(r) -> dict[str, str]:
                 parts.append(f"{mode} trial {row['trial_id']}: {how}")
         g = r.trials[(r.trials["condition"] == CONDITION) & (r.trials["mode"] == "covert")]
         if len(g):
-            parts.append(f"the dead-reckoned path reaches the kitchen in {int((g['outcome'] == 'correct').sum())} of "
+            parts.append(f"the dead-reckoned path reaches the kitchen in {int((g['outcome'] == Outcome.CORRECT).sum())} of "
                          f"{len(g)} covert runs")
         out["fig05_laser_scans"] += " Here: " + "; ".join(parts) + "."
     a = r.abbreviation
@@ -767,16 +463,17 @@ def overt_partner(trials, covert):
     same = trials[(trials["mode"] == "overt") & (trials["condition"] == covert["condition"])]
     if not len(same):
         return None
-    good = same[same["outcome"] == "correct"] if "outcome" in same else same
+    good = same[same["outcome"] == Outcome.CORRECT] if "outcome" in same else same
     pool = good if len(good) else same
     order = (pool["repetition"] - int(covert["repetition"])).abs()
     return pool.assign(_d=order).sort_values(["_d", "trial_id"]).iloc[0]
 
 
-def section_lambda(d: Doc, r, plan, figures, timing) -> None:
+def section_lambda(d: Doc, x: ReportInputs) -> None:
     """λ modes without a goal (docs/recognition.md): where the robot goes from each start."""
     from analysis import recognition as AR
 
+    r, plan = x.results, x.plan
     t = r.trials
     modes = AR.lambda_modes(t)
     d.h(2, f"λ mode {', '.join(modes)}: where the robot goes from each start")
@@ -788,7 +485,7 @@ def section_lambda(d: Doc, r, plan, figures, timing) -> None:
     d.table(AR.destinations(t, plan.goal_areas, seed=r.seed))
     d.h(3, "Reaching some goal")
     d.table(AR.reached_shares(t, seed=r.seed))
-    own = timing.get("_own")
+    own = x.own
     if own is not None and len(own):
         k, n = int(own["reached its goal"].sum()), int(own["runs"].sum())
         pairs = ", ".join(f"{b.start} → {b.goal}" for b in plan.behaviors)
@@ -798,15 +495,15 @@ def section_lambda(d: Doc, r, plan, figures, timing) -> None:
             f"hypotheses from that behaviour's demonstrations (their provenance), in the first {AR.EARLY_S:g} s and "
             "after.")
         d.table(own)
-    sett = timing.get("_settling")
+    sett = x.settling
     if sett is not None and len(sett):
-        x = t.merge(sett, on="trial_id")
+        joined = t.merge(sett, on="trial_id")
         rows = []
-        for (lam, mode), g in x.groupby(["lambda_mode", "mode"], sort=False):
+        for (lam, mode), g in joined.groupby(["lambda_mode", "mode"], sort=False):
             ok = g["settle_s"].notna()
             rows.append({"λ mode": lam, "mode": mode, "runs": len(g), "settled": int(ok.sum()),
                          "settled after (s, median)": round(float(g.loc[ok, "settle_s"].median()), 2) if ok.any() else None,
-                         "share of the run (median)": R_pct(float((g.loc[ok, "settle_s"] / (0.05 * g.loc[ok, "n_steps_x"])).median()))
+                         "share of the run (median)": R_pct(float((g.loc[ok, "settle_s"] / (STEP_SECONDS * g.loc[ok, "n_steps_x"])).median()))
                          if ok.any() else "–",
                          "final context": ", ".join(f"{k}: {v}" for k, v in g["final_context"].fillna("tie").value_counts().items())})
         d.p("How fast γ settles: the time from which the most confident context stays the one the run ends on "
@@ -818,9 +515,9 @@ def R_pct(x: float) -> str:
     return "–" if x != x else f"{100 * x:.0f} %"
 
 
-def section_recognition(d: Doc, r, plan, figures, timing) -> None:
+def section_recognition(d: Doc, x: ReportInputs) -> None:
     """recognize's results (docs/recognition.md), when the log holds them."""
-    rec = timing.get("_recognition")
+    rec = x.recognition
     if rec is None:
         return
     from analysis import recognition as AR
@@ -837,7 +534,7 @@ def section_recognition(d: Doc, r, plan, figures, timing) -> None:
         "results themselves, so its numbers are optimistic; `recognize --nested` chooses σ per held-out "
         "demonstration by an inner leave-one-out over the other eleven, and the targets are judged there.")
     tab = AR.sigma_table(runs, st)
-    early = timing.get("_recognition_early")
+    early = x.recognition_early
     if early is not None and len(early):
         tab = tab.merge(early, on=["learner", "σ"], how="left")
     show = tab.assign(**{"final accuracy": tab["final accuracy"].map(R_pct), "steps right": tab["steps right"].map(R_pct),
@@ -895,9 +592,10 @@ def section_recognition(d: Doc, r, plan, figures, timing) -> None:
                                   "final right": per["final right"].map({True: "yes", False: "no"})}))
 
 
-def section_goalless_title(d: Doc, r, plan, figures, timing) -> None:
+def section_goalless_title(d: Doc, x: ReportInputs) -> None:
     from analysis import recognition as AR
 
+    r, plan = x.results, x.plan
     run = r.run
     d.h(1, f"psl_repro report: {run.get('run_id') or 'run'}")
     d.p(f"λ mode **{', '.join(AR.lambda_modes(r.trials))}** (docs/recognition.md): no context is the goal, so the "
@@ -910,19 +608,21 @@ def section_goalless_title(d: Doc, r, plan, figures, timing) -> None:
     d.ul(facts)
 
 
-def section_some_figures(d: Doc, r, plan, figures, timing) -> None:
+def section_some_figures(d: Doc, x: ReportInputs) -> None:
     """The figures drawn that Figures 4-11's section does not show (goal-free logs, recognition)."""
-    names = [n for n in figures if n not in FIGURES + DIAGNOSTICS or timing.get("_goalless")]
+    figures = x.figures
+    names = [n for n in figures if n not in FIGURES + DIAGNOSTICS or x.goalless]
     names = [n for n in names if n not in DIAGNOSTICS]
     if not names:
         return
-    d.h(2, "Figures" if timing.get("_goalless") else "Recognition figures")
+    d.h(2, "Figures" if x.goalless else "Recognition figures")
     for name in names:
         path, err = figures.get(name, (None, "not drawn"))
         d.img(path, CAPTIONS[name], err)
 
 
-def section_figures(d: Doc, r, plan, figures, timing) -> None:
+def section_figures(d: Doc, x: ReportInputs) -> None:
+    r, figures = x.results, x.figures
     d.h(2, "Figures")
     caps = captions(r)
     try:
@@ -938,10 +638,10 @@ def section_figures(d: Doc, r, plan, figures, timing) -> None:
                 + "; ".join(links[name]))
 
 
-def section_reenactment(d: Doc, r, plan, figures, timing) -> None:
+def section_reenactment(d: Doc, x: ReportInputs) -> None:
     """Can this learner reenact a route covertly? The comparison's row of this run (issue 31;
-    analysis/reenactment.py), computed in ``_extras`` (``_reenactment``) for a gru run only."""
-    row = timing.get("_reenactment")
+    analysis/reenactment.py), gathered into ``ReportInputs.reenactment`` for a gru run only."""
+    row = x.reenactment
     if row is None:
         return
     from analysis import reenactment
@@ -959,66 +659,14 @@ def section_reenactment(d: Doc, r, plan, figures, timing) -> None:
     d.table(reenactment.table([row]))
 
 
-SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
-            section_storage, section_abbreviation, section_control, section_takeover, section_differences, section_model_and_run,
-            section_figures, section_recognition, section_some_figures, section_reenactment]
-#: a log of λ mode all or recognition (docs/recognition.md)
-GOALLESS_SECTIONS = [section_goalless_title, section_lambda, section_recognition, section_model_and_run,
-                     section_some_figures]
-
-
-def build(r, plan, figures: dict, timing: dict, sections=None, extras: dict | None = None) -> Doc:
-    """``extras``: what the λ-mode and recognition sections read besides ``r`` (``_extras``),
-    passed to them among the timings under keys starting with ``_`` (never printed)."""
-    d = Doc()
-    extras = extras or {}
-    t = {**timing, **extras}
-    for section in sections or (GOALLESS_SECTIONS if extras.get("_goalless") else SECTIONS):
-        section(d, r, plan, figures, t)
-    return d
-
-
-def _extras(con, r, plan=None) -> dict:
-    """The log's recognize results and, for a log without goals, how fast γ settles (docs/recognition.md);
-    with the ``plan``, the goal sections' two slowest tables (bootstraps), computed while the figures
-    are still being drawn (docs/performance.md, Report)."""
-    from analysis import recognition as AR
-
-    out: dict = {}
-    if plan is not None and r.has_trials and not AR.goalless(r.trials):
-        from analysis import results as R, verdicts
-
-        out["_novelty"] = verdicts.novelty_rates(r, plan)
-        out["_windows"] = R.window_table(r)
-    if AR.goalless(r.trials):
-        out["_goalless"] = True
-        sig = con.execute("SELECT trial_id, step, context, gamma FROM context_signals").df()
-        out["_settling"] = AR.settling(sig)
-        from analysis import data
-
-        out["_own"] = AR.own_behaviour(con, data.plan_from_log(con))
-    runs = AR.latest(con)
-    if len(runs):
-        out["_recognition"] = (runs, AR.streams(con, runs["recognition_id"]))
-        out["_recognition_early"] = AR.early_table(con, runs)
-    if plan is not None and r.has_trials and r.run.get("learner") == "gru":
-        from analysis import reenactment
-
-        out["_reenactment"] = reenactment.summary(con, plan)
-    return out
-
-
-def section_ratings(d: Doc, con, r) -> None:
+def section_ratings(d: Doc, x: ReportInputs) -> None:
     """The covert runs rated by eye (``explore --rate``, docs/explore.md "Rating"), when the log's
     side file holds any: each rater's outcome split beside the paper's, and Cohen's κ."""
-    from analysis import ratings as AR
-
-    got = con.execute("SELECT path FROM duckdb_databases() WHERE database_name = current_database()").fetchall()
-    if not got or not got[0][0] or not r.has_trials:
-        return
-    s = AR.summary(con, Path(got[0][0]), seed=r.seed)
+    s = x.ratings
     if s is None:
         return
+    from analysis import ratings as AR
+
     d.h(2, "Covert runs rated by eye")
     d.p(f"The paper identified each covert run's goal by eye from a plot of it (Section 7). "
         f"{len(s['raters'])} rater(s) did the same on this log's {s['deck']} covert runs with the blinded rating page "
@@ -1030,84 +678,9 @@ def section_ratings(d: Doc, con, r) -> None:
         d.table(AR.kappa_text(s["kappa"]))
 
 
-def write_report(con, out: Path, say=print, results=None, analysis_seconds: float | None = None,
-                 drawing: Drawing | None = None) -> tuple[Path, Path]:
-    """Compute, draw and write the report into ``out`` (figures under ``out/figures``); without
-    ``results`` the figures are drawn beside the analysis (:func:`analyse`).
-
-    With precomputed ``results``, ``analysis_seconds`` is the time they took (None: unknown); with
-    their ``drawing`` (analyse's), the figures come from it instead of draw_figures."""
-    from analysis import data, install_views
-
-    out = Path(out)
-    if results is None:
-        with Drawing(out / "figures") as beside:
-            r, seconds = analyse(con, beside)
-            return write_report(con, out, say, results=r, analysis_seconds=seconds, drawing=beside)
-    install_views(con)
-    r = results
-    plan = data.plan_from_log(con)
-    extras = _extras(con, r, plan)  # while the figures are drawn
-    t1 = time.perf_counter()
-    figures = draw_figures(con, out / "figures", r) if drawing is None else drawing.results(figure_names(con))
-    timing = {"analysis": analysis_seconds, "figures": time.perf_counter() - t1}
-    doc = build(r, plan, figures, timing, extras=extras)
-    section_ratings(doc, con, r)
-    out.mkdir(parents=True, exist_ok=True)
-    md, htm = out / "report.md", out / "report.html"
-    write_text(md, doc.markdown(out))
-    write_text(htm, doc.html(f"psl_repro report {r.run.get('run_id') or ''}"))
-    return md, htm
-
-
-def analyse(con, drawing: Drawing):
-    """``(results.compute, its seconds)`` with the figures drawn beside it: those that need only the
-    log from the start, Figures 10-11 and the diagnostic once results.figure_parts is done, Figure 7
-    after the rest (docs/performance.md, Report). ``drawing.results()`` then waits for them."""
-    from analysis import install_views, results as R
-    from paper_figures.common import Log
-
-    install_views(con)
-    log = Log(con)
-    names = figure_names(con)
-    for name in names:
-        if name not in FROM_PARTS + FROM_RESULTS:
-            drawing.add(name, log)
-    t0 = time.perf_counter()
-    parts = R.figure_parts(con, plan=log.plan())
-    log.add(**parts)
-    for name in names:
-        if name in FROM_PARTS:
-            drawing.add(name, log)
-    r = R.compute(con, parts=parts)
-    seconds = time.perf_counter() - t0
-    log.results = r
-    for name in names:
-        if name in FROM_RESULTS:
-            drawing.add(name, log)
-    return r, seconds
-
-
-def write_text(path: Path, text: str) -> Path:
-    """The one place a report file is written (the run report's and the sweep report's): whole or
-    not at all, through a temporary name (docs/failure.md)."""
-    atomic.write_text(Path(path), text)
-    return Path(path)
-
-
-def finish_run(con, out: Path, say=print, workers: int | None = None) -> None:
-    """The analysis with the figures drawn beside it (:func:`analyse`), its printed tables and the
-    report. The report's "figures" time is what the figures add after the analysis. ``workers``:
-    figure worker processes (default FIGURE_WORKERS; 0: drawn in this process after the analysis)."""
-    t0 = time.perf_counter()
-    with Drawing(Path(out) / "figures", workers) as drawing:  # first: the worker imports while this process does
-        from analysis import recognition as AR, results as R
-
-        r, t_analysis = analyse(con, drawing)
-        if AR.goalless(r.trials):  # λ modes all, recognition: no goal to judge (docs/recognition.md)
-            say("where the robot goes from each start (λ mode " + ", ".join(AR.lambda_modes(r.trials)) + "):")
-            say(AR.reached_shares(r.trials, seed=r.seed).to_string(index=False))
-        else:
-            R.print_tables(r, say)
-        md, htm = write_report(con, out, say, results=r, analysis_seconds=t_analysis, drawing=drawing)
-    say(f"report: {md} and {htm} ({time.perf_counter() - t0:.1f} s)")
+SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
+            section_storage, section_abbreviation, section_control, section_takeover, section_differences, section_model_and_run,
+            section_figures, section_recognition, section_some_figures, section_reenactment, section_ratings]
+#: a log of λ mode all or recognition (docs/recognition.md)
+GOALLESS_SECTIONS = [section_goalless_title, section_lambda, section_recognition, section_model_and_run,
+                     section_some_figures, section_ratings]
