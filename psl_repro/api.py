@@ -93,7 +93,7 @@ def train(log: str | os.PathLike, out: str | os.PathLike | None = None, *, model
     config = RunConfig(epochs=epochs, learner=learner, knn_k=knn_k, psl_overrides=tuple(sorted(overrides)))
     model, records, secs = fit_learner(config, demos, epochs or PROFILES["paper"].epochs, seed,
                                        show=progress_enabled() if show is None else show)
-    with removed_on_failure(target):  # a full disk leaves no model, half-written or unlogged (docs/failure.md)
+    with removed_on_failure(target, target.parent):  # a full disk leaves no model, half-written or unlogged (docs/failure.md)
         target.parent.mkdir(parents=True, exist_ok=True)
         model.save(target)
         con = eventlog.open_log(log)
@@ -105,7 +105,7 @@ def train(log: str | os.PathLike, out: str | os.PathLike | None = None, *, model
 
 
 class removed_on_failure:
-    """New output files that did not exist before are removed again if the block fails
+    """New output files (and folders) that did not exist before are removed again if the block fails
     (a full disk, Ctrl-C): nothing half-written is left, and rerunning the command works."""
 
     def __init__(self, *paths):
@@ -117,8 +117,14 @@ class removed_on_failure:
 
     def __exit__(self, exc_type, *exc):
         if exc_type is not None:
-            for p in self.new:
-                p.unlink(missing_ok=True)
+            for p in self.new:  # files first, then their folders if they were made and are empty
+                if p.is_dir():
+                    try:
+                        p.rmdir()
+                    except OSError:
+                        pass
+                else:
+                    p.unlink(missing_ok=True)
         return False
 
 

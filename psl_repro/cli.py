@@ -46,7 +46,7 @@ def _add_bench(sub) -> None:
     p.add_argument("--enforce", action="store_true", help="exit 1 when any target is MISSED (default: 0, the "
                    "figures are printed)")
     # --profile names a run profile (run-all); bench's profiler flag was renamed --cprofile
-    p.add_argument("--profile", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--profile", nargs="?", const="", default=None, help=argparse.SUPPRESS)
 
     def run(args) -> int:
         if args.profile is not None:
@@ -262,9 +262,9 @@ def _add_trial(sub) -> None:
                 raise UsageError(f"--seed: needs {' and '.join(missing)} (or give --trial-id instead)")
             condition, mode, seed, trial_id = args.condition, args.mode, args.seed, 0
         settings = _settings(args, logged_settings(args.db))
-        if log_out is not None:
-            log_out.parent.mkdir(parents=True, exist_ok=True)
-        with api.removed_on_failure(log_out, log_out and Path(f"{log_out}.wal")):
+        with api.removed_on_failure(log_out, log_out and Path(f"{log_out}.wal"), log_out and log_out.parent):
+            if log_out is not None:
+                log_out.parent.mkdir(parents=True, exist_ok=True)
             run_single(args.db, condition, mode, seed, settings, model=args.model, trial_id=trial_id, out=log_out)
         return 0
 

@@ -24,6 +24,10 @@ def _option(p, name: str, default=None, help: str | None = None, **kw):
     return add_option(p, s, default=default, help=help or s.help, **kw)
 
 
+#: the file export writes into --out DIR for csv and parquet
+EXPORT_STEM = "demonstrations"
+
+
 def add_export(sub) -> None:
     p = sub.add_parser(
         "export", help="write a log's demonstrations (and overt trials) as a Minari dataset, CSV or Parquet",
@@ -33,8 +37,9 @@ def add_export(sub) -> None:
     p.add_argument("--db", type=path_arg, required=True, help="a log holding demonstrations (opened read-only)")
     p.add_argument("--format", choices=FORMATS, default="minari",
                    help="minari (default: needs the gymnasium extra), csv or parquet (docs/importing.md)")
-    p.add_argument("--out", type=path_arg, required=True,
-                   help="minari: the datasets root folder (MINARI_DATASETS_PATH); csv, parquet: the file to write")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR",
+                   help="minari: the datasets root folder (MINARI_DATASETS_PATH); csv, parquet: the folder for "
+                        "DIR/demonstrations.csv or .parquet")
     p.add_argument("--trials", action="store_true", help="minari: the overt trials too, as psl_repro/trials-v0")
 
     def run(args) -> int:
@@ -50,13 +55,14 @@ def add_export(sub) -> None:
             return 0
         if args.trials:
             raise UsageError("--trials: only with --format minari (the import format holds demonstrations)")
-        if args.out.suffix.lower() != f".{args.format}":
-            raise UsageError(f"--out {args.out}: must end in .{args.format} for --format {args.format}")
+        if args.out.suffix.lower() in {f".{f}" for f in FORMATS} and not args.out.is_dir():
+            raise UsageError(f"export --out {args.out}: --out names a folder in every command; the file is "
+                             f"DIR/{EXPORT_STEM}.{args.format}")
         from psl_repro import atomic, eventlog
         from psl_repro.demos.importer import export_demos
         from psl_repro.demos.record import load_demos
 
-        paths.new_file(args.out)
+        target = paths.new_file(paths.out_dir(args.out) / f"{EXPORT_STEM}.{args.format}")
         con = eventlog.open_log(args.db, read_only=True)
         try:
             demos = load_demos(con)
@@ -64,9 +70,10 @@ def add_export(sub) -> None:
             con.close()
         if not demos:
             raise UsageError(f"{args.db}: holds no demonstrations to export")
-        with atomic.replacing(args.out) as tmp:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with atomic.replacing(target) as tmp:
             export_demos(demos, tmp)
-        print(f"{args.out}: {len(demos)} demonstrations ({sum(d.n_steps for d in demos)} steps)")
+        print(f"{target}: {len(demos)} demonstrations ({sum(d.n_steps for d in demos)} steps)")
         return 0
 
     p.set_defaults(func=run)

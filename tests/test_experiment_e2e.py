@@ -87,10 +87,10 @@ def test_single_trial_rerun_with_its_seed_is_identical(quick_log, tmp_path, mode
     tid, cond, seed = con.execute(f"SELECT trial_id, condition, seed FROM trials WHERE mode = '{mode}' "
                                   "ORDER BY n_steps DESC LIMIT 1").fetchall()[0]
     con.close()
-    out = tmp_path / f"{mode}.duckdb"
+    out = tmp_path / mode / "log.duckdb"  # trial --out DIR writes DIR/log.duckdb
     # by its id (the explorer's rerun command) overtly, by its seed covertly: either reruns it exactly
     which = ["--trial-id", str(tid)] if mode == "overt" else ["--condition", cond, "--mode", mode, "--seed", str(seed)]
-    proc = cli("trial", "--db", str(quick_log), *which, "--out", str(out))
+    proc = cli("trial", "--db", str(quick_log), *which, "--out", str(out.parent))
     assert cond in proc.stdout and mode in proc.stdout
     ca, cb = connect(quick_log), connect(out)
     assert cb.execute("SELECT trial_id FROM trials").fetchall() == [(tid if mode == "overt" else 0,)]
@@ -204,11 +204,19 @@ def test_train_command_writes_a_model_and_its_epochs(quick_log, tmp_path):
     db = tmp_path / "log.duckdb"
     shutil.copy(quick_log, db)
     out = tmp_path / "m.npz"
-    proc = cli("train", "--db", str(db), "--out", str(out), "--epochs", "1")
+    proc = cli("train", "--db", str(db), "--model-file", str(out), "--epochs", "1")
     assert out.is_file() and "hypotheses" in proc.stdout
     con = connect(db)
     assert con.execute("SELECT count(*) FROM models").fetchall()[0][0] == 2
     assert con.execute("SELECT max(epoch) FROM training_epochs WHERE model_id IN "
                        "(SELECT model_id FROM models WHERE run_id IS NULL)").fetchall()[0][0] == 1
     con.close()
-    assert "exists" in _bad("train", "--db", str(db), "--out", str(out))
+    assert "exists" in _bad("train", "--db", str(db), "--model-file", str(out))
+    # --out is a folder (DIR/model.npz); the old meaning, a model file, is refused with the new option's name
+    assert "--model-file" in _bad("train", "--db", str(db), "--out", str(tmp_path / "again.npz"))
+    proc = cli("train", "--db", str(db), "--out", str(tmp_path / "knn"), "--learner", "knn")
+    assert (tmp_path / "knn" / "model.npz").is_file() and "-> " in proc.stdout
+    con = connect(db)
+    params = con.execute("SELECT params_json FROM models ORDER BY rowid DESC LIMIT 1").fetchone()[0]
+    con.close()
+    assert '"k"' in params

@@ -199,7 +199,7 @@ def test_replay_draws_the_imagined_track(explore_log, tmp_path, server):
 
     tid = _covert_trial(server)
     gif = tmp_path / "t.gif"
-    proc = run_cli("replay", "--db", str(explore_log), "--trial", str(tid), "--out", str(gif), "--frames", "6")
+    proc = run_cli("replay", "--db", str(explore_log), "--trial", str(tid), "--gif", str(gif), "--frames", "6")
     assert "6 frames" in proc.stdout
     im = Image.open(gif)
     assert im.n_frames == 6

@@ -388,10 +388,12 @@ OUT_CASES = [
     (lambda t, f: ["figures", "--db", str(_import_only_log(t)), "--out", str(f)], "exists and is not a folder"),
     (lambda t, f: ["figures", "--db", str(_import_only_log(t)), "--out", str(f / "figs")], "is a file"),
     (lambda t, f: ["figures", "--db", str(_import_only_log(t)), "--out", str(t / "figs")], "holds no trials"),
-    (lambda t, f: ["replay", "--db", str(_import_only_log(t)), "--trial", "0", "--out", str(f / "a.gif")], "is a file"),
-    (lambda t, f: ["train", "--db", str(_import_only_log(t)), "--out", str(f)], "exists; choose a new file"),
+    (lambda t, f: ["replay", "--db", str(_import_only_log(t)), "--trial", "0", "--gif", str(f / "a.gif")], "is a file"),
+    (lambda t, f: ["replay", "--db", str(_import_only_log(t)), "--trial", "0", "--out", str(f)], "is not a folder"),
+    (lambda t, f: ["train", "--db", str(_import_only_log(t)), "--model-file", str(f)], "exists; choose a new file"),
+    (lambda t, f: ["train", "--db", str(_import_only_log(t)), "--out", str(f)], "is not a folder"),
     (lambda t, f: ["trial", "--db", str(_import_only_log(t)), "--condition", "bed-tv", "--mode", "overt",
-                   "--seed", "1", "--out", str(f)], "exists; choose a new file"),
+                   "--seed", "1", "--out", str(f)], "is not a folder"),
 ]
 
 
@@ -411,7 +413,7 @@ def test_bad_out_is_one_line_before_any_work(tmp_path, a_file, make_args, messag
 
 @pytest.mark.parametrize("command", [
     lambda log: ["query", "--db", str(log), "SELECT 1"],
-    lambda log: ["train", "--db", str(log), "--out", str(log.parent / "m.npz")],
+    lambda log: ["train", "--db", str(log), "--model-file", str(log.parent / "m.npz")],
     lambda log: ["run-all", "--resume", "--out", str(log.parent)],
 ])
 def test_a_locked_log_is_reported_as_locked(tiny_log, command):
@@ -430,7 +432,7 @@ def test_a_locked_log_is_reported_as_locked(tiny_log, command):
 @pytest.mark.skipif(IS_ROOT, reason="root may write a read-only file")
 def test_an_unwritable_log_is_reported_as_not_writable(tiny_log):
     tiny_log.chmod(0o444)
-    assert "not writable" in one_line_exit_2("train", "--db", str(tiny_log), "--out", str(tiny_log.parent / "m.npz"))
+    assert "not writable" in one_line_exit_2("train", "--db", str(tiny_log), "--model-file", str(tiny_log.parent / "m.npz"))
 
 
 @pytest.mark.parametrize("args", [

@@ -146,8 +146,8 @@ def test_trial_reruns_a_logged_gru_trial_exactly(gru_runs, tmp_path):
         logged = con.execute(q.format(tid)).df()
     finally:
         con.close()
-    cli("trial", "--db", db, "--condition", cond, "--mode", "covert", "--seed", str(seed), "--out", tmp_path / "one.duckdb")
-    con = duckdb.connect(str(tmp_path / "one.duckdb"), read_only=True)
+    cli("trial", "--db", db, "--condition", cond, "--mode", "covert", "--seed", str(seed), "--out", tmp_path / "one")
+    con = duckdb.connect(str(tmp_path / "one" / "log.duckdb"), read_only=True)
     try:
         again = con.execute(q.format(0)).df()
     finally:

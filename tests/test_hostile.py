@@ -170,12 +170,12 @@ def test_sweep_plan_rows_missing_on_resume_are_rebuilt(inline_sweep, tmp_path):
 # ---------------------------------------------------------------- 3. a missing log is created
 @pytest.mark.parametrize("argv", [
     ["train", "--db", "{db}"],
-    ["train", "--db", "{db}", "--out", "{dir}/m.npz"],
+    ["train", "--db", "{db}", "--model-file", "{dir}/m.npz"],
     ["trial", "--db", "{db}", "--condition", "bed-tv", "--mode", "overt", "--seed", "1"],
     ["query", "--db", "{db}", "SELECT 1"],
     ["analyze", "--db", "{db}"],
     ["figures", "--db", "{db}", "--out", "{dir}/figs"],
-    ["replay", "--db", "{db}", "--trial", "0", "--out", "{dir}/t.gif"],
+    ["replay", "--db", "{db}", "--trial", "0", "--gif", "{dir}/t.gif"],
 ])
 def test_a_missing_log_is_refused_and_not_created(capsys, tmp_path, argv):
     d = tmp_path / "nowhere"
@@ -245,7 +245,7 @@ def test_disk_full_while_writing_a_trial_is_one_line(capsys, quick_log, small_di
     disk = small_disk("1m")
     (disk / "filler").write_bytes(b"\0" * (1024 * 1024 - 64 * 1024))
     line = one_line(capsys, ["trial", "--db", quick_log, "--condition", "bed-tv", "--mode", "covert", "--seed", "1",
-                             "--out", disk / "one.duckdb"])
+                             "--out", disk / "one"])
     assert "disk full" in line and "run the same command again" in line
     assert sorted(p.name for p in disk.iterdir()) == ["filler"]  # no half-made log blocks that advice
 

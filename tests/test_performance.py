@@ -109,9 +109,11 @@ def test_profile_parts_subtract_what_runs_inside_them():
     assert parts["the runner's loop and the rest"] == 12.0 - 9.0
 
 
-def test_profile_is_a_flag_of_the_trial_bench_only():
+def test_cprofile_is_a_flag_of_the_trial_bench_only():
     from tests.conftest import cli
 
-    bad = cli("bench", "psl", "--profile", check=False)
+    bad = cli("bench", "psl", "--cprofile", check=False)
     assert bad.returncode == 2 and bad.stderr.strip() == \
-        "error: --profile: only bench trial has a profile, not 'psl'" and "bench:" not in bad.stdout
+        "error: --cprofile: only bench trial has a profile, not 'psl'" and "bench:" not in bad.stdout
+    old = cli("bench", "trial", "--profile", check=False)  # --profile names a run profile (run-all)
+    assert old.returncode == 2 and "renamed --cprofile" in old.stderr and "bench:" not in old.stdout

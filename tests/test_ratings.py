@@ -265,8 +265,9 @@ def test_ratings_csv_export(rated_copy, tmp_path):
     assert len(df) == 2 * len(rows) and {"rater", "round", "trial_id", "answer", "rated_at", "condition", "goal_area",
                                          "outcome", "counts"} <= set(df.columns)
     assert (df[df["rater"] == "ann"]["outcome"] == "correct").all()
-    out = tmp_path / "r.csv"
-    assert "answers to" in cli("ratings", "--db", d, "--out", out).stdout and out.read_text() == got
+    out = tmp_path / "r"
+    assert "answers to" in cli("ratings", "--db", d, "--out", out).stdout and (out / "ratings.csv").read_text() == got
+    assert "DIR/ratings.csv" in cli("ratings", "--db", d, "--out", tmp_path / "r.csv", check=False).stderr
     bad = cli("ratings", "--db", d, "--ratings", tmp_path / "none.jsonl", check=False)
     assert bad.returncode == 2 and "no such file" in bad.stderr
 

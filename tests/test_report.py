@@ -63,7 +63,7 @@ def test_figures_command_and_replay(quick_log, tmp_path):
     tid = con.execute("SELECT trial_id FROM trials WHERE mode = 'covert' ORDER BY n_steps DESC, trial_id LIMIT 1").fetchall()[0][0]
     con.close()
     gif = tmp_path / "t.gif"
-    cli("replay", "--db", str(quick_log), "--trial", str(tid), "--out", str(gif), "--frames", "12")
+    cli("replay", "--db", str(quick_log), "--trial", str(tid), "--gif", str(gif), "--frames", "12")
     im = Image.open(gif)
     assert im.n_frames >= 5
 
@@ -78,7 +78,7 @@ def test_bad_input_exits_2_and_writes_nothing(case, quick_log, tmp_path):
         db = tmp_path / "other.duckdb"
         duckdb.connect(str(db)).close()
     gif = tmp_path / "out.gif"
-    proc = cli("replay", "--db", str(db), "--trial", "999999", "--out", str(gif), check=False)
+    proc = cli("replay", "--db", str(db), "--trial", "999999", "--gif", str(gif), check=False)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
     assert not gif.exists()
     if case != "unknown_trial":

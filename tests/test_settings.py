@@ -32,7 +32,7 @@ def test_docs_settings_table_is_generated_from_the_definitions():
 
 
 #: flags spelled like a setting's that are not that setting: (file, flag)
-NOT_A_SETTING = {("psl_repro/cli.py", "--profile")}  # bench trial --profile: a cProfile table
+NOT_A_SETTING = {("psl_repro/cli.py", "--profile")}  # bench --profile: refused, renamed --cprofile
 
 
 def test_no_setting_option_is_defined_by_hand():

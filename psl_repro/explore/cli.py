@@ -50,10 +50,11 @@ def add_ratings(sub) -> None:
         "ratings", help="export the ratings of a log's covert runs (explore --rate) as CSV",
         description="Print every answer given on the rating page (rater, round, trial, answer, time, and the run's "
                     "condition, goal and the answer's outcome; 'counts' marks the answer that counts) as CSV, to "
-                    "stdout or --out. docs/explore.md, Rating.")
+                    "stdout or DIR/ratings.csv (--out DIR). docs/explore.md, Rating.")
     p.add_argument("--db", type=path_arg, required=True, help="the rated log (opened read-only)")
     p.add_argument("--ratings", type=path_arg, default=None, help="the side file (default: beside the log)")
-    p.add_argument("--out", type=path_arg, default=None, help="write the CSV to this new file instead of stdout")
+    p.add_argument("--out", type=path_arg, default=None, metavar="DIR",
+                   help="write the CSV to DIR/ratings.csv (a new file) instead of stdout")
 
     def run(args) -> int:
         import sys
@@ -63,8 +64,12 @@ def add_ratings(sub) -> None:
         from psl_repro.explore.server import open_log
 
         side = args.ratings or AR.ratings_path(args.db)
+        target = None
         if args.out is not None:
-            paths.new_file(args.out)
+            if args.out.suffix.lower() == ".csv" and not args.out.is_dir():
+                raise UsageError(f"ratings --out {args.out}: --out names a folder in every command; the CSV is "
+                                 "DIR/ratings.csv")
+            target = paths.new_file(paths.out_dir(args.out) / "ratings.csv")
         con = open_log(args.db)
         try:
             if not side.is_file():
@@ -72,11 +77,12 @@ def add_ratings(sub) -> None:
             text = AR.csv_rows(con, args.db, side).to_csv(index=False)
         finally:
             con.close()
-        if args.out is None:
+        if target is None:
             sys.stdout.write(text)
         else:
-            atomic.write_text(args.out, text)
-            print(f"ratings: {text.count(chr(10)) - 1} answers to {args.out}")
+            target.parent.mkdir(parents=True, exist_ok=True)
+            atomic.write_text(target, text)
+            print(f"ratings: {text.count(chr(10)) - 1} answers to {target}")
         return 0
 
     p.set_defaults(func=run)
