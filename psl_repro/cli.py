@@ -82,7 +82,7 @@ def option(p, name: str, default=None, help: str | None = None, show_default: bo
 def _out_file(text: str) -> Path:
     """An argparse type for an output file: ``newdir/`` names a folder (Path would drop the slash)."""
     if text.endswith(("/", os.sep)) or (os.altsep and text.endswith(os.altsep)):
-        raise UsageError(f"--out {text}: names a folder (it ends in a slash); give a file name")
+        raise UsageError(f"{text}: names a folder (it ends in a slash); give a file name")
     return path_arg(text)
 
 

@@ -275,7 +275,7 @@ def test_signal_during_a_trial_insert_is_an_interrupt(capsys, quick_log, tmp_pat
         raise RuntimeError("Query interrupted")
 
     monkeypatch.setattr(eventlog, "write_trial", insert)
-    out = tmp_path / "one.duckdb"
+    out = tmp_path / "one"
     line = one_line(capsys, ["trial", "--db", quick_log, "--condition", "bed-tv", "--mode", "covert", "--seed", "1",
                              "--out", out], code=code)
     assert line == word
@@ -332,7 +332,7 @@ def corrupt_log(request, quick_log, tmp_path_factory) -> Path:
     ["analyze", "--db", "{log}"],
     ["figures", "--db", "{log}", "--out", "{dir}/figs"],
     ["figures", "--db", "{log}", "--out", "{dir}/figs", "--report"],
-    ["replay", "--db", "{log}", "--trial", "3", "--out", "{dir}/t.gif"],
+    ["replay", "--db", "{log}", "--trial", "3", "--gif", "{dir}/t.gif"],
 ])
 def test_a_corrupt_log_is_one_line_up_front(capsys, corrupt_log, tmp_path, argv):
     line = one_line(capsys, [a.format(log=corrupt_log, dir=tmp_path) for a in argv])
@@ -456,7 +456,7 @@ def test_a_goal_circle_that_cannot_hold_the_robot_is_refused(old, new, key):
 def test_replay_on_a_log_without_trials_says_so(capsys, tmp_path):
     log = tmp_path / "imp" / "log.duckdb"
     eventlog.open_log(log).close()
-    line = one_line(capsys, ["replay", "--db", log, "--trial", "0", "--out", tmp_path / "t.gif"])
+    line = one_line(capsys, ["replay", "--db", log, "--trial", "0", "--gif", tmp_path / "t.gif"])
     assert "holds no trials" in line and "None" not in line
 
 
@@ -467,9 +467,8 @@ def test_import_of_a_folder_says_it_is_a_folder(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv", [
-    ["trial", "--db", "x.duckdb", "--condition", "bed-tv", "--mode", "overt", "--seed", "1", "--out", "{d}/newdir/"],
-    ["train", "--db", "x.duckdb", "--out", "{d}/newdir/"],
-    ["replay", "--db", "x.duckdb", "--trial", "0", "--out", "{d}/newdir/"],
+    ["train", "--db", "x.duckdb", "--model-file", "{d}/newdir/"],
+    ["replay", "--db", "x.duckdb", "--trial", "0", "--gif", "{d}/newdir/"],
 ])
 def test_an_out_file_ending_in_a_slash_is_a_folder(capsys, tmp_path, argv):
     line = one_line(capsys, [a.format(d=tmp_path) for a in argv])
