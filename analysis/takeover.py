@@ -287,19 +287,38 @@ def _lam(con, trial_id: int, contexts) -> np.ndarray | None:
 
 
 def _check_runs(con, plan, behavior, demos, route: Route, settings: dict, origin_of_demo: dict) -> tuple[pd.DataFrame, str]:
-    """The check's runs of ``behavior`` rerun (its failed ones diagnosed), and a note."""
+    """The check's failed runs of ``behavior`` diagnosed, and a note: as the log holds them (logged
+    since the check keeps its failed runs, ``verification.failed_run``), else rerun."""
+    from psl_repro.verification import failed_runs_key
+
+    has = con.execute("SELECT count(*) FROM information_schema.tables WHERE table_name = 'demo_verifications'").fetchone()
+    v = con.execute("SELECT runs, correct, epochs, run_id FROM demo_verifications WHERE behavior = ? ORDER BY rowid "
+                    "DESC LIMIT 1", [behavior.name]).fetchone() if has[0] else None
+    if v is None:
+        return pd.DataFrame(), "the log holds no demonstration check"
+    runs, logged_correct, epochs = (int(x) for x in v[:3])
+    if logged_correct >= runs:
+        return pd.DataFrame(), f"the check drove {behavior.name} {logged_correct} of {runs} correct: nothing to diagnose"
+    got = con.execute("SELECT value FROM meta WHERE key = ?", [failed_runs_key(v[3], behavior.name)]).fetchone()
+    if got is not None:
+        rows = []
+        for run in json.loads(got[0]):
+            st = pd.DataFrame({k: np.asarray(run["steps"][k], dtype=float) for k in run["steps"]})
+            r = run_diagnosis(st, np.zeros((len(st), 0)), route, origin_of_demo, None, None, settings)
+            rows.append({"repetition": run["repetition"], "outcome": run["outcome"], "reached_goal": run["reached_goal"],
+                         "end_reason": run["end_reason"], "n_collisions": run["n_collisions"], **r})
+        return pd.DataFrame(rows), (f"{runs - logged_correct} failed run(s) of {runs}, as the check logged them "
+                                    "(not rerun)")
+    return _rerun_check(con, plan, behavior, demos, route, settings, origin_of_demo, runs, logged_correct, epochs)
+
+
+def _rerun_check(con, plan, behavior, demos, route: Route, settings: dict, origin_of_demo: dict, runs: int,
+                 logged_correct: int, epochs: int) -> tuple[pd.DataFrame, str]:
+    """A log written before the check kept its failed runs: the check rerun from the log's seed."""
     from psl_repro.psl.params import PSLParams
     from psl_repro.trials.runner import TrialSettings
     from psl_repro.verification import check_trials
 
-    has = con.execute("SELECT count(*) FROM information_schema.tables WHERE table_name = 'demo_verifications'").fetchone()
-    v = con.execute("SELECT runs, correct, epochs FROM demo_verifications WHERE behavior = ? ORDER BY rowid DESC "
-                    "LIMIT 1", [behavior.name]).fetchone() if has[0] else None
-    if v is None:
-        return pd.DataFrame(), "the log holds no demonstration check"
-    runs, logged_correct, epochs = (int(x) for x in v)
-    if logged_correct >= runs:
-        return pd.DataFrame(), f"the check drove {behavior.name} {logged_correct} of {runs} correct: nothing to diagnose"
     seed = con.execute("SELECT value FROM meta WHERE key = 'config_json'").fetchone()
     seed = json.loads(seed[0])["seed"] if seed else 0
     pj = con.execute("SELECT params_json FROM models ORDER BY rowid DESC LIMIT 1").fetchone()

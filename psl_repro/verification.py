@@ -13,6 +13,7 @@ plain rows; the caller logs them (``demo_verifications``). docs/architecture.md.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterator, Sequence
@@ -20,6 +21,7 @@ from typing import Callable, Iterator, Sequence
 import numpy as np
 
 from psl_repro.errors import CheckFailed, UsageError
+from psl_repro.outcomes import Outcome
 from psl_repro.seeding import verification_seed
 from psl_repro.learners import train_model
 from psl_repro.trials.conditions import PROFILES, Condition, TrialSpec
@@ -41,6 +43,8 @@ class Verification:
     fallback_share: float  # of all overt steps of its runs
     collisions: int  # runs that touched a wall or furniture
     seconds: float
+    #: the failed runs, each its outcome and the steps the take-over diagnosis reads (``failed_run``)
+    failed: tuple = ()
 
     @property
     def passed(self) -> bool:
@@ -62,14 +66,39 @@ def verify_behavior(plan, behavior, demos: Sequence, epochs: int, run_seed: int,
     """Train on ``behavior``'s demonstrations alone and drive its own condition ``runs`` times."""
     t0 = time.perf_counter()
     correct = fallback = steps = collided = 0
-    for result in check_trials(plan, behavior, demos, epochs, run_seed, runs, settings, params):
+    failed = []
+    for rep, result in enumerate(check_trials(plan, behavior, demos, epochs, run_seed, runs, settings, params,
+                                              places=True)):
         row = result.row
-        correct += row["outcome"] == "correct"
+        correct += row["outcome"] == Outcome.CORRECT
         fallback += row["fallback_steps"]
         steps += row["n_steps"]
         collided += row["n_collisions"] > 0
+        if row["outcome"] != Outcome.CORRECT:
+            failed.append(failed_run(rep, result))
     return Verification(behavior.name, runs, int(correct), fallback / max(steps, 1), int(collided),
-                        time.perf_counter() - t0)
+                        time.perf_counter() - t0, tuple(failed))
+
+
+#: the step columns of a failed check run kept for the take-over diagnosis (analysis/takeover.py)
+FAILED_RUN_STEPS = ("t", "x", "y", "u_lin", "u_ang", "fallback", "source_demo_id")
+
+
+def failed_run(repetition: int, result: TrialResult) -> dict:
+    """A failed check run as plain data (JSON): its outcome and the steps the take-over diagnosis
+    reads, so the report need not rerun the check (NaN and masked values as None)."""
+    steps = {}
+    for k in FAILED_RUN_STEPS:
+        col = np.ma.filled(np.ma.asarray(result.events[k]).astype(float), np.nan)
+        steps[k] = [None if v != v else v for v in col.tolist()]
+    r = result.row
+    return {"repetition": repetition, "outcome": str(r["outcome"]), "reached_goal": r["reached_goal"],
+            "end_reason": r["end_reason"], "n_collisions": int(r["n_collisions"]), "steps": steps}
+
+
+def failed_runs_key(run_id: str, behavior: str) -> str:
+    """The ``meta`` key of a check's failed runs (docs/world.md, the take-over)."""
+    return f"demo_check_failed_runs {run_id} {behavior}"
 
 
 def check_trials(plan, behavior, demos: Sequence, epochs: int, run_seed: int, runs: int = DEFAULT_RUNS,
@@ -111,6 +140,10 @@ def write_verifications(con, run_id: str, results: Sequence[Verification], epoch
             "passed": [v.passed for v in results], "epochs": [epochs] * len(results),
             "seconds": [v.seconds for v in results],
         })
+        logged = [v for v in results if v.failed]
+        if logged:  # the failed runs, for the take-over diagnosis (no rerun when the report is written)
+            eventlog.append(con, "meta", {"key": [failed_runs_key(run_id, v.behavior) for v in logged],
+                                          "value": [json.dumps(list(v.failed)) for v in logged]})
 
 
 def read_verifications(con, run_id: str | None = None) -> list[Verification]:
