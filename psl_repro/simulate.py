@@ -7,7 +7,7 @@ with demonstrations, imported ones included (``import-demos``, then ``train``): 
 percept is a demonstration's first scan (``--start-demo``) or 20 sector ranges in metres from
 a file (``--start-scan``). Prints where the imagined events came from (the demonstration and
 step of each drawn hypothesis's target, docs/psl.md "Provenance") and, where the
-demonstrations have poses, the imagined places; ``--out FILE.csv`` writes every step.
+demonstrations have poses, the imagined places; ``--out DIR`` writes every step to ``DIR/simulation.csv``.
 """
 
 from __future__ import annotations
@@ -209,14 +209,20 @@ def add_parser(sub) -> None:
     from psl_repro.settings import add_option
 
     add_option(p, find("seed"), default=0, help="seed of PSL's draws (default 0)")
-    p.add_argument("--out", type=path_arg, default=None, help="write every step to this CSV file")
+    p.add_argument("--out", type=path_arg, default=None, metavar="DIR",
+                   help="write every step to DIR/simulation.csv")
 
     def run(args) -> int:
+        csv = None
         if args.out is not None:
             from psl_repro import paths
 
-            paths.new_file(args.out, replace=True)
-        simulate(args.db, args.goal, args.model, args.start_demo, args.start_scan, args.steps, args.seed, args.out,
+            if args.out.suffix.lower() == ".csv" and not args.out.is_dir():
+                raise UsageError(f"simulate --out {args.out}: --out names a folder in every command; the steps go to "
+                                 "DIR/simulation.csv")
+            csv = paths.new_file(paths.out_dir(args.out) / "simulation.csv", replace=True)
+            csv.parent.mkdir(parents=True, exist_ok=True)
+        simulate(args.db, args.goal, args.model, args.start_demo, args.start_scan, args.steps, args.seed, csv,
                  say=lambda line: print(line, flush=True))
         return 0
 

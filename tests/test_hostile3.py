@@ -134,10 +134,10 @@ LONG = "n" * 300
     ["run-all", "--profile", "quick", "--out", "{d}/" + LONG],
     ["import-demos", "{d}/" + LONG + ".csv", "--out", "{d}/o"],
     ["import-demos", "{d}/demos.csv", "--out", "{d}/" + LONG + "/o"],
-    ["train", "--db", "{log}", "--out", "{d}/" + LONG + ".npz"],
+    ["train", "--db", "{log}", "--model-file", "{d}/" + LONG + ".npz"],
     ["explore", "--db", "{d}/" + LONG],
     ["query", "--db", "{d}/" + LONG + "/log.duckdb", "SELECT 1"],
-    ["replay", "--db", "{log}", "--trial", "1", "--out", "{d}/" + LONG + ".gif"],
+    ["replay", "--db", "{log}", "--trial", "1", "--gif", "{d}/" + LONG + ".gif"],
     ["sweep", "--grid", "{d}/" + LONG, "--out", "{d}/s"],
 ])
 def test_a_name_longer_than_the_system_allows_is_one_line(capsys, tmp_path, quick_log, argv, never_serve):
@@ -164,7 +164,7 @@ def test_a_dangling_symlink_as_out_is_one_line(capsys, tmp_path, quick_log, argv
 
 @pytest.mark.parametrize("argv", [
     ["run-all", "--profile", "quick", "--out", ""], ["demonstrate", "--out", ""], ["figures", "--db", "{log}", "--out", ""],
-    ["train", "--db", "{log}", "--out", ""], ["query", "--db", "", "SELECT 1"], ["sweep", "--grid", "", "--out", "s"],
+    ["train", "--db", "{log}", "--model-file", ""], ["query", "--db", "", "SELECT 1"], ["sweep", "--grid", "", "--out", "s"],
     ["import-demos", "", "--out", "o"],
 ])
 def test_an_empty_path_is_refused(capsys, tmp_path, quick_log, argv, monkeypatch):
@@ -244,7 +244,7 @@ def test_disk_full_while_writing_a_gif_leaves_none(capsys, quick_log, tmp_path, 
     from PIL import Image
 
     monkeypatch.setattr(Image.Image, "save", lambda self, fp, *a, **k: _half_then_full(fp, b"GIF89a" * 1000))
-    line = one_line(capsys, ["replay", "--db", quick_log, "--trial", "1", "--frames", "2", "--out", tmp_path / "t.gif"])
+    line = one_line(capsys, ["replay", "--db", quick_log, "--trial", "1", "--frames", "2", "--gif", tmp_path / "t.gif"])
     assert "disk full" in line
     assert list(tmp_path.iterdir()) == []
 
@@ -253,7 +253,7 @@ def test_disk_full_while_writing_a_simulation_leaves_none(capsys, quick_log, tmp
     import pandas as pd
 
     monkeypatch.setattr(pd.DataFrame, "to_csv", lambda self, path, *a, **k: _half_then_full(path, b"step,u\n" * 999))
-    line = one_line(capsys, ["simulate", "--db", quick_log, "--goal", "ToTV", "--steps", "5", "--out", tmp_path / "s.csv"])
+    line = one_line(capsys, ["simulate", "--db", quick_log, "--goal", "ToTV", "--steps", "5", "--out", tmp_path])
     assert "disk full" in line
     assert list(tmp_path.iterdir()) == []
 
@@ -271,7 +271,7 @@ def test_disk_full_while_saving_a_model_leaves_no_file_and_no_row(capsys, quick_
     con = duckdb.connect(str(log), read_only=True)
     models = con.execute("SELECT count(*) FROM models").fetchall()
     con.close()
-    line = one_line(capsys, ["train", "--db", log, "--epochs", "1", "--out", tmp_path / "m.npz"])
+    line = one_line(capsys, ["train", "--db", log, "--epochs", "1", "--model-file", tmp_path / "m.npz"])
     assert "disk full" in line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.duckdb"]
     con = duckdb.connect(str(log), read_only=True)
