@@ -303,13 +303,26 @@ def _check_runs(con, plan, behavior, demos, route: Route, settings: dict, origin
     if got is not None:
         rows = []
         for run in json.loads(got[0]):
-            st = pd.DataFrame({k: np.asarray(run["steps"][k], dtype=float) for k in run["steps"]})
+            st = logged_check_steps(run)
             r = run_diagnosis(st, np.zeros((len(st), 0)), route, origin_of_demo, None, None, settings)
             rows.append({"repetition": run["repetition"], "outcome": run["outcome"], "reached_goal": run["reached_goal"],
                          "end_reason": run["end_reason"], "n_collisions": run["n_collisions"], **r})
         return pd.DataFrame(rows), (f"{runs - logged_correct} failed run(s) of {runs}, as the check logged them "
                                     "(not rerun)")
     return _rerun_check(con, plan, behavior, demos, route, settings, origin_of_demo, runs, logged_correct, epochs)
+
+
+def logged_check_steps(run: dict) -> pd.DataFrame:
+    """A failed check run's steps as the check logged them (``verification.failed_run``)."""
+    return pd.DataFrame({k: np.asarray(run["steps"][k], dtype=float) for k in run["steps"]})
+
+
+def rerun_check_steps(res) -> pd.DataFrame:
+    """A rerun check trial's steps (a ``TrialResult``), as :func:`run_diagnosis` reads them."""
+    e = res.events
+    st = pd.DataFrame({k: e[k] for k in ("t", "x", "y", "u_lin", "u_ang", "fallback")})
+    st["source_demo_id"] = np.ma.filled(np.ma.asarray(e["source_demo_id"]).astype(float), np.nan)
+    return st
 
 
 def _rerun_check(con, plan, behavior, demos, route: Route, settings: dict, origin_of_demo: dict, runs: int,
@@ -329,10 +342,8 @@ def _rerun_check(con, plan, behavior, demos, route: Route, settings: dict, origi
         correct += res.row["outcome"] == "correct"
         if res.row["outcome"] == "correct":
             continue
-        e = res.events
-        st = pd.DataFrame({k: e[k] for k in ("t", "x", "y", "u_lin", "u_ang", "fallback")})
-        st["source_demo_id"] = np.ma.filled(np.ma.asarray(e["source_demo_id"]).astype(float), np.nan)
-        r = run_diagnosis(st, np.asarray(e["laser"], float), route, origin_of_demo, None, None, settings)
+        st = rerun_check_steps(res)
+        r = run_diagnosis(st, np.asarray(res.events["laser"], float), route, origin_of_demo, None, None, settings)
         rows.append({"repetition": rep, "outcome": res.row["outcome"], "reached_goal": res.row["reached_goal"],
                      "end_reason": res.row["end_reason"], "n_collisions": int(res.row["n_collisions"]), **r})
     note = (f"rerun of the check: {correct} of {runs} correct, as logged" if correct == logged_correct else

@@ -201,13 +201,13 @@ def test_control_by_condition_counts():
 
 
 def test_a_failed_check_is_a_warning_or_with_strict_an_error():
-    from psl_repro.errors import UsageError
+    from psl_repro.errors import CheckFailed
 
     rows = [V.Verification("ToKitchen", 10, 10, 0.0, 0, 1.0), V.Verification("GoOut", 10, 5, 0.3, 5, 1.0)]
     said = []
     V.announce(rows, False, said.append)
     assert any(line.startswith("warning: demonstration check failed: GoOut 5/10") for line in said)
-    with pytest.raises(UsageError, match=r"GoOut 5/10 correct \(needs 9/10"):
+    with pytest.raises(CheckFailed, match=r"GoOut 5/10 correct \(needs 9/10"):
         V.announce(rows, True, said.append)
     said.clear()
     V.announce(rows[:1], True, said.append)  # all pass: the table only

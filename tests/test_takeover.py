@@ -174,3 +174,25 @@ def test_check_trials_are_the_check(default_plan, default_demos):
     rows = [r.row for r in check_trials(default_plan, b, default_demos, 1, 0, 1, params=psl_params(), places=True)]
     assert sum(r["outcome"] == "correct" for r in rows) == v.correct
     assert sum(r["fallback_steps"] for r in rows) / sum(r["n_steps"] for r in rows) == pytest.approx(v.fallback_share)
+
+
+def test_a_logged_check_run_is_diagnosed_as_its_rerun(default_plan, default_demos):
+    """The check keeps its failed runs (verification.failed_run, through JSON in the log's meta);
+    the diagnosis of the logged steps is the rerun's, value for value."""
+    import json
+
+    from psl_repro.config import psl_params
+    from psl_repro.verification import check_trials, failed_run
+
+    b = next(b for b in default_plan.behaviors if b.name == "GoOut")
+    res = next(iter(check_trials(default_plan, b, default_demos, 1, 0, 1, params=psl_params(), places=True)))
+    route = T.Route.of(default_demos, b.name)
+    origin = {d.demo_id: d.context for d in default_demos}
+    logged = json.loads(json.dumps(failed_run(0, res)))
+    assert logged["outcome"] == res.row["outcome"] and logged["repetition"] == 0
+    st = T.logged_check_steps(logged)
+    a = T.run_diagnosis(st, np.zeros((len(st), 0)), route, origin, None, None, {})
+    b_ = T.run_diagnosis(T.rerun_check_steps(res), np.asarray(res.events["laser"], float), route, origin, None, None, {})
+    assert a.keys() == b_.keys()
+    for k in a:
+        assert a[k] == b_[k] or (a[k] != a[k] and b_[k] != b_[k]), k  # NaN as NaN
