@@ -218,3 +218,59 @@ def test_the_figure_worker_let_go_early_is_gone_when_the_report_is(quick_log, tm
         assert not worker.is_alive() and worker.exitcode == 0 and worker not in mp.active_children()
     finally:
         con.close()
+
+
+def test_the_api_draws_what_the_figures_command_draws(quick_log, tmp_path):
+    """api.figures and api.report are what `figures` and `figures --report` call (psl_repro/api.py)."""
+    from psl_repro import api
+
+    figs = api.figures(quick_log, tmp_path / "f")
+    assert len(figs) == 10 and all(p is not None and p.parent == tmp_path / "f" for p, _ in figs.values())
+    md, htm = api.report(quick_log, tmp_path / "r")
+    assert md == tmp_path / "r" / "report.md" and htm.is_file() and "## Figures" in md.read_text(encoding="utf-8")
+
+
+def test_exit_1_is_a_failed_check_and_2_bad_usage(monkeypatch, tmp_path, capsys):
+    """A check the user asked to enforce that fails (--strict-verify, a failed sweep point, bench
+    --enforce) exits 1 with one line; a typo exits 2."""
+    import sys
+    import types
+
+    from psl_repro import api, benches, cli
+    from psl_repro.errors import CheckFailed
+    from psl_repro.sweep import run as sweep_run
+
+    def failed_check(*args, **kwargs):
+        raise CheckFailed("demonstration check failed: GoOut 5/10 correct")
+
+    monkeypatch.setattr(api, "run_all", failed_check)
+    assert cli.main(["run-all", "--profile", "quick", "--strict-verify", "--out", str(tmp_path / "r")]) == 1
+    assert capsys.readouterr().err.strip() == "error: demonstration check failed: GoOut 5/10 correct"
+    assert cli.main(["run-all", "--seed", "-1", "--out", str(tmp_path / "r")]) == 2
+    capsys.readouterr()
+    # a sweep with a failed point: written, then exit 1
+    monkeypatch.setattr(sweep_run, "run_sweep", lambda grid, out, **kw: out)
+    monkeypatch.setattr(sweep_run, "failed_points", lambda out: 2)
+    grid = tmp_path / "g.toml"
+    grid.write_text("")
+    assert cli.main(["sweep", "--grid", str(grid), "--out", str(tmp_path / "s")]) == 1
+    assert "2 point(s) did not finish" in capsys.readouterr().err
+    # bench: a MISSED target fails only with --enforce
+    fake = types.ModuleType("fake_bench")
+    fake.run = lambda **kw: print(benches.target(2.0, 1.0))
+    monkeypatch.setitem(sys.modules, "fake_bench", fake)
+    monkeypatch.setitem(benches.BENCHMARKS, "fake", "fake_bench")
+    monkeypatch.setattr(benches, "calibrate", lambda: 1.0)
+    assert cli.main(["bench", "fake"]) == 0 and "MISSED" in capsys.readouterr().out
+    assert cli.main(["bench", "fake", "--enforce"]) == 1
+    assert "1 target(s) MISSED" in capsys.readouterr().err
+
+
+def test_figures_help_names_the_figures_that_exist():
+    from psl_repro import cli
+    from psl_repro.report.figures import FIGURES, RECOGNITION_FIGURES
+
+    text = cli._figures_help()
+    for name in FIGURES + RECOGNITION_FIGURES:
+        assert str(int(name[3:5])) in text
+    assert "4-11" not in text and "take" in text
