@@ -15,13 +15,23 @@ import threading
 import warnings
 from pathlib import Path
 
-import numpy as np
 
-from psl_repro import __version__
-from psl_repro import api
+from psl_repro import __version__, api, crash, paths
+from psl_repro.config import SETTINGS, find
+from psl_repro.envs_cli import add_parsers as add_env_parsers  # export, evaluate (issue 35)
 from psl_repro.errors import CheckFailed, UsageError
+from psl_repro.explore.cli import add_parsers  # explore, simulate (issue 22)
 from psl_repro.paths import arg as path_arg
+from psl_repro.progress import Lines, heartbeat
+from psl_repro.report.figures import DIAGNOSTICS, FIGURES, RECOGNITION_FIGURES
 from psl_repro.settings import MAX_COUNT, SEED_MAX, Setting, add_option, parse_int  # noqa: F401 (SEED_MAX)
+from psl_repro.trials.conditions import PROFILES
+from psl_repro.trials.runner import TrialSettings
+
+# Imported where a command needs them, not here, so that starting the command line (and --help)
+# stays fast: duckdb and psl_repro.eventlog (query, trial, replay), pandas (query --csv), the trial
+# runner's kernels (psl_repro.single), matplotlib and Pillow (psl_repro.replay); api imports each
+# step's own modules the same way.
 
 
 class _Parser(argparse.ArgumentParser):
@@ -69,8 +79,6 @@ def option(p, name: str, default=None, help: str | None = None, show_default: bo
     """The command-line option of setting ``name``, generated from its definition
     (psl_repro/config.py, docs/settings.md); ``help`` replaces the definition's help. A required
     option, or one with ``show_default=False``, names no default in its help."""
-    from psl_repro.config import find
-
     s = find(name)
     text = help or s.help
     shown = default if default is not None else s.default
@@ -107,9 +115,6 @@ def _add_parser(sub, name: str, help: str, description: str | None = None):
 
 def _settings(args, logged: dict | None = None):
     """Trial settings: the options given, else those ``logged`` by the run (``trial``), else the defaults."""
-    from psl_repro.config import SETTINGS
-    from psl_repro.trials.runner import TrialSettings
-
     known = {s.name for s in SETTINGS["trial"]}
     values = {k: v for k, v in (logged or {}).items() if k in known}
     for s in SETTINGS["trial"]:
@@ -123,8 +128,6 @@ def _settings(args, logged: dict | None = None):
 
 def _add_trial_options(p) -> None:
     """Every trial setting with an option (default: the logged run's for ``trial``, else the definition's)."""
-    from psl_repro.config import SETTINGS
-
     for s in SETTINGS["trial"]:
         if s.cli:
             option(p, s.name)
@@ -200,8 +203,6 @@ def _add_train(sub) -> None:
                        help="the model file to write instead (a new .npz)")
     option(p, "learner", default="psl")
     option(p, "knn_k", default=1)
-    from psl_repro.trials.conditions import PROFILES
-
     option(p, "epochs", help=f"training epochs (default: the paper profile's {PROFILES['paper'].epochs} for psl; "
                               "for gru a cap on early stopping)")
     option(p, "seed", default=0, help="seed")
@@ -243,7 +244,7 @@ def _add_trial(sub) -> None:
     _add_trial_options(p)
 
     def run(args) -> int:
-        from psl_repro import eventlog, paths
+        from psl_repro import eventlog
         from psl_repro.single import logged_settings, run_single, trial_of
 
         log_out = None
@@ -300,8 +301,6 @@ def _add_query(sub) -> None:
                 warnings.simplefilter("ignore")
                 table = None if res is None or res.description is None else res.to_arrow_table()
         except duckdb.Error as exc:
-            from psl_repro import crash
-
             if (words := crash.disk_full(exc)) is not None:  # COPY ... TO a full disk (--export-dir)
                 raise UsageError(crash.disk_full_line("query", words)) from None
             raise UsageError(f"query: {str(exc).splitlines()[0]}") from None
@@ -328,8 +327,6 @@ def _stream_csv(rel) -> int:
     """A result as CSV on stdout, batch by batch (NULL as an empty field); with stdout
     redirected and stderr a terminal, a progress line every 10 s."""
     import pandas as pd
-
-    from psl_repro.progress import Lines
 
     lines = Lines("query rows written", enabled=sys.stderr.isatty() and not sys.stdout.isatty())
     header = True
@@ -416,8 +413,6 @@ def _add_digest(sub) -> None:
 
 def _figures_help() -> str:
     """The figures that exist, named from the report's list (psl_repro/report/figures.py)."""
-    from psl_repro.report.figures import DIAGNOSTICS, FIGURES, RECOGNITION_FIGURES
-
     def numbers(names):
         return ", ".join(str(int(n[3:5])) for n in names)
 
@@ -463,16 +458,12 @@ def _add_replay(sub) -> None:
     def run(args) -> int:
         from psl_repro.replay import replay
 
-        from psl_repro import paths
-
         if args.gif is not None and args.gif.suffix.lower() != ".gif":
             raise UsageError(f"--gif {args.gif}: must end in .gif")
         gif = args.gif or paths.out_dir(args.out) / f"trial-{args.trial}.gif"
         paths.new_file(gif, "--gif" if args.gif else "--out", replace=True)
         con = _open_log_ro(args.db, "replay", ("trials",))
         try:
-            from psl_repro.progress import heartbeat
-
             with heartbeat("replay"):  # off a terminal: a line every 10 s (docs/failure.md)
                 gif.parent.mkdir(parents=True, exist_ok=True)
                 path, n = replay(con, args.trial, gif, args.frames)
@@ -592,9 +583,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_import_demos(sub)
     _add_sweep(sub)
     _add_recognize(sub)
-    from psl_repro.explore.cli import add_parsers  # explore, simulate (issue 22)
     add_parsers(sub)
-    from psl_repro.envs_cli import add_parsers as add_env_parsers  # export, evaluate (issue 35)
     add_env_parsers(sub)
     return parser
 
@@ -624,8 +613,6 @@ def main(argv: list[str] | None = None) -> int:
         except (UsageError, CheckFailed, KeyboardInterrupt, BrokenPipeError):
             raise
         except Exception as exc:  # a full disk or a signal inside DuckDB: one line (docs/failure.md)
-            from psl_repro import crash
-
             if isinstance(exc, OSError) and exc.errno == errno.ENAMETOOLONG:  # one a check did not see first
                 raise UsageError(f"{exc.filename}: a name in this path is longer than the file system allows") from None
             if (words := crash.disk_full(exc)) is not None:

@@ -513,7 +513,7 @@ def test_bench_is_quick_unless_full(argv, quick, monkeypatch):
     import psl_repro.benches as benches
 
     seen = {}
-    monkeypatch.setattr(benches, "main", lambda names, seed, quick, learner="psl", profile=False:
+    monkeypatch.setattr(benches, "main", lambda names, seed, quick, learner="psl", profile=False, enforce=False:
                         seen.update(quick=quick) or 0)
     args = build_parser().parse_args(["bench", *argv])
     assert args.func(args) == 0 and seen["quick"] is quick
