@@ -384,8 +384,9 @@ def section_takeover(d: Doc, x: ReportInputs) -> None:
     notes = diag.get("check_notes", {})
     ch = diag.get("check")
     if notes:
-        d.p("**The demonstration check's failed runs** (PSL trained on the behaviour alone, no other origin exists), "
-            "rerun from the log's seed: " + "; ".join(f"{b}: {n}" for b, n in notes.items()) + ".")
+        d.p("**The demonstration check's failed runs** (PSL trained on the behaviour alone, no other origin exists; "
+            "as the check logged them, or for an older log rerun from its seed): "
+            + "; ".join(f"{b}: {n}" for b, n in notes.items()) + ".")
     c = T.control_table(diag)
     if len(c):
         d.p("**Lost on the route, not taken over**: the lost overt runs of another verdict beside the check's "
