@@ -211,9 +211,9 @@ def test_replay_draws_the_imagined_track(explore_log, tmp_path, server):
 
 
 def test_simulate_from_a_demo_and_from_a_scan_file(explore_log, tmp_path):
-    out = tmp_path / "sim.csv"
+    out = tmp_path / "sim" / "simulation.csv"  # simulate --out DIR writes DIR/simulation.csv
     proc = run_cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-demo", "5",
-                   "--steps", "60", "--seed", "1", "--out", str(out))
+                   "--steps", "60", "--seed", "1", "--out", str(out.parent))
     assert "covert simulation towards ToKitchen" in proc.stdout and "steps per demonstration: demo " in proc.stdout
     assert "  imagined place: " in proc.stdout  # the place judgement, from the log's floor plan
     import pandas as pd

@@ -106,9 +106,9 @@ def test_a_log_without_trials_is_refused_where_trials_are_needed(capsys, demos_o
 
 
 def test_trial_on_a_log_without_demonstrations_says_so(capsys, quick_log, tmp_path):
-    one = tmp_path / "one.duckdb"  # what trial --out writes: a trial and nothing else
+    one = tmp_path / "one" / "log.duckdb"  # what trial --out DIR writes: a trial and nothing else
     assert main(["trial", "--db", str(quick_log), "--condition", "bed-tv", "--mode", "overt", "--seed", "1",
-                 "--max-steps", "20", "--out", str(one)]) == 0
+                 "--max-steps", "20", "--out", str(one.parent)]) == 0
     capsys.readouterr()
     line = one_line(capsys, ["trial", "--db", one, "--condition", "bed-tv", "--mode", "overt", "--seed", "1"])
     assert str(one) in line and "holds no demonstrations" in line and "trial" in line
