@@ -22,7 +22,7 @@ from psl_repro.config import RunConfig
 from psl_repro.errors import UsageError
 
 __all__ = ["RunConfig", "Trained", "analyze", "bench", "demonstrate", "digest", "figures", "import_demos",
-           "recognize", "report", "run_all", "sweep", "train"]
+           "recognize", "replay", "report", "run_all", "sweep", "train", "trial"]
 
 #: the model file ``train`` writes into its folder (as run-all does)
 MODEL_FILE = "model.npz"
@@ -126,6 +126,62 @@ class removed_on_failure:
                 else:
                     p.unlink(missing_ok=True)
         return False
+
+
+def trial(log: str | os.PathLike, trial_id: int | None = None, condition: str | None = None, mode: str | None = None,
+          seed: int | None = None, settings=None, model: str | os.PathLike | None = None,
+          out: str | os.PathLike | None = None):
+    """Rerun one trial of a log: ``trial_id`` (its condition, mode and seed from the log), or
+    ``condition``, ``mode`` and ``seed`` (written as trial 0); with ``out`` also into the new log
+    ``out/log.duckdb``. ``settings``: TrialSettings, or a function of the logged settings (dict)
+    that gives them (default: the logged ones)."""
+    from psl_repro import eventlog, paths
+    from psl_repro.single import logged_settings, run_single, trial_of
+    from psl_repro.trials.runner import TrialSettings
+
+    log = Path(log)
+    log_out = None if out is None else paths.new_file(paths.out_dir(Path(out)) / "log.duckdb")
+    # missing, truncated, corrupt, not a log, no demonstrations or map: one line, before the trial
+    eventlog.open_checked(log, "trial", ("demonstrations", "map")).close()
+    if trial_id is not None:
+        if condition is not None or mode is not None:
+            raise UsageError("--trial-id: takes the trial's condition and mode from the log; drop --condition/--mode")
+        condition, mode, seed = trial_of(log, trial_id)
+    else:
+        missing = [o for o, v in (("--condition", condition), ("--mode", mode)) if v is None]
+        if missing:
+            raise UsageError(f"--seed: needs {' and '.join(missing)} (or give --trial-id instead)")
+        trial_id = 0
+    if settings is None or callable(settings):
+        logged = logged_settings(log)
+        settings = settings(logged) if callable(settings) else TrialSettings(
+            **{k: v for k, v in logged.items() if k in TrialSettings.__dataclass_fields__})
+    with removed_on_failure(log_out, log_out and Path(f"{log_out}.wal"), log_out and log_out.parent):
+        if log_out is not None:
+            log_out.parent.mkdir(parents=True, exist_ok=True)
+        return run_single(log, condition, mode, seed, settings, model=model, trial_id=trial_id, out=log_out)
+
+
+def replay(log: str | os.PathLike, trial_id: int, out: str | os.PathLike | None = None, *,
+           gif: str | os.PathLike | None = None, frames: int | None = None) -> tuple[Path, int]:
+    """An animated GIF of one trial into ``out/trial-<id>.gif`` (or the file ``gif``); (path, frames)."""
+    from psl_repro import eventlog, paths
+    from psl_repro.progress import heartbeat
+    from psl_repro.replay import replay as draw
+
+    if gif is not None and Path(gif).suffix.lower() != ".gif":
+        raise UsageError(f"--gif {gif}: must end in .gif")
+    if gif is None and out is None:
+        raise UsageError("replay: give --out DIR or --gif FILE")
+    target = Path(gif) if gif is not None else paths.out_dir(Path(out)) / f"trial-{trial_id}.gif"
+    paths.new_file(target, "--gif" if gif is not None else "--out", replace=True)
+    con = eventlog.open_checked(Path(log), "replay", ("trials",))
+    try:
+        with heartbeat("replay"), removed_on_failure(target.parent):  # off a terminal: a line every 10 s
+            target.parent.mkdir(parents=True, exist_ok=True)
+            return draw(con, trial_id, target, frames)
+    finally:
+        con.close()
 
 
 def report(log: str | os.PathLike, out: str | os.PathLike) -> tuple[Path, Path]:

@@ -16,13 +16,13 @@ import warnings
 from pathlib import Path
 
 
-from psl_repro import __version__, api, crash, paths
+from psl_repro import __version__, api, crash
 from psl_repro.config import SETTINGS, find
 from psl_repro.envs_cli import add_parsers as add_env_parsers  # export, evaluate (issue 35)
 from psl_repro.errors import CheckFailed, UsageError
 from psl_repro.explore.cli import add_parsers  # explore, simulate (issue 22)
 from psl_repro.paths import arg as path_arg
-from psl_repro.progress import Lines, heartbeat
+from psl_repro.progress import Lines
 from psl_repro.report.figures import DIAGNOSTICS, FIGURES, RECOGNITION_FIGURES
 from psl_repro.settings import MAX_COUNT, SEED_MAX, Setting, add_option, parse_int  # noqa: F401 (SEED_MAX)
 from psl_repro.trials.conditions import PROFILES
@@ -244,29 +244,8 @@ def _add_trial(sub) -> None:
     _add_trial_options(p)
 
     def run(args) -> int:
-        from psl_repro import eventlog
-        from psl_repro.single import logged_settings, run_single, trial_of
-
-        log_out = None
-        if args.out is not None:
-            log_out = paths.new_file(paths.out_dir(args.out) / "log.duckdb")
-        # missing, truncated, corrupt, not a log, no demonstrations or map: one line, before the trial
-        eventlog.open_checked(args.db, "trial", ("demonstrations", "map")).close()
-        if args.trial_id is not None:
-            if args.condition is not None or args.mode is not None:
-                raise UsageError("--trial-id: takes the trial's condition and mode from the log; drop --condition/--mode")
-            condition, mode, seed = trial_of(args.db, args.trial_id)
-            trial_id = args.trial_id
-        else:
-            missing = [o for o, v in (("--condition", args.condition), ("--mode", args.mode)) if v is None]
-            if missing:
-                raise UsageError(f"--seed: needs {' and '.join(missing)} (or give --trial-id instead)")
-            condition, mode, seed, trial_id = args.condition, args.mode, args.seed, 0
-        settings = _settings(args, logged_settings(args.db))
-        with api.removed_on_failure(log_out, log_out and Path(f"{log_out}.wal"), log_out and log_out.parent):
-            if log_out is not None:
-                log_out.parent.mkdir(parents=True, exist_ok=True)
-            run_single(args.db, condition, mode, seed, settings, model=args.model, trial_id=trial_id, out=log_out)
+        api.trial(args.db, trial_id=args.trial_id, condition=args.condition, mode=args.mode, seed=args.seed,
+                  settings=lambda logged: _settings(args, logged), model=args.model, out=args.out)
         return 0
 
     p.set_defaults(func=run)
@@ -377,13 +356,6 @@ def _show_nulls(df, table):
     return out
 
 
-def _open_log_ro(path: Path, command: str, needs: tuple[str, ...] = ()):
-    """A read-only connection to a psl_repro run log, checked whole (eventlog.open_checked)."""
-    from psl_repro import eventlog
-
-    return eventlog.open_checked(path, command, needs)
-
-
 def _add_analyze(sub) -> None:
     p = _add_parser(sub, "analyze", "print the key tables of a run's log (goal rates, t-tests, agreement, distortions)")
     p.add_argument("--db", type=path_arg, required=True, help="the run's log.duckdb (opened read-only)")
@@ -456,19 +428,7 @@ def _add_replay(sub) -> None:
     p.add_argument("--frames", type=_int_option("--frames", 1, MAX_COUNT), default=None, help="at most this many frames, spread evenly at real time (default: every step, 20 per second)")
 
     def run(args) -> int:
-        from psl_repro.replay import replay
-
-        if args.gif is not None and args.gif.suffix.lower() != ".gif":
-            raise UsageError(f"--gif {args.gif}: must end in .gif")
-        gif = args.gif or paths.out_dir(args.out) / f"trial-{args.trial}.gif"
-        paths.new_file(gif, "--gif" if args.gif else "--out", replace=True)
-        con = _open_log_ro(args.db, "replay", ("trials",))
-        try:
-            with heartbeat("replay"):  # off a terminal: a line every 10 s (docs/failure.md)
-                gif.parent.mkdir(parents=True, exist_ok=True)
-                path, n = replay(con, args.trial, gif, args.frames)
-        finally:
-            con.close()
+        path, n = api.replay(args.db, args.trial, args.out, gif=args.gif, frames=args.frames)
         print(f"{path}: {n} frames")
         return 0
 
