@@ -29,9 +29,6 @@ from psl_repro.outcomes import STEP_SECONDS, Outcome
 ROOT = Path(__file__).resolve().parents[1]
 HOME = "psl_repro/outcomes.py"
 WORDS = tuple(o.value for o in Outcome)
-#: report.py is being split into psl_repro/report/ (issue 32, item 5) by another branch; its
-#: literals are replaced after that merge, and then this skip goes (the lead removes it).
-SKIP = ("psl_repro/report.py", "psl_repro/report/")
 
 #: Every 0.05 that is not the control step: (file, the stripped source line) -> its meaning.
 OTHER_005 = {
@@ -122,7 +119,7 @@ def _files():
     for top in ("psl_repro", "analysis", "paper_figures"):
         for f in sorted((ROOT / top).rglob("*")):
             rel = f.relative_to(ROOT).as_posix()
-            if f.suffix in (".py", ".sql") and not rel.startswith(SKIP) and "__pycache__" not in rel:
+            if f.suffix in (".py", ".sql") and "__pycache__" not in rel:
                 yield rel, f
 
 

@@ -265,8 +265,9 @@ def test_ratings_csv_export(rated_copy, tmp_path):
     assert len(df) == 2 * len(rows) and {"rater", "round", "trial_id", "answer", "rated_at", "condition", "goal_area",
                                          "outcome", "counts"} <= set(df.columns)
     assert (df[df["rater"] == "ann"]["outcome"] == "correct").all()
-    out = tmp_path / "r.csv"
-    assert "answers to" in cli("ratings", "--db", d, "--out", out).stdout and out.read_text() == got
+    out = tmp_path / "r"
+    assert "answers to" in cli("ratings", "--db", d, "--out", out).stdout and (out / "ratings.csv").read_text() == got
+    assert "DIR/ratings.csv" in cli("ratings", "--db", d, "--out", tmp_path / "r.csv", check=False).stderr
     bad = cli("ratings", "--db", d, "--ratings", tmp_path / "none.jsonl", check=False)
     assert bad.returncode == 2 and "no such file" in bad.stderr
 
@@ -298,13 +299,15 @@ def test_the_report_section_shows_the_ratings(rated_copy):
 
     import duckdb
 
-    from psl_repro.report import Doc, section_ratings
+    from psl_repro.report import Doc, ReportInputs
+    from psl_repro.report.inputs import rated
+    from psl_repro.report.sections import section_ratings
 
     d, rows = rated_copy
     con = duckdb.connect(str(d), read_only=True)
     try:
         doc = Doc()
-        section_ratings(doc, con, SimpleNamespace(has_trials=True, seed=0))
+        section_ratings(doc, ReportInputs(ratings=rated(con, SimpleNamespace(has_trials=True, seed=0))))
     finally:
         con.close()
     md = doc.markdown(d.parent)
@@ -313,7 +316,7 @@ def test_the_report_section_shows_the_ratings(rated_copy):
     empty = Doc()
     con = duckdb.connect(str(d), read_only=True)
     try:
-        section_ratings(empty, con, SimpleNamespace(has_trials=False, seed=0))
+        section_ratings(empty, ReportInputs(ratings=rated(con, SimpleNamespace(has_trials=False, seed=0))))
     finally:
         con.close()
     assert empty.blocks == []  # nothing without trials (or without ratings)
