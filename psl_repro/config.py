@@ -83,6 +83,14 @@ class RunConfig:
     demos_per_behavior: int = setting(4, "demonstrations per behaviour used: the first N of the 4 recorded (training, "
                                       "the check, goal percepts and places follow)", "Section 5; docs/perturbations.md",
                                       lo=1, hi=4, cli="--demos-per-behavior", grid="list", legacy=4)
+    demo_standing: float = setting(0.4, "mean time (s) the teleoperator stands at the start before touching the stick; "
+                                   "each demonstration draws ±0.2 s around it (study factor, docs/coherence.md)",
+                                   "psl_repro/demos/teleop.py; docs/coherence.md", kind=float, lo=0.2, hi=10.0,
+                                   grid="list", legacy=0.4)
+    demo_laser_noise: float = setting(0.01, "laser range noise of the demonstrations (sd, m); 0: noise-free "
+                                      "demonstrations, as a simulated laser in MRDS would record them (study factor)",
+                                      "Section 5; docs/coherence.md", kind=float, lo=0.0, hi=1.0, grid="list",
+                                      legacy=0.01)
     verify_runs: int | None = setting(None, "the paper's demonstration check: N overt runs per behaviour with PSL "
                                       "trained on that behaviour alone (default: the profile's; 0 skips it)",
                                       "Section 5", kind=int, lo=0, hi=1000, optional=True, cli="--verify-runs",

@@ -32,7 +32,7 @@ from psl_repro.learner import Learner
 from psl_repro.learners import fit_learner, load_model, model_id_of, record_model, train_model  # noqa: F401 (re-exported)
 from psl_repro.seeding import train_seed
 from psl_repro.trials.conditions import Profile, TrialSpec, trial_list
-from psl_repro.trials.from_demos import demo_classifier, demo_places, used_demos  # noqa: F401 (re-exported)
+from psl_repro.trials.from_demos import demo_classifier, demo_places, demo_start_poses, used_demos  # noqa: F401 (re-exported)
 from psl_repro.trials.goals import SensoryClassifier
 from psl_repro.trials.places import PlaceTable
 from psl_repro.trials.perturb import check_plan_settings
@@ -122,7 +122,7 @@ def start_verification(con, run_id: str, plan, demos, profile: Profile, config: 
     return pool, fut
 
 
-def ensure_demos(con, plan, seed: int, say) -> list:
+def ensure_demos(con, plan, seed: int, say, config: RunConfig | None = None) -> list:
     from psl_repro.demos.record import count_demos, load_demos, record_demonstrations, write_demos
 
     if count_demos(con):
@@ -133,7 +133,9 @@ def ensure_demos(con, plan, seed: int, say) -> list:
     from psl_repro.progress import Lines
 
     lines = Lines("demonstrations", 4 * len(plan.behaviors))  # off a terminal: a line every 10 s
-    demos = record_demonstrations(plan, seed=seed, progress=lambda d: lines.tick())
+    c = config or RunConfig()
+    demos = record_demonstrations(plan, seed=seed, progress=lambda d: lines.tick(), laser_noise=c.demo_laser_noise,
+                                  standing=c.demo_standing)
     write_demos(con, plan, demos)
     say(f"demonstrations: recorded {len(demos)} in {time.perf_counter() - t0:.1f} s "
         f"({', '.join(f'{d.behavior} {d.duration_s:.1f} s' for d in demos[:3])}, ...)")
@@ -166,14 +168,14 @@ _WORKER: TrialContext | None = None  # set once per worker process by _init_work
 
 
 def _init_worker(model_path: str, map_source: str, map_name: str, prototypes: dict, settings: TrialSettings,
-                 run_id: str, model_id: str, places: PlaceTable | None = None) -> None:
+                 run_id: str, model_id: str, places: PlaceTable | None = None, start_poses: dict | None = None) -> None:
     global _WORKER
     from psl_repro.workers import exit_with_parent
     from psl_repro.world.floorplan import load_map_from_source
 
     exit_with_parent()
     _WORKER = TrialContext(load_map_from_source(map_source, map_name), load_model(model_path),
-                           SensoryClassifier(prototypes), settings, run_id, model_id, places)
+                           SensoryClassifier(prototypes), settings, run_id, model_id, places, start_poses)
 
 
 def _run_in_worker(spec: TrialSpec) -> TrialResult:
@@ -209,7 +211,7 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
                 written(run_trial(spec, ctx))
             return
         args = (str(model_path), ctx.plan.source, ctx.plan.name, dict(ctx.classifier.prototypes), ctx.settings,
-                ctx.run_id, ctx.model_id, ctx.places)
+                ctx.run_id, ctx.model_id, ctx.places, ctx.start_poses)
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                     initializer=_init_worker, initargs=args) as pool:
             from psl_repro.workers import signals_deferred, stop_pool
@@ -295,7 +297,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
                                               "value": [run_id, config_json, dt.datetime.now().isoformat()]})
         say(f"run {run_id} -> {out} ({'resuming' if state != 'new' else 'new'}; {workers} worker(s))")
         _phase(con, run_id, "run", "start")
-        demos = used_demos(ensure_demos(con, plan, config.seed, say), config.demos_per_behavior, say)
+        demos = used_demos(ensure_demos(con, plan, config.seed, say, config), config.demos_per_behavior, say)
         beside = start_verification(con, run_id, plan, demos, profile, config, workers)
         if beside is None:
             ensure_verification(con, run_id, plan, demos, profile, config, say)
@@ -313,7 +315,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
                 raise
             pool.shutdown()
         ctx = TrialContext(plan, psl, demo_classifier(demos, plan), config.settings, run_id, model_id,
-                           demo_places(demos))
+                           demo_places(demos), demo_start_poses(demos, plan))
         specs = trial_list(plan, profile, config.seed, config.settings.lambda_mode)
         done = eventlog.completed_trials(con)
         todo = [s for s in specs if s.trial_id not in done]

@@ -41,7 +41,7 @@ def context_from_connection(con, log_dir: Path, settings: TrialSettings, model: 
 
     from psl_repro.demos.record import load_demos
     from psl_repro.learners import load_model, model_id_of
-    from psl_repro.trials.from_demos import demo_classifier, demo_places, used_demos
+    from psl_repro.trials.from_demos import demo_classifier, demo_places, demo_start_poses, used_demos
     from psl_repro.world.floorplan import load_map_from_source
 
     maps = con.execute("SELECT name, source FROM maps").fetchall()
@@ -63,7 +63,7 @@ def context_from_connection(con, log_dir: Path, settings: TrialSettings, model: 
         raise UsageError(str(exc)) from None
     demos = used_demos(demos, json.loads(meta.get("config_json", "{}")).get("demos_per_behavior", 4))
     return TrialContext(plan, psl, demo_classifier(demos, plan), settings, meta.get("run_id", ""), model_id_of(Path(model)),
-                        demo_places(demos))
+                        demo_places(demos), demo_start_poses(demos, plan))
 
 
 def trial_of(db: Path, trial_id: int) -> tuple[str, str, int]:

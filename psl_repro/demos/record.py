@@ -23,7 +23,7 @@ from psl_repro.world.floorplan import Behavior, FloorPlan
 from psl_repro.world.geometry import point_segment_distance, shared_stretch
 from psl_repro.world.kinematics import DT
 from psl_repro.world.robot import World
-from psl_repro.demos.teleop import Teleoperator, draw_style, jittered_start
+from psl_repro.demos.teleop import START_DELAY_MEAN, Teleoperator, draw_style, jittered_start
 
 DURATION_RANGE = (15.0, 35.0)  # s, a verified demonstration lasts this long (paper, Section 5)
 MAX_STEPS = 1200  # a demonstration still driving after 60 s has failed
@@ -86,10 +86,11 @@ def _generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
 
 # -- recording ----------------------------------------------------------------------------
 def drive(plan: FloorPlan, behavior: Behavior, seed: int, laser_noise: float = 0.01,
-          max_steps: int = MAX_STEPS) -> dict:
-    """Run the teleoperator once from its jittered start; returns the recorded columns."""
+          max_steps: int = MAX_STEPS, standing: float = START_DELAY_MEAN) -> dict:
+    """Run the teleoperator once from its jittered start; returns the recorded columns.
+    ``standing``: the mean standing start (s; ``teleop.draw_style``)."""
     rng_drive, rng_laser = _generators(seed)
-    style = draw_style(rng_drive)
+    style = draw_style(rng_drive, standing)
     pose0 = jittered_start(plan, behavior.start, rng_drive)
     world = World(plan, laser_noise=laser_noise)
     obs = world.reset(pose0, rng_laser)
@@ -152,7 +153,8 @@ def verify(plan: FloorPlan, behavior: Behavior, cols: dict, collisions: int = 0,
 
 
 def record_demonstration(plan: FloorPlan, behavior: Behavior | str, repetition: int, seed: int,
-                         demo_id: int | None = None, laser_noise: float = 0.01, check: bool = True) -> Demo:
+                         demo_id: int | None = None, laser_noise: float = 0.01, check: bool = True,
+                         standing: float = START_DELAY_MEAN) -> Demo:
     """Record and verify one demonstration; ``seed`` is the run seed.
 
     A demonstration that fails verification raises :class:`DemoError` naming it (with
@@ -162,7 +164,8 @@ def record_demonstration(plan: FloorPlan, behavior: Behavior | str, repetition: 
     seed_d = demo_seed(seed, b.name, repetition)
     if demo_id is None:
         demo_id = 1 + plan.behavior_names.index(b.name) * PER_BEHAVIOR + int(repetition)
-    d, problems = _record(plan, b, seed_d, int(demo_id), laser_noise, DURATION_RANGE, "simulated", int(repetition))
+    d, problems = _record(plan, b, seed_d, int(demo_id), laser_noise, DURATION_RANGE, "simulated", int(repetition),
+                          standing)
     if problems and check:
         raise DemoError(f"demonstration {demo_id} ({b.name}, repetition {repetition}, seed {seed_d}) "
                         f"failed verification: {'; '.join(problems)}")
@@ -180,9 +183,11 @@ def drive_route(plan: FloorPlan, route: Behavior, seed: int, laser_noise: float 
 
 
 def _record(plan: FloorPlan, b: Behavior, seed: int, demo_id: int, laser_noise: float, durations,
-            origin: str, repetition: int | None) -> tuple[Demo, list[str]]:
+            origin: str, repetition: int | None, standing: float = START_DELAY_MEAN) -> tuple[Demo, list[str]]:
     """One drive of ``b`` from its own ``seed``, as a Demo, and its verification problems."""
-    out = drive(plan, b, seed, laser_noise=laser_noise)
+    out = drive(plan, b, seed, laser_noise=laser_noise, standing=standing)
+    if durations is not None and standing != START_DELAY_MEAN:  # the window is the drive's; a longer stand is extra
+        durations = tuple(v + standing - START_DELAY_MEAN for v in durations)
     cols = out["columns"]
     problems = verify(plan, b, cols, out["collisions"], out["first_collision"], out["finished"], durations=durations)
     return Demo(demo_id=demo_id, behavior=b.name, context=b.context, seed=seed, verified=not problems,
@@ -192,15 +197,17 @@ def _record(plan: FloorPlan, b: Behavior, seed: int, demo_id: int, laser_noise: 
 
 
 def record_demonstrations(plan: FloorPlan, seed: int = 0, per_behavior: int = PER_BEHAVIOR,
-                          laser_noise: float = 0.01, progress: Callable[[Demo], None] | None = None) -> list[Demo]:
-    """``per_behavior`` verified demonstrations of every behaviour, ids 1.. in plan order."""
+                          laser_noise: float = 0.01, progress: Callable[[Demo], None] | None = None,
+                          standing: float = START_DELAY_MEAN) -> list[Demo]:
+    """``per_behavior`` verified demonstrations of every behaviour, ids 1.. in plan order;
+    ``standing``: the teleoperator's mean standing start (s)."""
     if per_behavior < 1:
         raise DemoError(f"per_behavior must be >= 1, got {per_behavior}")
     demos = []
     for bi, b in enumerate(plan.behaviors):
         for rep in range(per_behavior):
             d = record_demonstration(plan, b, rep, seed, demo_id=1 + bi * per_behavior + rep,
-                                     laser_noise=laser_noise)
+                                     laser_noise=laser_noise, standing=standing)
             demos.append(d)
             if progress is not None:
                 progress(d)

@@ -26,6 +26,9 @@ START_JITTER_XY = 0.15  # m, uniform per axis
 START_JITTER_HEADING = math.radians(10.0)
 DEAD_ZONE = 0.02  # stick values below this read as zero
 _DS = 0.05  # m, route resampling step
+#: Mean of the drawn standing start (``start_delay``, uniform 0.2-0.6 s); the ``demo_standing``
+#: setting shifts the draw so its mean is another time (docs/coherence.md).
+START_DELAY_MEAN = 0.4
 
 
 @dataclass(frozen=True)
@@ -48,14 +51,18 @@ class DriverStyle:
     lapse_duration: float = 1.0  # s, mean length of a lapse
 
 
-def draw_style(rng: np.random.Generator) -> DriverStyle:
+def draw_style(rng: np.random.Generator, standing: float = START_DELAY_MEAN) -> DriverStyle:
     """One demonstration's driver: its speed, look-ahead, lag, noise and lapses (docs/world.md).
 
     Two more human traits exist as style fields but stay off here, because both made the
     paper's demonstration check worse on the default apartment (docs/world.md gives the
     measurements): the driver's own sideways line (``line_sigma``) and lapses of attention
     with their corrections (``lapse_rate``).
+
+    ``standing``: the mean time (s) the driver stands before touching the stick; the draw keeps
+    its ±0.2 s spread and every other draw is unchanged.
     """
+    shift = 0.0 if standing == START_DELAY_MEAN else float(standing) - START_DELAY_MEAN
     return DriverStyle(
         cruise=float(rng.uniform(0.8, 0.95)),
         lookahead=float(rng.uniform(0.55, 0.8)),
@@ -66,7 +73,7 @@ def draw_style(rng: np.random.Generator) -> DriverStyle:
         noise_ang=float(rng.uniform(0.04, 0.08)),
         noise_tau=float(rng.uniform(0.4, 0.8)),
         stop_radius=float(rng.uniform(0.15, 0.3)),
-        start_delay=float(rng.uniform(0.2, 0.6)),
+        start_delay=max(0.0, float(rng.uniform(0.2, 0.6)) + shift),
         wait=float(rng.uniform(0.9, 1.2)),
     )
 

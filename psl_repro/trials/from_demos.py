@@ -35,3 +35,16 @@ def used_demos(demos, n: int, say=None) -> list:
     if say is not None and len(keep) < len(demos):
         say(f"demonstrations: the first {n} per behaviour used ({len(keep)} of {len(demos)})")
     return [d for i, d in enumerate(demos) if i in keep]
+
+
+def demo_start_poses(demos, plan) -> dict[str, list[tuple[float, float, float]]]:
+    """Start area -> the recorded first poses of the demonstrations of the behaviour starting
+    there, by repetition (the ``start_poses = "demos"`` trial setting)."""
+    out: dict[str, list] = {}
+    for d in sorted(demos, key=lambda d: (d.repetition is None, d.repetition or 0, d.demo_id)):
+        try:
+            area = plan.behavior(d.behavior).start
+        except Exception:
+            continue
+        out.setdefault(area, []).append((float(d.x[0]), float(d.y[0]), float(d.theta[0])))
+    return out

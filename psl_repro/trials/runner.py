@@ -39,6 +39,12 @@ OVERT_FIRST_EVENTS = ("no_command", "at_rest")
 #: λ modes (docs/recognition.md): the paper's goal signal, every context at 1.0 (the reference's
 #: setAllActive), or all active at first and then λ_t = γ_t (eq. 15; the reference's propagateToLibrary)
 LAMBDA_MODES = ("goal", "all", "recognition")
+#: Covert end rules (docs/psl.md row 11): ours, at rest for ``rest_steps``; the authors', none
+#: (the step limit; the outcome is the first goal the path enters, as always)
+COVERT_ENDS = ("rest", "steps")
+#: Trial start poses: the area's pose with the paper's jitter (Section 4.2), or the recorded
+#: start poses of the demonstrations from that area (the authors' runs started from start files)
+START_POSES = ("jitter", "demos")
 
 
 @dataclass(frozen=True)
@@ -76,6 +82,14 @@ class TrialSettings:
     rest_speed: float = setting(0.02, "speed below which a covert robot is at rest: the teleoperator's stick dead "
                                 "zone (psl_repro/demos/teleop.py)", lo=0.0)
     rest_steps: int = setting(20, "steps at rest that end a covert trial (1 s at 20 Hz)", lo=1)
+    covert_end: str = setting("rest", "what ends a covert trial besides no prediction and max_steps: rest (ours, "
+                              "rest_steps at rest) or steps (the authors' loop: no end rule)",
+                              "docs/psl.md, Paper versus reference, row 11; docs/coherence.md", choices=COVERT_ENDS,
+                              grid="list", legacy="rest")
+    start_poses: str = setting("jitter", "trial start poses: jitter (the area's pose with start_jitter_xy and "
+                               "start_jitter_theta) or demos (repetition r starts at the recorded start pose of "
+                               "demonstration r mod n of the behaviour that starts there; the check keeps the jitter)",
+                               "Section 4.2; docs/coherence.md", choices=START_POSES, grid="list", legacy="jitter")
     start_jitter_xy: float = setting(0.15, "start position jitter (m, uniform in ±value per axis)",
                                      "Section 4.2, Figure 3; docs/perturbations.md", lo=0.0, grid="list")
     start_jitter_theta: float = setting(math.radians(10.0), "start heading jitter (rad, uniform in ±value)",
@@ -110,6 +124,7 @@ class TrialContext:
     run_id: str = ""
     model_id: str = ""
     places: PlaceTable | None = None  # the training sequences' poses (and percepts); None: no imagined place
+    start_poses: dict | None = None  # start area -> the demonstrations' start poses (settings.start_poses "demos")
 
     def __post_init__(self):
         if self.places is not None:
@@ -118,6 +133,13 @@ class TrialContext:
     @property
     def goals(self) -> dict[str, tuple[float, float, float]]:
         return {g: self.plan.goal_circle(g) for g in self.plan.goal_areas}
+
+    def start_pose(self, area: str, repetition: int):
+        """A trial's start pose when ``start_poses`` is "demos" (None: drawn with the jitter)."""
+        if self.settings.start_poses != "demos" or not self.start_poses or not self.start_poses.get(area):
+            return None
+        poses = self.start_poses[area]
+        return poses[repetition % len(poses)]
 
 
 @dataclass
@@ -353,7 +375,7 @@ def _covert(tw: TrialWorld, psl: Learner, s: TrialSettings, context: str | None,
         u_lin, u_ang = clip_command(pred.event[E.U_LIN], pred.event[E.U_ANG])
         log.u_lin[t], log.u_ang[t] = u_lin, u_ang
         watch.update(t, pose[0], pose[1])
-        if rest.update(u_lin, u_ang):
+        if rest.update(u_lin, u_ang) and s.covert_end == "rest":
             return t + 1, "rest", watch
         pose = uni.step(u_lin, u_ang)
         hist[t + 1] = pred.event
@@ -375,7 +397,7 @@ def run_trial(spec: TrialSpec, ctx: TrialContext, step_times: list | None = None
     covert = spec.mode == "covert"
     if policy is not None and covert:
         raise ValueError("a policy drives overt trials only")
-    tw = TrialWorld(plan, cond.start_area, spec.seed, s)
+    tw = TrialWorld(plan, cond.start_area, spec.seed, s, pose=ctx.start_pose(cond.start_area, spec.repetition))
     pose0 = tw.pose0
     n_max = s.max_steps
     collisions = 0
