@@ -425,6 +425,9 @@ def _add_analyze(sub) -> None:
             with heartbeat("analyze"):  # off a terminal: a line every 10 s (docs/failure.md)
                 r = results.compute(con, seed=seed)
             results.print_tables(r)
+            from analysis import coherence, ratings  # coherence: issue 37's instruments (docs/coherence.md)
+
+            print("\n" + coherence.text(coherence.compute(con)))
             from analysis import ratings  # the runs rated by eye (explore --rate), when anyone has
 
             if (got := ratings.summary(con, args.db, seed=seed)) is not None:

@@ -959,9 +959,15 @@ def section_reenactment(d: Doc, r, plan, figures, timing) -> None:
     d.table(reenactment.table([row]))
 
 
+def section_coherence(d: Doc, r, plan, figures, timing) -> None:
+    from analysis import coherence  # issue 37 (docs/coherence.md); computed in _extras
+
+    coherence.section(d, r, plan, figures, timing)
+
+
 SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
             section_storage, section_abbreviation, section_control, section_takeover, section_differences, section_model_and_run,
-            section_figures, section_recognition, section_some_figures, section_reenactment]
+            section_figures, section_recognition, section_some_figures, section_reenactment, section_coherence]
 #: a log of λ mode all or recognition (docs/recognition.md)
 GOALLESS_SECTIONS = [section_goalless_title, section_lambda, section_recognition, section_model_and_run,
                      section_some_figures]
@@ -989,6 +995,9 @@ def _extras(con, r, plan=None) -> dict:
         from analysis import results as R, verdicts
 
         out["_novelty"] = verdicts.novelty_rates(r, plan)
+        from analysis import coherence
+
+        out["_coherence"] = coherence.compute(con, plan)
         out["_windows"] = R.window_table(r)
     if AR.goalless(r.trials):
         out["_goalless"] = True
