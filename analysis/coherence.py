@@ -149,11 +149,15 @@ RUN_COLUMNS = ["trial_id", "mode", "condition", "start_area", "goal_area", "star
                "aligned_turn_deg", "aligned_shift_m"]
 
 
-def run_table(con, plan=None) -> tuple[pd.DataFrame, float, float]:
-    """One row per run of the log (RUN_COLUMNS), and the ε and α̂ used for the aliasing."""
+def run_table(con, plan=None, repetitions: int | None = None) -> tuple[pd.DataFrame, float, float]:
+    """One row per run of the log (RUN_COLUMNS), and the ε and α̂ used for the aliasing;
+    ``repetitions``: only the runs of the first that many repetitions (a trial's seed comes from its
+    identity, so they are the runs of a log made with that many)."""
     plan, _ = data.rooms_plan(data.plan_from_log(con) if plan is None else plan)
     eps, ahat = _psl_resolution(con)
     tr = data.trials(con)
+    if repetitions is not None:
+        tr = tr[tr["repetition"] < repetitions]
     if not len(tr):
         return pd.DataFrame(columns=RUN_COLUMNS), eps, ahat
     goals = {g: plan.goal_circle(g) for g in plan.goal_areas}
@@ -248,10 +252,11 @@ def summarise(runs: pd.DataFrame, by: str) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def compute(con, plan=None) -> Coherence:
+def compute(con, plan=None, repetitions: int | None = None) -> Coherence:
     """The instruments of a log (module docstring); ``storage``: the storage → TV numbers of
-    Figure 10 (covert exits by path and by place beside the overt one, and the prolongation test)."""
-    runs, eps, ahat = run_table(con, plan)
+    Figure 10 (covert exits by path and by place beside the overt one, and the prolongation test);
+    ``repetitions``: the first that many repetitions only (``run_table``)."""
+    runs, eps, ahat = run_table(con, plan, repetitions)
     cond = f"{STORAGE[0]}-{STORAGE[1]}"
     sto = runs[runs["condition"] == cond]
     ov, cv = sto[sto["mode"] == "overt"], sto[sto["mode"] == "covert"]

@@ -49,17 +49,20 @@ COLUMNS = [
 ]
 
 
-def log_row(path: Path) -> dict:
+def log_row(path: Path, repetitions: int | None = None) -> dict:
     from analysis import coherence, distortions
     from psl_repro import eventlog
 
     con = eventlog.open_log(path, read_only=True)
     try:
-        c = coherence.compute(con)
+        c = coherence.compute(con, repetitions=repetitions)
         row = coherence.point_row(c)
         ab = distortions.abbreviation(con)
         if ab.get("available"):
             r = ab["runs"]
+            if repetitions is not None:
+                keep = set(con.execute("SELECT trial_id FROM trials WHERE repetition < ?", [repetitions]).fetchnumpy()["trial_id"])
+                r = r[r["trial_id"].isin(keep)]
             for m in ("covert", "overt"):
                 s = r.loc[r["mode"] == m, "skip_s"]
                 row[f"abbreviation {m}"] = float(s.notna().mean()) if len(s) else np.nan
@@ -82,20 +85,21 @@ def point_of(factor: str, point_id: str) -> tuple[str, int]:
 
 def collect(runs: Path, paper: list[Path], cache: Path) -> pd.DataFrame:
     rows = json.loads(cache.read_text()) if cache.is_file() else {}
-    todo = [("paper profile", i, Path(p)) for i, p in enumerate(paper)]
+    todo = [("paper profile", i, Path(p), None) for i, p in enumerate(paper)]
+    todo += [("paper profile, first 10 repetitions", i, Path(p), 10) for i, p in enumerate(paper)]
     for d in sorted(runs.glob("coh-*")):
         factor = d.name[len("coh-"):]
         for p in sorted((d / "points").glob("*/log.duckdb")):
             if not (p.parent / "run.txt").is_file() or "done in" not in (p.parent / "run.txt").read_text():
                 continue  # unfinished point
             label, seed = point_of(factor, p.parent.name)
-            todo.append((label, seed, p))
+            todo.append((label, seed, p, None))
     out = []
-    for label, seed, p in todo:
-        key = f"{p.resolve()}:{p.stat().st_size}"
+    for label, seed, p, reps in todo:
+        key = f"{p.resolve()}:{p.stat().st_size}:{reps}"
         if key not in rows:
             print(f"reading {p}", file=sys.stderr, flush=True)
-            rows[key] = log_row(p)
+            rows[key] = log_row(p, reps)
             cache.write_text(json.dumps(rows, indent=0))
         out.append({"point": label, "seed": rows[key].get("seed", seed), **rows[key]})
     return pd.DataFrame(out)
@@ -123,6 +127,31 @@ def table(df: pd.DataFrame) -> pd.DataFrame:
         r["covert/overt exit (path) per seed"] = " / ".join("–" if not np.isfinite(x) else f"{x:.2f}" for x in ratio)
         r["prolongation (≥ 2×) at seeds"] = f"{int(g['storage-tv prolongation'].fillna(False).astype(bool).sum())} of {len(g)}"
         rows.append(r)
+    return pd.DataFrame(rows)
+
+
+START_COLUMNS = [("start room share", "start room % (first 10 places)", "pct"),
+                 ("exit place s", "imagined place leaves s", "s"),
+                 ("alias in room", "e_1 matches in the room %", "pct"),
+                 ("alias matches", "e_1 matches", "n"),
+                 ("matching start", "matching 0-2 s", "n")]
+
+
+def start_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Per point and start: the covert runs' start coherence (mean over seeds, 95 % seed interval)."""
+    from analysis import metrics
+    from psl_repro.seeding import bootstrap_rng
+
+    rows = []
+    for point, g in df.groupby("point", sort=False):
+        for start in ("storage", "bed", "bathroom"):
+            r = {"point": point, "start": start}
+            for key, head, kind in START_COLUMNS:
+                col = f"{start}: {key}"
+                vals = pd.to_numeric(g[col], errors="coerce").to_numpy(float) if col in g else np.full(len(g), np.nan)
+                e, lo, hi = metrics.cluster_mean_ci(vals, bootstrap_rng(0, f"coherence/{point}/{col}"))
+                r[head] = _fmt(e, kind) + ("" if not np.isfinite(lo) else f" [{_fmt(lo, kind)}, {_fmt(hi, kind)}]")
+            rows.append(r)
     return pd.DataFrame(rows)
 
 
@@ -181,6 +210,7 @@ def main(argv=None) -> int:
     df = collect(args.runs, args.paper, args.out / "rows.json")
     t = table(df)
     (args.out / "table.md").write_text(md(t))
+    (args.out / "starts.md").write_text(md(start_table(df)))
     df.to_csv(args.out / "per-seed.csv", index=False)
     figure(df, args.out / "coherence.png")
     print(md(t))
