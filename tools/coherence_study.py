@@ -175,6 +175,8 @@ def figure(df: pd.DataFrame, path: Path) -> None:
     df = df.assign(**{"exit ratio": pd.to_numeric(df["storage-tv covert path s"], errors="coerce")
                       / pd.to_numeric(df["storage-tv overt path s"], errors="coerce")})
     points = list(dict.fromkeys(df["point"]))
+    short = [p.replace("repetitions = 10, ", "").replace(", repetitions = 10", "").replace(": repetitions = 10", "")
+             for p in points]
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 0.32 * len(points) + 1.8), sharey=True)
     y = np.arange(len(points))
     for ax, (key, title, scale) in zip(axes, panels):
@@ -190,7 +192,7 @@ def figure(df: pd.DataFrame, path: Path) -> None:
             ax.axvline(17.5 / 4.0, color="#55a868", ls=":", lw=1)
         ax.set_title(title, fontsize=9)
         ax.grid(axis="x", alpha=0.3)
-    axes[0].set_yticks(y, points, fontsize=7)
+    axes[0].set_yticks(y, short, fontsize=7)
     axes[0].invert_yaxis()
     fig.suptitle("Covert coherence over the study's points: seeds (dots), their range and mean (bar); "
                  "exit ratio: red 2× (prolongation), green the paper's 17.5 / 4.0", fontsize=9)
