@@ -102,6 +102,14 @@ class Log:
 
         return self._once("takeover", lambda: takeover.diagnose_or_why(self.con))
 
+    def coherence(self):
+        """analysis.coherence.compute: the covert-coherence instruments (docs/coherence.md)."""
+        if self.results is not None and self.results.coherence is not None:
+            return self.results.coherence
+        from analysis import coherence
+
+        return self._once("coherence", lambda: coherence.compute(self.con, self.plan()))
+
     def losses(self):
         """analysis.lost_match.from_log: the first loss of each overt run (the diagnostic)."""
         if self.results is not None:

@@ -46,7 +46,12 @@ CAPTIONS["diag_takeover"] = (
     "it turned away from the route (crosses, by the goal reached); where the demonstration check's failed runs turned "
     "away (triangles). Middle: matching hypotheses per origin along the route. Right: who drew the targets in the 2 s "
     "before each lost run turned away (analysis/takeover.py).")
-DIAGNOSTICS = ("diag_lost_matches", "diag_takeover")
+CAPTIONS["diag_coherence"] = (
+    "Diagnostic (not in the paper): covert coherence per start. Left: the share of the first 10 imagined places "
+    "in the start room, overt and covert, beside the share of the demonstration events matching e_1 that were "
+    "recorded there; middle: imagined-place jumps per run; right: when the run leaves its start room, by the path "
+    "and by the imagined place (analysis/coherence.py, docs/coherence.md).")
+DIAGNOSTICS = ("diag_lost_matches", "diag_takeover", "diag_coherence")
 #: drawn when the log holds recognize results (docs/recognition.md)
 RECOGNITION_FIGURES = ("fig12_recognition_gamma", "fig13_recognition_sigma")
 CAPTIONS.update({
@@ -75,11 +80,11 @@ def figure_names(con) -> tuple[str, ...]:
 #: two drawers for two cores, and one worker to start (docs/performance.md, Report).
 FIGURE_WORKERS = 1
 #: Figures drawn from analysis.results.figure_parts, and from the whole analysis (the others need only the log).
-FROM_PARTS = ("fig10_storage_room", "fig11_bed_elevator", "diag_lost_matches", "diag_takeover")
+FROM_PARTS = ("fig10_storage_room", "fig11_bed_elevator", "diag_lost_matches", "diag_takeover", "diag_coherence")
 FROM_RESULTS = ("fig07_goal_rates",)  # its goal rates are the analysis' (paper_figures/fig07_goal_rates.py)
 #: Slowest first, so that the last figures to start are short ones (about 0.4-1 s each on the paper profile).
 DRAW_ORDER = ("fig10_storage_room", "fig05_laser_scans", "fig11_bed_elevator", "fig08_covert_failures",
-              "fig06_context_signals", "diag_lost_matches", "diag_takeover", "fig04_environment", "fig09_execution_times",
+              "fig06_context_signals", "diag_lost_matches", "diag_takeover", "diag_coherence", "fig04_environment", "fig09_execution_times",
               "fig07_goal_rates")
 
 

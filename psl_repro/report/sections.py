@@ -641,6 +641,30 @@ def section_figures(d: Doc, x: ReportInputs) -> None:
                 + "; ".join(links[name]))
 
 
+def section_coherence(d: Doc, x: ReportInputs) -> None:
+    """Issue 37's instruments: what holds a covert reenactment together (ours; docs/coherence.md)."""
+    from analysis import coherence as C
+
+    c = getattr(x.results, "coherence", None)
+    if c is None:
+        return
+    d.h(2, "Covert coherence (ours; docs/coherence.md)")
+    if c.note:
+        d.p(f"Not available: {c.note}.")
+        return
+    d.p("What holds a covert reenactment together, per start and per condition (analysis/coherence.py); "
+        "docs/coherence.md varies the start, the demonstrations, the sensor and PSL's resolution and reports "
+        "what each moves:")
+    d.ul(C.describe(c))
+    d.p("Per start:")
+    d.table(C.printable(c.by_start))
+    d.p("Per condition:")
+    d.table(C.printable(c.by_condition))
+    d.p(C.storage_line(c))
+    path, err = x.figures.get("diag_coherence", (None, "not drawn"))
+    d.img(path, CAPTIONS["diag_coherence"], err)
+
+
 def section_reenactment(d: Doc, x: ReportInputs) -> None:
     """Can this learner reenact a route covertly? The comparison's row of this run (issue 31;
     analysis/reenactment.py), gathered into ``ReportInputs.reenactment`` for a gru run only."""
@@ -682,7 +706,7 @@ def section_ratings(d: Doc, x: ReportInputs) -> None:
 
 
 SECTIONS = [section_title, section_claims, section_hypotheses, section_goal_rates, section_times, section_agreement, section_places,
-            section_storage, section_abbreviation, section_control, section_takeover, section_differences, section_model_and_run,
+            section_storage, section_abbreviation, section_control, section_takeover, section_coherence, section_differences, section_model_and_run,
             section_figures, section_recognition, section_some_figures, section_reenactment, section_ratings]
 #: a log of λ mode all or recognition (docs/recognition.md)
 GOALLESS_SECTIONS = [section_goalless_title, section_lambda, section_recognition, section_model_and_run,
