@@ -36,7 +36,7 @@ import pandas as pd
 from analysis import data, metrics
 from analysis.distortions import COHERENT_JUMP_M, FIRST_STEPS, JUMP_M, START_S, STORAGE
 from psl_repro.trials.goals import first_goal, outcome
-from psl_repro.outcomes import STEP_SECONDS
+from psl_repro.outcomes import STEP_SECONDS, Outcome
 
 #: the paper's storage distortion (Section 7.1): covert storage exit 17.5 s against 4.0 s overt;
 #: we call it a prolongation when the covert exit by the dead-reckoned path is at least this many
@@ -242,9 +242,9 @@ def summarise(runs: pd.DataFrame, by: str) -> pd.DataFrame:
     out = []
     for (key, mode), g in runs.groupby([by, "mode"], sort=True):
         out.append({by: key, "mode": mode, "runs": len(g),
-                    "path correct": _share(g["outcome"], "correct"),
-                    "place correct": _share(g["place_outcome"], "correct"),
-                    "aligned correct": _share(g["aligned_outcome"], "correct") if mode == "covert" else np.nan,
+                    "path correct": _share(g["outcome"], Outcome.CORRECT),
+                    "place correct": _share(g["place_outcome"], Outcome.CORRECT),
+                    "aligned correct": _share(g["aligned_outcome"], Outcome.CORRECT) if mode == "covert" else np.nan,
                     "start room share": _mean(g["start_room_share"]),
                     "alias matches": _med(g["alias_matches"]), "alias in room": _mean(g["alias_in_room"]),
                     "jumps": _med(g["jumps"]), "jumps > 0.5 m": _med(g["jumps_05"]),
@@ -276,10 +276,10 @@ def point_row(c: Coherence) -> dict:
     out = {}
     cv = c.runs[c.runs["mode"] == "covert"]
     ov = c.runs[c.runs["mode"] == "overt"]
-    out["overt correct"] = _share(ov["outcome"], "correct")
-    out["covert path correct"] = _share(cv["outcome"], "correct")
-    out["covert place correct"] = _share(cv["place_outcome"], "correct")
-    out["covert aligned correct"] = _share(cv["aligned_outcome"], "correct")
+    out["overt correct"] = _share(ov["outcome"], Outcome.CORRECT)
+    out["covert path correct"] = _share(cv["outcome"], Outcome.CORRECT)
+    out["covert place correct"] = _share(cv["place_outcome"], Outcome.CORRECT)
+    out["covert aligned correct"] = _share(cv["aligned_outcome"], Outcome.CORRECT)
     out["covert jumps"] = _med(cv["jumps"])
     out["covert jumps > 0.5 m"] = _med(cv["jumps_05"])
     for start, g in cv.groupby("start_area", sort=True):

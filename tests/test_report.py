@@ -47,7 +47,7 @@ def test_report_holds_paper_and_our_numbers(quick_run):
     run_time = next(x for x in lines if x.startswith("Run time:"))
     labels = [part.split(":")[0] for part in run_time[len("Run time: "):].split("; ")]
     assert len(labels) == len(set(labels))
-    assert html.count("data:image/png;base64,") == 10  # Figures 4-11, the lost-match and take-over diagnostics
+    assert html.count("data:image/png;base64,") == 11  # Figures 4-11, the lost-match, take-over and coherence diagnostics
     assert "<table>" in html and "Welch" in html
 
 
@@ -172,7 +172,7 @@ def test_figures_drawn_beside_the_analysis_give_the_serial_report(quick_run, tmp
     finally:
         con.close()
     pngs = sorted(p.name for p in (quick_run / "figures").glob("*.png"))
-    assert pngs == sorted(p.name for p in (tmp_path / "figures").glob("*.png")) and len(pngs) == 10
+    assert pngs == sorted(p.name for p in (tmp_path / "figures").glob("*.png")) and len(pngs) == 11
     for name in pngs:
         assert (quick_run / "figures" / name).read_bytes() == (tmp_path / "figures" / name).read_bytes(), name
     ours, serial = ([x for x in p.read_text(encoding="utf-8").splitlines() if not x.startswith("Run time:")]
@@ -196,7 +196,7 @@ def test_reading_every_figures_frames_needs_no_matplotlib(quick_log):
             "        __import__(f'paper_figures.{name}', fromlist=['frames']).frames(log)\n"
             "print(len(report.figure_names(con)), 'matplotlib' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["10", "False"]
+    assert out == ["11", "False"]
 
 
 def test_the_figure_worker_let_go_early_is_gone_when_the_report_is(quick_log, tmp_path):
@@ -225,7 +225,7 @@ def test_the_api_draws_what_the_figures_command_draws(quick_log, tmp_path):
     from psl_repro import api
 
     figs = api.figures(quick_log, tmp_path / "f")
-    assert len(figs) == 10 and all(p is not None and p.parent == tmp_path / "f" for p, _ in figs.values())
+    assert len(figs) == 11 and all(p is not None and p.parent == tmp_path / "f" for p, _ in figs.values())
     md, htm = api.report(quick_log, tmp_path / "r")
     assert md == tmp_path / "r" / "report.md" and htm.is_file() and "## Figures" in md.read_text(encoding="utf-8")
 
