@@ -443,8 +443,8 @@ def test_the_first_compile_says_so_and_the_cache_is_used_after(tmp_path):
 
     from tests.conftest import ROOT
 
-    code = ("import numpy as np; from psl_repro import kernels; "
-            "print(kernels.load('numba').history_problem(np.zeros((3, 22))))")
+    code = ("import numpy as np; from psl_repro.psl import _compiled; "
+            "print(_compiled.load('numba').history_problem(np.zeros((3, 22))))")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     env.pop("PSL_REPRO_KERNELS", None)
     runs = [subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)

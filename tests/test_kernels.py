@@ -9,12 +9,16 @@ import pytest
 from psl_repro import kernels
 from psl_repro.errors import UsageError
 from psl_repro.psl import PSL, PSLParams
+from psl_repro.trials import _compiled as goal_kernels
 
-numba_kernels = pytest.importorskip("psl_repro.kernels._numba", reason="numba is not installed")
+pytest.importorskip("numba", reason="numba is not installed")
 
 
 def _with_backend(obj, name: str):
-    obj._kernels = kernels.load(name)
+    from psl_repro.baselines import _compiled as knn_kernels
+    from psl_repro.psl import _compiled as psl_kernels
+
+    obj._kernels = (psl_kernels if isinstance(obj, PSL) else knn_kernels).load(name)
     return obj
 
 
@@ -89,10 +93,11 @@ def test_matching_and_predictions_agree_with_nan_dimensions_and_lambda(seed):
 
 
 def test_the_laser_reads_the_same_ranges_and_sectors(default_plan):
+    from psl_repro.world import _compiled
     from psl_repro.world.laser import Laser
 
-    a = Laser.for_plan(default_plan, kernels=kernels.load("numpy"))
-    b = Laser.for_plan(default_plan, kernels=kernels.load("numba"))
+    a = Laser.for_plan(default_plan, kernels=_compiled.load("numpy"))
+    b = Laser.for_plan(default_plan, kernels=_compiled.load("numba"))
     rng = np.random.default_rng(4)
     x0, y0, x1, y1 = default_plan.bounds
     poses = 0
@@ -181,8 +186,10 @@ def test_the_knn_baselines_nearest_keys_are_the_trees(default_demos):
 
 
 def test_the_backend_is_chosen_by_the_environment(monkeypatch):
+    from psl_repro.psl import _compiled
+
     monkeypatch.setenv(kernels.ENV, "numpy")
-    assert kernels.active() == "numpy" and kernels.load() is None
+    assert kernels.active() == "numpy" and _compiled.load() is None
     assert PSL(PSLParams(widths=(1.0,)), ["A"])._kernels is None
     monkeypatch.setenv(kernels.ENV, "numba")
     assert kernels.active() == "numba"
@@ -190,9 +197,9 @@ def test_the_backend_is_chosen_by_the_environment(monkeypatch):
     assert kernels.active() == "numba"  # the default when numba imports
     monkeypatch.setenv(kernels.ENV, "fortran")
     with pytest.raises(UsageError, match="'fortran'"):
-        kernels.load()
+        _compiled.load()
     with pytest.raises(UsageError, match="'cuda'"):
-        kernels.load("cuda")
+        kernels.load(_compiled, "cuda")
 
 
 def test_asking_for_numba_without_numba_is_one_clear_error(monkeypatch):
@@ -201,22 +208,25 @@ def test_asking_for_numba_without_numba_is_one_clear_error(monkeypatch):
     assert kernels.active() == "numpy"  # not installed: the numpy path, silently
     monkeypatch.setenv(kernels.ENV, "numba")
     with pytest.raises(UsageError, match="numba is not installed"):
-        kernels.load()
+        kernels.load("psl_repro.psl._compiled")
 
 
 def test_a_pickled_library_keeps_its_backend():
     import pickle
 
+    from psl_repro.baselines import _compiled as knn_kernels
+    from psl_repro.psl import _compiled as psl_kernels
+
     psl, _ = _train("numba", 0)
     back = pickle.loads(pickle.dumps(psl))
-    assert back._kernels is numba_kernels
+    assert back._kernels is psl_kernels
     np.testing.assert_array_equal(back._arrays()["hits"], psl._arrays()["hits"])
     assert pickle.loads(pickle.dumps(_with_backend(psl, "numpy")))._kernels is None
     from psl_repro.baselines.knn import KNN, KNNParams
 
     knn = _with_backend(KNN(KNNParams(widths=(1.0, 1.0)), ("a",)), "numba")
     knn.fit([("a", np.arange(8.0).reshape(4, 2))])
-    assert pickle.loads(pickle.dumps(knn))._kernels is numba_kernels
+    assert pickle.loads(pickle.dumps(knn))._kernels is knn_kernels
     assert pickle.loads(pickle.dumps(_with_backend(knn, "numpy")))._kernels is None
 
 
@@ -231,7 +241,7 @@ def test_the_sensory_classifier_finds_the_same_best_prototypes(dtype):
         if len(Q) and trial % 3 == 0:
             P[: len(P) // 2] = Q[rng.integers(0, len(Q), len(P) // 2)]  # exact matches, membership 1
         width = [2.0, 0.7, 3][trial % 3]  # 0.7 is inexact in float32: the quotient's rounding shows
-        a = best_membership(P, Q, width, dtype=dtype, kernels=numba_kernels)
+        a = best_membership(P, Q, width, dtype=dtype, kernels=goal_kernels.load("numba"))
         b = best_membership(P, Q, width, dtype=dtype, chunk=37)
         np.testing.assert_array_equal(a[0], b[0])
         np.testing.assert_array_equal(a[1], b[1])
@@ -243,7 +253,7 @@ def test_a_float32_membership_is_float32_arithmetic():
     from psl_repro.trials.goals import best_membership
 
     P, Q = np.array([[0.0073] * 20]), np.array([[0.0] * 20])  # the quotient and 1 - it both round
-    a = best_membership(P, Q, 0.7, dtype=np.float32, kernels=numba_kernels)[0][0]
+    a = best_membership(P, Q, 0.7, dtype=np.float32, kernels=goal_kernels.load("numba"))[0][0]
     b = best_membership(P, Q, 0.7, dtype=np.float32)[0][0]
     q = np.float32(0.0073) / np.float32(0.7)
     assert a == b == np.float32(1) - q

@@ -42,9 +42,9 @@ def test_gamma_validation():
 
 def test_prediction_errors_of_all_contexts_equal_the_one_by_one_errors_bit_for_bit():
     from psl_repro import kernels
-    from psl_repro.psl import prediction_errors
+    from psl_repro.psl import _compiled, prediction_errors
 
-    compiled = kernels.load() if kernels.active() == "numba" else None  # and the compiled errors
+    compiled = _compiled.load() if kernels.active() == "numba" else None  # and the compiled errors
     rng = np.random.default_rng(0)
     widths = np.r_[0.15, 0.2, np.full(20, 1.6)]
     for trial in range(6000):

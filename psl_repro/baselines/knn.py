@@ -26,6 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from psl_repro import kernels
+from psl_repro.baselines import _compiled
 from psl_repro.learner import context_names, responsibilities
 from psl_repro.psl.npzfile import load_npz, save_npz
 from psl_repro.psl.library import Prediction
@@ -91,7 +92,7 @@ class KNN(kernels.Backed):
         self._step = np.zeros(0, dtype=np.int64)
         self._trees: dict[bytes, list] = {}
         self._blocks: dict[bytes, tuple | None] = {}
-        self._kernels = kernels.load()  # None: the trees alone (psl_repro/kernels)
+        self._kernels = _compiled.load()  # None: the trees alone (baselines/_compiled.py)
 
     def __len__(self) -> int:
         return int(self._keys.shape[0])

@@ -2,7 +2,7 @@
 
 A library of fuzzy rules ("hypotheses") that map a short history of sensory-motor events
 to the next event, learned under named contexts and driven by a responsibility signal
-lambda. Depends on numpy only (numba, when installed, compiles its matching: psl_repro/kernels);
+lambda. Depends on numpy only (numba, when installed, compiles its matching: psl/_compiled.py);
 use it on your own (T, D) event arrays.
 
     from psl_repro.psl import PSL, PSLParams

@@ -166,7 +166,7 @@ class RootIndex:
 
     def candidates(self, q: np.ndarray, q_present: np.ndarray | None, node_event: np.ndarray,
                    kernels=None) -> np.ndarray:
-        """A superset of the roots that match ``q``; ``kernels`` (psl_repro/kernels) computes the
+        """A superset of the roots that match ``q``; ``kernels`` (psl/_compiled.py) computes the
         same set compiled, in another order."""
         n = self.ids.n
         if _rebuild_due(n - self._n_idx, self._n_idx, 64):
@@ -244,7 +244,7 @@ class FrozenForest:
         self.parent_pos = np.where(par >= 0, self.pos_of_node[np.maximum(par, 0)], -1)
         self.cols = np.ascontiguousarray(node_cols[:, order])
         self._slot = np.zeros(n, dtype=np.int64)
-        # for the compiled matching (psl_repro/kernels): the same events row-major, and scratch
+        # for the compiled matching (psl/_compiled.py): the same events row-major, and scratch
         self.rows = np.ascontiguousarray(self.cols.T)
         self.scratch_nodes = np.empty(n, dtype=np.int64)
         self.scratch_alpha = np.empty(n)

@@ -24,6 +24,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from psl_repro import kernels
+from psl_repro.psl import _compiled
 from psl_repro.psl._storage import Adjacency, Columns, FrozenForest, Grow, RootIndex
 from psl_repro.psl.membership import alpha_columns
 from psl_repro.psl.npzfile import load_npz, save_npz
@@ -141,7 +142,7 @@ class PSL(kernels.Backed):
         self._misses = Grow((C,), float)
         self._hyp_len = Grow((), np.int64)
         self._hyp_source = Grow((2,), np.int64)
-        self._kernels = kernels.load()  # None: the numpy path (psl_repro/kernels)
+        self._kernels = _compiled.load()  # None: the numpy path (psl/_compiled.py)
         self._init_indexes()
 
     def _init_indexes(self) -> None:
@@ -343,7 +344,7 @@ class PSL(kernels.Backed):
         K = min(hist.shape[0], self._max_depth)
         recent = hist[hist.shape[0] - K :]
         kern = self._kernels
-        if kern is not None:  # the same matching, compiled (psl_repro/kernels); roots in another order
+        if kern is not None:  # the same matching, compiled (psl/_compiled.py); roots in another order
             cand = self._roots.candidates(hist[-1], None, self._node_event.a, kern)  # the kernel skips NaN
             n_h = self._hyp_node.n
             if self._hyp_mark.shape[0] < n_h:
@@ -530,7 +531,7 @@ class PSL(kernels.Backed):
 
     def _predict_compiled(self, m: Match, lv: np.ndarray, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
         """``_predict`` and ``_context_predictions`` with the powers from one compiled pass
-        (psl_repro/kernels); the draw is the same ``rng.random()``, taken only when some power
+        (psl/_compiled.py); the draw is the same ``rng.random()``, taken only when some power
         is positive."""
         n = m.n_matching
         p, cs = np.empty(n), np.empty(n)

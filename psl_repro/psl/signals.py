@@ -32,13 +32,13 @@ def prediction_errors(event, predicted, widths, kernels=None) -> np.ndarray:
     Means over the rows of a C-contiguous array equal the one-row means bit for bit (numpy
     sums each contiguous row pairwise, as it sums one row; over a strided axis it would not;
     tests/test_psl_signals.py). Rows whose missing dimensions differ are done one by one.
-    ``kernels`` (psl_repro/kernels) computes the same compiled.
+    ``kernels`` (psl/_compiled.py) computes the same compiled.
     """
     out = np.ones(len(predicted))
     rows = [i for i, p in enumerate(predicted) if p is not None]
     if not rows:
         return out
-    if kernels is not None and len(event) <= 128:  # compiled, numpy's summation order (psl_repro/kernels)
+    if kernels is not None and len(event) <= 128:  # compiled, numpy's summation order (psl/_compiled.py)
         errs = np.empty(len(rows))
         kernels.prediction_errors(np.asarray(event, dtype=float), np.stack([predicted[i] for i in rows]).astype(float),
                                   np.asarray(widths, dtype=float), errs)

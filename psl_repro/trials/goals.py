@@ -10,7 +10,7 @@ from typing import Mapping
 
 import numpy as np
 
-from psl_repro import kernels as _kernels
+from psl_repro.trials import _compiled as _kernels
 from psl_repro.events import WIDTH_LASER
 
 #: After a goal is first reached, the trial runs this many more steps (2 s).

@@ -20,7 +20,7 @@ from typing import Iterable
 
 import numpy as np
 
-from psl_repro import kernels as _kernels
+from psl_repro.trials import _compiled as _kernels
 from psl_repro.trials.goals import best_membership
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from psl_repro import events as E
-from psl_repro import kernels
+from psl_repro.psl import _compiled as psl_kernels
 from psl_repro.learner import Learner, place_estimate
 from psl_repro.psl import ContextConfidence, prediction_errors
 from psl_repro.settings import check_fields, setting
@@ -203,7 +203,7 @@ class _PSLStep:
         log.lam[:] = lam  # constant unless λ follows γ (below)
         self.psl, self.contexts, self.log, self.rng = psl, contexts, log, rng
         self.widths = np.asarray(psl.params.widths, dtype=float)
-        self.kern = kernels.load()
+        self.kern = psl_kernels.load()  # δ, compiled (psl/_compiled.py)
         self.gamma = ContextConfidence(contexts, sigma=s.sigma)
         self.window = psl.history_length
         self.prev_cpreds = None

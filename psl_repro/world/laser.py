@@ -89,7 +89,7 @@ def cast_rays(segments: np.ndarray, origin, angles: np.ndarray, max_range: float
     ox, oy = float(origin[0]), float(origin[1])
     rel = seg - np.array((ox, oy, ox, oy))
     back = a0 - 0.5 * (_TWO_PI - step * (B - 1))
-    if kernels is not None:  # the same cast, compiled after the arctangents (psl_repro/kernels)
+    if kernels is not None:  # the same cast, compiled after the arctangents (world/_compiled.py)
         th = a0 + step * np.arange(period)
         sides = _NO_SIDES if one_sided is None else np.asarray(one_sided, dtype=bool)
         return kernels.cast_spans(rel, np.arctan2(rel[:, 1::2], rel[:, 0::2]), sides, np.cos(th), np.sin(th),
@@ -143,7 +143,7 @@ class Laser:
         self.one_sided = None if one_sided is None else np.asarray(one_sided, dtype=bool).copy()
         self.noise_sigma = float(noise_sigma)
         self.max_range = float(max_range)
-        self.kernels = kernels  # psl_repro/kernels; None: numpy
+        self.kernels = kernels  # world/_compiled.py; None: numpy
 
     def ranges(self, pose) -> np.ndarray:
         """Noise-free ranges of the 271 beams at ``pose`` = (x, y, theta)."""
@@ -183,7 +183,7 @@ class Laser:
         a return reads exactly max_range. Ranges are clipped to [0, max_range].
         """
         r = self.ranges(pose)
-        if self.kernels is not None:  # the same noise draw and sums, compiled (psl_repro/kernels)
+        if self.kernels is not None:  # the same noise draw and sums, compiled (world/_compiled.py)
             noise = rng.normal(0.0, self.noise_sigma, N_BEAMS) if self.noise_sigma > 0 else _NO_NOISE
             sectors = np.empty(N_SECTORS)
             self.kernels.noisy_sectors(r, noise, self.max_range, _SECTOR_START, _SECTOR_COUNT, sectors)

@@ -29,7 +29,7 @@ import numpy as np
 import pymunk
 from pymunk._chipmunk import lib as _cp
 
-from psl_repro import kernels
+from psl_repro.world import _compiled
 from psl_repro.world.floorplan import FloorPlan
 from psl_repro.world.kinematics import A_ANG, A_LIN, DT, ROBOT_RADIUS, SUBSTEPS, clip_command
 from psl_repro.world.laser import BEAM_SECTOR, Laser, sector_means
@@ -83,7 +83,7 @@ class World:
     def __init__(self, plan: FloorPlan, laser_noise: float = 0.01, substeps: int = SUBSTEPS,
                  dt: float = DT, a_lin: float = A_LIN, a_ang: float = A_ANG):
         self.plan = plan
-        self.laser = Laser.for_plan(plan, noise_sigma=laser_noise, kernels=kernels.load())
+        self.laser = Laser.for_plan(plan, noise_sigma=laser_noise, kernels=_compiled.load())
         self.substeps = int(substeps)
         self.dt = float(dt)
         self.a_lin, self.a_ang = float(a_lin), float(a_ang)

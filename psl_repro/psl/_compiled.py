@@ -1,23 +1,24 @@
-"""The numba kernels (imported only when numba is installed; psl_repro/kernels/__init__.py).
+"""The compiled twins of PSL's matching (eq. 6), prediction, teaching and δ (Section 4.1,
+eq. 14): ``library.PSL``, ``_storage.RootIndex`` and ``signals.prediction_errors``.
 
-Each mirrors a numpy reference line for line in its arithmetic: the same subtractions,
-absolute values, maxima, products and quotients, in the same order, with no fast-math and
-numpy's error model (a division by zero gives inf or NaN, as numpy does), and sums in
-numpy's order, so the results are bit-identical. Each docstring names its numpy reference;
-docs/performance.md lists them, and tests/test_kernels.py compares each with it.
+Each mirrors its numpy reference line for line in its arithmetic (the same operations in
+the same order, numpy's error model, sums in numpy's order), so the results are
+bit-identical; plain Python until ``load()`` compiles them with numba
+(psl_repro/kernels; docs/performance.md, "Compiled kernels"; tests/test_kernels.py).
 """
 
 from __future__ import annotations
 
-import math
-
-import numba
 import numpy as np
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy")
+from psl_repro import kernels
+from psl_repro.kernels import jit
+from psl_repro.kernels.sums import pairwise_sum
+
+load = kernels.loader(__name__)
 
 
-@numba.njit(inline="always")
+@jit(inline=True)
 def _membership(rows, node, Q, k):
     """``1 - max_d |rows[node, d] - Q[k, d]|`` over dimensions present in both (NaN: missing);
     0 when none is (membership.alpha_columns). Once a dimension is off by a whole width the
@@ -40,7 +41,7 @@ def _membership(rows, node, Q, k):
     return 1.0 - m
 
 
-@numba.njit(inline="always")
+@jit(inline=True)
 def _push(buf_i, buf_f, n, i, f):
     if n == buf_i.shape[0]:
         new_i = np.empty(2 * n, dtype=buf_i.dtype)
@@ -53,7 +54,7 @@ def _push(buf_i, buf_f, n, i, f):
     return buf_i, buf_f
 
 
-@numba.njit(**_JIT)
+@jit
 def match(cand, rows, Q, children, hyps_of, mark, alpha_of):
     """Eq. 6 over the LHS forest: candidate roots against ``Q[0]``, then the children of
     matched nodes against ``Q[1]`` and so on, ``alpha = min(alpha_parent, mu)``.
@@ -102,7 +103,7 @@ def match(cand, rows, Q, children, hyps_of, mark, alpha_of):
     return H, aH, roots[:nr].copy(), ra[:nr].copy()
 
 
-@numba.njit(inline="always")
+@jit(inline=True)
 def _hypotheses(nodes, alpha, n, hyps_of, mark, alpha_of):
     """The hypotheses on ``nodes[:n]``, ids ascending, each with its node's alpha. ``mark``
     (bool) and ``alpha_of`` (float) have a slot per hypothesis; ``mark`` is left all False."""
@@ -144,7 +145,7 @@ def _hypotheses(nodes, alpha, n, hyps_of, mark, alpha_of):
     return H, aH
 
 
-@numba.njit(**_JIT)
+@jit
 def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes, alpha, stack, mark, alpha_of):
     """``match`` over the frozen preorder layout (psl/_storage.py, FrozenForest): each matched
     root's subtree is one block of ``rows`` (width-scaled events in preorder), scanned in
@@ -191,50 +192,7 @@ def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes
     return H, aH, roots[:nr].copy(), ra[:nr].copy()
 
 
-@numba.njit(**_JIT)
-def cast_spans(rel, pos, one_sided, cos_t, sin_t, period, B, step, a0, back, max_range, span_eps):
-    """The span-limited cast of ``laser.cast_rays`` after its arctangents: ``rel`` (n, 4) the
-    segments relative to the origin, ``pos`` (n, 2) ``arctan2`` of their ends, ``cos_t`` and
-    ``sin_t`` of every beam angle of one turn. Returns the ``B`` beams' ranges."""
-    out = np.full(period, max_range)
-    two_pi = 2.0 * math.pi
-    inv_step = 1.0 / step
-    shift = (a0 - back) / step
-    has_sides = one_sided.shape[0] > 0
-    for s in range(rel.shape[0]):
-        ex = rel[s, 2] - rel[s, 0]
-        ey = rel[s, 3] - rel[s, 1]
-        cross = rel[s, 0] * ey - rel[s, 1] * ex
-        if has_sides and one_sided[s] and not cross < 0:
-            continue  # a back edge of furniture
-        p0 = pos[s, 0] - back
-        p1 = pos[s, 1] - back
-        p0 = p0 % two_pi
-        p1 = p1 % two_pi
-        p0 = p0 * inv_step
-        p1 = p1 * inv_step
-        p0 = p0 - shift
-        p1 = p1 - shift
-        lo = min(p0, p1)
-        hi = max(p0, p1)
-        if (hi - lo) > 0.5 * period:
-            first = int(math.ceil((hi - period) - span_eps))
-            last = int(math.floor(lo + span_eps))
-        else:
-            first = int(math.ceil(lo - span_eps))
-            last = int(math.floor(hi + span_eps))
-        for b in range(first, last + 1):
-            kb = b % period
-            denom = cos_t[kb] * ey - sin_t[kb] * ex
-            t = cross / denom
-            if not t > 0:
-                continue
-            if t < out[kb]:
-                out[kb] = t
-    return out[:B].copy()
-
-
-@numba.njit(**_JIT)
+@jit
 def root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_ids, mark, tail, all_ids):
     """``RootIndex.candidates`` after its rebuild check: the roots inside the two narrowest
     per-dimension windows ``(q_d - w_d, q_d + w_d)`` (widened by ``tol``), plus the unindexed
@@ -288,7 +246,7 @@ def root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_ids, mark, t
     return out[: n + nt]
 
 
-@numba.njit(**_JIT)
+@jit
 def powers(alpha, length, ids, combined, confidence, p, cs, best):
     """The powers of the matching hypotheses (Section 4.1; ``PSL._predict`` and
     ``PSL._context_predictions``): ``p = alpha^2 |h| C~(h)`` and its running sum ``cs``
@@ -315,87 +273,7 @@ def powers(alpha, length, ids, combined, confidence, p, cs, best):
         best[c] = bi if bp > 0 else -1
 
 
-@numba.njit(inline="always")
-def _best_membership(P, Q, width, zero, one, inf):
-    """For each percept ``P[i]`` the prototype ``Q[j]`` with the smallest
-    ``max_s |P[i, s] - Q[j, s]|`` (ties: the first) and its membership ``max(0, 1 - d / width)``,
-    all in the type of ``zero``, ``one``, ``inf`` and ``width`` (numpy's float32 arithmetic for
-    float32 inputs). A prototype stops being compared once its distance cannot be the smallest;
-    the inputs hold no NaN (the caller checks)."""
-    T, S = P.shape
-    n = Q.shape[0]
-    best = np.zeros(T)
-    arg = np.full(T, -1, dtype=np.int64)
-    if n == 0:
-        return best, arg
-    for i in range(T):
-        bd = inf
-        bj = -1
-        for j in range(n):
-            m = abs(P[i, 0] - Q[j, 0])
-            for s in range(1, S):
-                v = abs(P[i, s] - Q[j, s])
-                if v > m:
-                    m = v
-                if m >= bd:
-                    break
-            if m < bd or bj < 0:
-                bd = m
-                bj = j
-        arg[i] = bj
-        best[i] = max(zero, one - bd / width)
-    return best, arg
-
-
-@numba.njit(**_JIT)
-def best_membership(P, Q, width):
-    """``trials.goals.best_membership`` in float64 (the classifier's)."""
-    return _best_membership(P, Q, width, 0.0, 1.0, np.inf)
-
-
-@numba.njit(**_JIT)
-def best_membership32(P, Q, width):
-    """``trials.goals.best_membership`` in float32 (the analysis'): the distances, the quotient
-    and the difference in single precision, as numpy computes them for float32 arrays."""
-    w = np.float32(width)
-    return _best_membership(P, Q, w, np.float32(0.0), np.float32(1.0), np.float32(np.inf))
-
-
-@numba.njit(**_JIT)
-def nearest_by_context(P, offsets, q):
-    """The kNN baseline's nearest key per context (``baselines.knn.KNN``; its reference is
-    scipy's cKDTree with ``p=inf``): for context ``c``, rows ``offsets[c]:offsets[c+1]`` of the
-    scaled keys ``P``, the smallest ``max_s |P[r, s] - q[s]|``, the first row at it, and how
-    many rows share it (the caller asks the tree whenever more than one does, so that a tie
-    goes the tree's way). A row is left once it is farther than the best so far, which keeps
-    the count exact. The keys hold no NaN (the caller checks). On the paper's 6000 keys this
-    plain scan beat a walk along a sorted column."""
-    C = offsets.shape[0] - 1
-    S = q.shape[0]
-    bd = np.full(C, np.inf)
-    bj = np.full(C, -1, dtype=np.int64)
-    nt = np.zeros(C, dtype=np.int64)
-    for c in range(C):
-        best = np.inf
-        for r in range(offsets[c], offsets[c + 1]):
-            m = 0.0
-            for s in range(S):
-                v = abs(P[r, s] - q[s])
-                if v > m:
-                    m = v
-                if m > best:
-                    break
-            if m < best:
-                best = m
-                bj[c] = r
-                nt[c] = 1
-            elif m == best:
-                nt[c] += 1
-        bd[c] = best
-    return bd, bj, nt
-
-
-@numba.njit(**_JIT)
+@jit
 def teach_records(H, alpha, length, c, hits, misses, hyp_parent, squared, target_rows, q, p, cs, mu):
     """The record part of one teach step (Section 4.1; ``PSL._teach``): the power ``p`` of each
     matching hypothesis under context ``c``'s confidence (its own record, else its parent's,
@@ -442,35 +320,7 @@ def teach_records(H, alpha, length, c, hits, misses, hyp_parent, squared, target
         misses[h, c] += a2 * (1.0 - mu[i])
 
 
-@numba.njit(inline="always")
-def _pairwise_sum(a, n):
-    """numpy's sum of a contiguous float64 array of n <= 128 elements, in numpy's order: a
-    plain loop under 8 elements, else 8 running sums combined as a tree, then the rest."""
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += a[i]
-        return res
-    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
-    i = 8
-    while i < n - (n % 8):
-        r0 += a[i]
-        r1 += a[i + 1]
-        r2 += a[i + 2]
-        r3 += a[i + 3]
-        r4 += a[i + 4]
-        r5 += a[i + 5]
-        r6 += a[i + 6]
-        r7 += a[i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += a[i]
-        i += 1
-    return res
-
-
-@numba.njit(**_JIT)
+@jit
 def prediction_errors(event, predicted, widths, out):
     """``psl.signals.prediction_errors`` for the rows of ``predicted`` (k, D <= 128): the mean
     over dimensions present in both of ``1 - max(0, 1 - |e_d - p_d| / w_d)``, summed in
@@ -485,29 +335,10 @@ def prediction_errors(event, predicted, widths, out):
                 continue
             buf[n] = v if v > 0.0 else 0.0
             n += 1
-        out[k] = 1.0 - _pairwise_sum(buf, n) / n if n > 0 else 1.0
+        out[k] = 1.0 - pairwise_sum(buf, n) / n if n > 0 else 1.0
 
 
-@numba.njit(**_JIT)
-def noisy_sectors(r, noise, max_range, starts, counts, sectors):
-    """``laser.Laser.scan`` after the cast and the noise draw: ``noise`` added to the beams that
-    hit something (clipped to [0, max_range]; ``r`` is overwritten), then the sector means,
-    each summed as ``np.add.reduceat`` sums: its first beam plus numpy's pairwise sum of the
-    rest."""
-    if noise.shape[0]:
-        for i in range(r.shape[0]):
-            if r[i] < max_range:
-                v = r[i] + noise[i]
-                r[i] = min(max(v, 0.0), max_range)
-    B = r.shape[0]
-    S = starts.shape[0]
-    for s in range(S):
-        a = starts[s]
-        b = starts[s + 1] if s + 1 < S else B
-        sectors[s] = (r[a] + _pairwise_sum(r[a + 1 : b], b - a - 1)) / counts[s]
-
-
-@numba.njit(**_JIT)
+@jit
 def history_problem(h):
     """What ``PSL._check_history`` refuses in the events it uses: 1 for an infinite value, 2
     for an event with every dimension NaN (an inf anywhere comes first), 0 for neither."""
