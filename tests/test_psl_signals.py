@@ -66,3 +66,39 @@ def test_prediction_errors_of_all_contexts_equal_the_one_by_one_errors_bit_for_b
         np.testing.assert_array_equal(prediction_errors(e, preds, widths), want)
         if compiled is not None:
             np.testing.assert_array_equal(prediction_errors(e, preds, widths, compiled), want)
+
+
+def test_delta_and_gamma_from_one_pass_equal_the_two_steps_bit_for_bit():
+    """``ContextConfidence.observe`` (δ and γ in one compiled pass) gives what
+    ``prediction_errors`` and ``update`` give, with missing predictions and dimensions, a
+    floor that bites and γ collapsing to the uniform restart."""
+    from psl_repro import kernels
+    from psl_repro.psl import _compiled, prediction_errors
+
+    if kernels.active() != "numba":
+        pytest.skip("numba is not installed")
+    kern = _compiled.load("numba")
+    rng = np.random.default_rng(1)
+    widths = np.r_[0.15, 0.2, np.full(20, 1.6)]
+    for trial in range(40):
+        C = int(rng.integers(1, 6))
+        names = [f"c{i}" for i in range(C)]
+        sigma = float(rng.choice([0.05, 0.2, 1.0]))
+        a = ContextConfidence(names, sigma=sigma, floor=float(rng.choice([0.0, 0.005, 0.1 / C])))
+        b = ContextConfidence(names, sigma=sigma, floor=a.floor)
+        for _step in range(30):
+            e = rng.uniform(0.0, 5.0, 22)
+            if rng.random() < 0.5:
+                e[:2] = np.nan
+            preds = [None if rng.random() < 0.2 else e + rng.normal(0.0, rng.choice([0.01, 0.5, 5.0]), 22)
+                     for _ in range(C)]
+            if preds[0] is not None and rng.random() < 0.3:
+                preds[0][3] = np.nan
+            da, ga = a.observe(e, preds, widths, kern)
+            db = prediction_errors(e, preds, widths)
+            gb = b.update(db)
+            np.testing.assert_array_equal(da, db)
+            np.testing.assert_array_equal(ga, gb)
+            np.testing.assert_array_equal(a.gamma, b.gamma)
+        da, ga = a.observe(e, preds, widths)  # without kernels: the two steps themselves
+        np.testing.assert_array_equal(ga, b.update(prediction_errors(e, preds, widths)))

@@ -30,7 +30,7 @@ PARTS = (
     ("PSL prediction for control", [("psl/library.py", "predict_with_contexts")],
      ("per-context predictions (eq. 14)",)),
     ("per-context predictions (eq. 14)", [("psl/library.py", "_context_predictions")], ()),
-    ("delta and gamma (eqs. 14-15)", [("psl/signals.py", "prediction_errors"), ("psl/signals.py", "update")], ()),
+    ("delta and gamma (eqs. 14-15)", [("psl/signals.py", "observe")], ()),
     ("provenance lookup", [("trials/places.py", "lookup")], ()),
     ("buffering (trial columns)", [("trials/runner.py", "columns")], ("provenance lookup",)),
     ("DuckDB insert", [("eventlog/__init__.py", "write_trial")], ()),

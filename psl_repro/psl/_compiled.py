@@ -254,23 +254,25 @@ def powers(alpha, length, ids, combined, confidence, p, cs, best):
     ``confidence[:, c]`` (ties: the longer, then the first), -1 when no power is positive."""
     n = ids.shape[0]
     C = confidence.shape[1]
+    bp = np.zeros(C)
     for c in range(C):
         best[c] = -1
     acc = 0.0
-    for i in range(n):
+    for i in range(n):  # one walk of the matched set for the draw and every context
         base = alpha[i] * alpha[i] * length[i]
         p[i] = base * combined[ids[i]]
         acc = p[i] if i == 0 else acc + p[i]
         cs[i] = acc
+        h = ids[i]
+        for c in range(C):
+            pc = base * confidence[h, c]
+            bi = best[c]
+            if bi < 0 or pc > bp[c] or (pc == bp[c] and length[i] > length[bi]):
+                best[c] = i
+                bp[c] = pc
     for c in range(C):
-        bi = -1
-        bp = 0.0
-        for i in range(n):
-            pc = alpha[i] * alpha[i] * length[i] * confidence[ids[i], c]
-            if bi < 0 or pc > bp or (pc == bp and length[i] > length[bi]):
-                bi = i
-                bp = pc
-        best[c] = bi if bp > 0 else -1
+        if not bp[c] > 0:
+            best[c] = -1
 
 
 @jit
@@ -336,6 +338,48 @@ def prediction_errors(event, predicted, widths, out):
             buf[n] = v if v > 0.0 else 0.0
             n += 1
         out[k] = 1.0 - pairwise_sum(buf, n) / n if n > 0 else 1.0
+
+
+@jit
+def delta_and_exponent(event, predicted, has, widths, two_sigma2, delta, arg):
+    """δ of every context (``prediction_errors``' arithmetic; 1 where ``has`` is False: no
+    prediction) and the exponent ``-δ² / (2σ²)`` of eq. 15 (``ContextConfidence.update``),
+    whose exponential numpy takes."""
+    D = event.shape[0]
+    buf = np.empty(D)
+    for k in range(predicted.shape[0]):
+        if has[k]:
+            n = 0
+            for d in range(D):
+                v = 1.0 - abs(event[d] - predicted[k, d]) / widths[d]
+                if v != v:
+                    continue
+                buf[n] = v if v > 0.0 else 0.0
+                n += 1
+            delta[k] = 1.0 - pairwise_sum(buf, n) / n if n > 0 else 1.0
+        else:
+            delta[k] = 1.0
+        arg[k] = -(delta[k] * delta[k]) / two_sigma2
+
+
+@jit
+def gamma_step(gamma, e, floor, out):
+    """The rest of ``ContextConfidence.update`` (eq. 15) for C <= 128 contexts: ``gamma * e``,
+    normalised (uniform when the sum is not positive), floored at ``floor`` (NaN stays NaN,
+    as in ``np.maximum``) and normalised again, each sum in numpy's order."""
+    C = gamma.shape[0]
+    for c in range(C):
+        out[c] = gamma[c] * e[c]
+    s = pairwise_sum(out, C)
+    for c in range(C):
+        out[c] = out[c] / s if s > 0 else 1.0 / C
+        if out[c] != out[c]:
+            continue
+        if not out[c] > floor:
+            out[c] = floor
+    s = pairwise_sum(out, C)
+    for c in range(C):
+        out[c] = out[c] / s
 
 
 @jit

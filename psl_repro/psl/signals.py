@@ -79,3 +79,26 @@ class ContextConfidence:
         g = np.maximum(g, self.floor)
         self.gamma = g / g.sum()
         return self.gamma.copy()
+
+    def observe(self, event, predicted, widths, kernels=None) -> tuple[np.ndarray, np.ndarray]:
+        """δ_t of every context's prediction ``predicted`` (a list of events or None, in the
+        order of ``contexts``) against ``event`` (eq. 14), then γ_t from it (eq. 15): the
+        same bits as ``prediction_errors`` and ``update``. ``kernels`` (psl/_compiled.py)
+        computes both in one pass, numpy only taking the exponential."""
+        C = len(self.contexts)
+        if kernels is None or len(event) > 128 or C > 128:
+            d = prediction_errors(event, predicted, widths, kernels)
+            return d, self.update(d)
+        event = np.asarray(event, dtype=float)
+        P = np.empty((C, event.shape[0]))
+        has = np.zeros(C, dtype=bool)
+        for k, p in enumerate(predicted):
+            if p is not None:
+                P[k] = p
+                has[k] = True
+        d, arg, g = np.empty(C), np.empty(C), np.empty(C)
+        kernels.delta_and_exponent(event, P, has, np.asarray(widths, dtype=float), 2.0 * self.sigma**2, d, arg)
+        kernels.gamma_step(self.gamma, np.exp(arg), self.floor, g)
+        self.gamma = g
+        return d, g.copy()
+

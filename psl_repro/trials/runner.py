@@ -23,7 +23,7 @@ import numpy as np
 from psl_repro import events as E
 from psl_repro.psl import _compiled as psl_kernels
 from psl_repro.learner import Learner, place_estimate
-from psl_repro.psl import ContextConfidence, prediction_errors
+from psl_repro.psl import ContextConfidence
 from psl_repro.settings import check_fields, setting
 from psl_repro.trials.conditions import TrialSpec, trial_generators
 from psl_repro.trials.fallback import make_fallback
@@ -213,9 +213,8 @@ class _PSLStep:
         if self.prev_cpreds is None:
             log.gamma[t] = self.gamma.gamma
         else:  # δ_t of the predictions made at t-1 (eq. 14), then γ_t (eq. 15)
-            d = prediction_errors(hist[t], [self.prev_cpreds[c] for c in contexts], self.widths, self.kern)
-            log.delta[t] = d
-            log.gamma[t] = self.gamma.update(d)
+            log.delta[t], log.gamma[t] = self.gamma.observe(hist[t], [self.prev_cpreds[c] for c in contexts],
+                                                            self.widths, self.kern)
             if self.follow_gamma:  # λ_t = γ_t (the reference's Responsibility.propagateToLibrary)
                 self.lam_map = dict(zip(contexts, log.gamma[t].tolist()))
                 log.lam[t] = log.gamma[t]
