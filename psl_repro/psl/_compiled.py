@@ -193,13 +193,15 @@ def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes
 
 
 @jit
-def root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_ids, mark, tail, all_ids):
+def root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_rank, mark, tail, all_ids):
     """``RootIndex.candidates`` after its rebuild check: the roots inside the two narrowest
     per-dimension windows ``(q_d - w_d, q_d + w_d)`` (widened by ``tol``), plus the unindexed
-    ``tail``; a superset of the matching roots, in no particular order. A NaN ``q_d`` is
-    missing and gives no window; with none present, every root is a candidate."""
+    ``tail``; a superset of the matching roots, ids ascending. A NaN ``q_d`` is missing and
+    gives no window; with none present, every root is a candidate. ``sorted_rank`` holds, per
+    dimension, the indexed roots' ranks (positions in ``all_ids``) in value order; ``mark``
+    (a slot per rank) is scratch, left all False."""
     D = q.shape[0]
-    R = sorted_ids.shape[1]
+    R = sorted_rank.shape[1]
     start = np.empty(D, dtype=np.int64)
     count = np.empty(D, dtype=np.int64)
     d1 = -1
@@ -224,26 +226,41 @@ def root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_ids, mark, t
     if count[d1] == R + 1:
         return all_ids.copy()
     n1 = count[d1]
-    win1 = sorted_ids[d1, start[d1] : start[d1] + n1]
+    win1 = sorted_rank[d1, start[d1] : start[d1] + n1]
     nt = tail.shape[0]
     if d2 >= 0 and n1 > 32 and count[d2] <= R:
-        win2 = sorted_ids[d2, start[d2] : start[d2] + count[d2]]
+        win2 = sorted_rank[d2, start[d2] : start[d2] + count[d2]]
         for i in range(n1):
             mark[win1[i]] = True
-        out = np.empty(min(n1, count[d2]) + nt, dtype=np.int64)
+        buf = np.empty(min(n1, count[d2]), dtype=np.int64)
         n = 0
         for i in range(win2.shape[0]):
             if mark[win2[i]]:
-                out[n] = win2[i]
+                buf[n] = win2[i]
                 n += 1
         for i in range(n1):
             mark[win1[i]] = False
     else:
-        out = np.empty(n1 + nt, dtype=np.int64)
-        out[:n1] = win1
+        buf = win1.copy()
         n = n1
+    out = np.empty(n + nt, dtype=np.int64)
+    # ascending ids, which is the roots' order in the frozen preorder layout: the walk then
+    # reads the node rows front to back (the set is the same in any order)
+    if n * 16 < R:
+        buf = np.sort(buf[:n])
+        for i in range(n):
+            out[i] = all_ids[buf[i]]
+    else:
+        for i in range(n):
+            mark[buf[i]] = True
+        j = 0
+        for r in range(R):
+            if mark[r]:
+                mark[r] = False
+                out[j] = all_ids[r]
+                j += 1
     out[n : n + nt] = tail
-    return out[: n + nt]
+    return out
 
 
 @jit

@@ -161,13 +161,15 @@ class RootIndex:
         self._flat = (sv + self._base).T.ravel()
         self._tol = 1e-9 * (abs(float(self._base[-1])) + span + 1.0)
         self._sorted_ids = ids[order].T.copy()  # (D, R)
+        self._sorted_rank = order.T.copy()  # the same as positions in ids (the compiled path)
         self._R = len(ids)
         self._offsets = np.arange(D) * self._R
 
     def candidates(self, q: np.ndarray, q_present: np.ndarray | None, node_event: np.ndarray,
                    kernels=None) -> np.ndarray:
         """A superset of the roots that match ``q``; ``kernels`` (psl/_compiled.py) computes the
-        same set compiled, in another order."""
+        same set compiled, ids ascending (the frozen layout's order, which its walk reads
+        front to back)."""
         n = self.ids.n
         if _rebuild_due(n - self._n_idx, self._n_idx, 64):
             self.rebuild(node_event)
@@ -178,7 +180,7 @@ class RootIndex:
             if self._mark.shape[0] < node_event.shape[0]:
                 self._mark = np.zeros(2 * node_event.shape[0], dtype=bool)
             return kernels.root_candidates(q, self._w, self._lo, self._hi, self._base, self._tol, self._flat,
-                                           self._sorted_ids, self._mark, tail, self.ids.a)
+                                           self._sorted_rank, self._mark, tail, self.ids.a)
         qlo = np.clip(q - self._w, self._lo, self._hi) + self._base - self._tol
         qhi = np.clip(q + self._w, self._lo, self._hi) + self._base + self._tol
         D = q.shape[0]
