@@ -273,3 +273,23 @@ def test_both_backends_refuse_the_same_histories(backend):
     h = demos[0][1][:6].copy()
     h[:, 0] = np.nan  # a dimension missing everywhere is allowed
     assert psl.match(h).n_matching >= 0
+
+
+def test_the_start_bench_calls_every_kernel():
+    """``bench start`` times a workload that compiles (or loads) every kernel of every owner,
+    so its cold start is the whole compile pause."""
+    import importlib
+
+    from psl_repro.benches.start import workload
+
+    workload()
+    owners = ["psl_repro.psl._compiled", "psl_repro.world._compiled", "psl_repro.trials._compiled",
+              "psl_repro.baselines._compiled"]
+    uncalled = []
+    for name in owners:
+        mod = kernels.load(importlib.import_module(name), "numba")
+        for key, f in vars(mod).items():
+            opts = getattr(getattr(f, "py_func", None), "__psl_kernel__", None)
+            if opts is not None and "inline" not in opts and not f.signatures:
+                uncalled.append(f"{name}.{key}")
+    assert not uncalled, uncalled

@@ -27,6 +27,7 @@ BENCHMARKS: dict[str, str] = {
     "sweep": "psl_repro.benches.sweep",
     "explore": "psl_repro.benches.explore",
     "env": "psl_repro.benches.env",
+    "start": "psl_repro.benches.start",
 }
 
 

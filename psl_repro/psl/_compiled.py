@@ -340,28 +340,12 @@ def teach_records(H, alpha, length, c, hits, misses, hyp_parent, squared, target
 
 
 @jit
-def prediction_errors(event, predicted, widths, out):
-    """``psl.signals.prediction_errors`` for the rows of ``predicted`` (k, D <= 128): the mean
-    over dimensions present in both of ``1 - max(0, 1 - |e_d - p_d| / w_d)``, summed in
-    numpy's order; 1 when no dimension is present."""
-    D = event.shape[0]
-    buf = np.empty(D)
-    for k in range(predicted.shape[0]):
-        n = 0
-        for d in range(D):
-            v = 1.0 - abs(event[d] - predicted[k, d]) / widths[d]
-            if v != v:
-                continue
-            buf[n] = v if v > 0.0 else 0.0
-            n += 1
-        out[k] = 1.0 - pairwise_sum(buf, n) / n if n > 0 else 1.0
-
-
-@jit
 def delta_and_exponent(event, predicted, has, widths, two_sigma2, delta, arg):
-    """δ of every context (``prediction_errors``' arithmetic; 1 where ``has`` is False: no
-    prediction) and the exponent ``-δ² / (2σ²)`` of eq. 15 (``ContextConfidence.update``),
-    whose exponential numpy takes."""
+    """``psl.signals.prediction_errors`` for the rows of ``predicted`` (k, D <= 128; 1 where
+    ``has`` is False: no prediction): the mean over dimensions present in both of
+    ``1 - max(0, 1 - |e_d - p_d| / w_d)``, summed in numpy's order, 1 when no dimension is
+    present; and the exponent ``-δ² / (2σ²)`` of eq. 15 (``ContextConfidence.update``), whose
+    exponential numpy takes."""
     D = event.shape[0]
     buf = np.empty(D)
     for k in range(predicted.shape[0]):

@@ -39,9 +39,10 @@ def prediction_errors(event, predicted, widths, kernels=None) -> np.ndarray:
     if not rows:
         return out
     if kernels is not None and len(event) <= 128:  # compiled, numpy's summation order (psl/_compiled.py)
-        errs = np.empty(len(rows))
-        kernels.prediction_errors(np.asarray(event, dtype=float), np.stack([predicted[i] for i in rows]).astype(float),
-                                  np.asarray(widths, dtype=float), errs)
+        errs, arg = np.empty(len(rows)), np.empty(len(rows))
+        kernels.delta_and_exponent(np.asarray(event, dtype=float),
+                                   np.stack([predicted[i] for i in rows]).astype(float), np.ones(len(rows), dtype=bool),
+                                   np.asarray(widths, dtype=float), 1.0, errs, arg)
         out[rows] = errs
         return out
     mu = dim_membership(event, np.stack([predicted[i] for i in rows]), widths)
