@@ -55,7 +55,7 @@ def _push(buf_i, buf_f, n, i, f):
 
 
 @jit
-def match(cand, rows, Q, children, hyps_of, mark, alpha_of):
+def match(cand, rows, Q, children, hyps_of, alpha_of):
     """Eq. 6 over the LHS forest: candidate roots against ``Q[0]``, then the children of
     matched nodes against ``Q[1]`` and so on, ``alpha = min(alpha_parent, mu)``.
 
@@ -99,14 +99,16 @@ def match(cand, rows, Q, children, hyps_of, mark, alpha_of):
                     n += 1
         lo, hi = hi, n
         k += 1
-    H, aH = _hypotheses(nodes, alpha, n, hyps_of, mark, alpha_of)
+    H, aH = _hypotheses(nodes, alpha, n, hyps_of, alpha_of)
     return H, aH, roots[:nr].copy(), ra[:nr].copy()
 
 
 @jit(inline=True)
-def _hypotheses(nodes, alpha, n, hyps_of, mark, alpha_of):
-    """The hypotheses on ``nodes[:n]``, ids ascending, each with its node's alpha. ``mark``
-    (bool) and ``alpha_of`` (float) have a slot per hypothesis; ``mark`` is left all False."""
+def _hypotheses(nodes, alpha, n, hyps_of, alpha_of):
+    """The hypotheses on ``nodes[:n]``, ids ascending, each with its node's alpha; ``alpha_of``
+    (float) has a slot per hypothesis. Each hypothesis hangs on one node, so the ids are
+    unique: a radix sort, a byte per pass (two passes below 65536 hypotheses), costs
+    ``O(passes (matches + 256))``, not the size of the library."""
     nh = 0
     WH = hyps_of.shape[1]
     for i in range(n):
@@ -114,44 +116,46 @@ def _hypotheses(nodes, alpha, n, hyps_of, mark, alpha_of):
             if hyps_of[nodes[i], j] < 0:
                 break
             nh += 1
-    H = np.empty(nh, dtype=np.int64)
-    aH = np.empty(nh)
-    if nh * 32 < mark.shape[0]:  # few: sort them
-        k = 0
-        for i in range(n):
-            for j in range(WH):
-                h = hyps_of[nodes[i], j]
-                if h < 0:
-                    break
-                H[k] = h
-                aH[k] = alpha[i]
-                k += 1
-        order = np.argsort(H)
-        return H[order], aH[order]
-    for i in range(n):  # many: one pass over every hypothesis id
+    A = np.empty(nh, dtype=np.int64)
+    k = 0
+    for i in range(n):
         for j in range(WH):
             h = hyps_of[nodes[i], j]
             if h < 0:
                 break
-            mark[h] = True
+            A[k] = h
             alpha_of[h] = alpha[i]
-    k = 0
-    for h in range(mark.shape[0]):
-        if mark[h]:
-            mark[h] = False
-            H[k] = h
-            aH[k] = alpha_of[h]
             k += 1
-    return H, aH
+    top = alpha_of.shape[0] - 1
+    if nh > 1 and top > 0:
+        B = np.empty(nh, dtype=np.int64)
+        count = np.empty(257, dtype=np.int64)
+        shift = 0
+        while (top >> shift) > 0:
+            count[:] = 0
+            for i in range(nh):
+                count[((A[i] >> shift) & 255) + 1] += 1
+            for b in range(256):
+                count[b + 1] += count[b]
+            for i in range(nh):
+                key = (A[i] >> shift) & 255
+                B[count[key]] = A[i]
+                count[key] += 1
+            A, B = B, A
+            shift += 8
+    aH = np.empty(nh)
+    for i in range(nh):
+        aH[i] = alpha_of[A[i]]
+    return A, aH
 
 
 @jit
-def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes, alpha, stack, mark, alpha_of):
+def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes, alpha, stack, alpha_of):
     """``match`` over the frozen preorder layout (psl/_storage.py, FrozenForest): each matched
     root's subtree is one block of ``rows`` (width-scaled events in preorder), scanned in
     order, and a node that does not match skips its whole subtree. ``nodes``, ``alpha``
-    (a slot per node), ``stack`` (one per depth), ``mark`` and ``alpha_of`` (one per
-    hypothesis) are scratch."""
+    (a slot per node), ``stack`` (one per depth) and ``alpha_of`` (one per hypothesis) are
+    scratch."""
     K = Q.shape[0]
     nr = 0
     n = 0
@@ -188,7 +192,7 @@ def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes
                 i += 1
             else:
                 i = end[i]
-    H, aH = _hypotheses(nodes, alpha, n, hyps_of, mark, alpha_of)
+    H, aH = _hypotheses(nodes, alpha, n, hyps_of, alpha_of)
     return H, aH, roots[:nr].copy(), ra[:nr].copy()
 
 

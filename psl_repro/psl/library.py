@@ -157,8 +157,7 @@ class PSL(kernels.Backed):
         self._lam_key: tuple | None = None
         self._lam_val: np.ndarray | None = None
         self._frozen: FrozenForest | None = None
-        self._hyp_mark = np.zeros(0, dtype=bool)  # scratch of the compiled matching, a slot per hypothesis
-        self._hyp_alpha = np.zeros(0)
+        self._hyp_alpha = np.zeros(0)  # scratch of the compiled matching, a slot per hypothesis
 
     def freeze(self) -> None:
         """Build the read-only matching indexes (done by :meth:`fit` and :meth:`load`).
@@ -347,18 +346,18 @@ class PSL(kernels.Backed):
         if kern is not None:  # the same matching, compiled (psl/_compiled.py); roots in another order
             cand = self._roots.candidates(hist[-1], None, self._node_event.a, kern)  # the kernel skips NaN
             n_h = self._hyp_node.n
-            if self._hyp_mark.shape[0] < n_h:
-                self._hyp_mark, self._hyp_alpha = np.zeros(2 * n_h, dtype=bool), np.empty(2 * n_h)
-            mark, alpha_of = self._hyp_mark[:n_h], self._hyp_alpha[:n_h]
+            if self._hyp_alpha.shape[0] < n_h:
+                self._hyp_alpha = np.empty(2 * n_h)
+            alpha_of = self._hyp_alpha[:n_h]
             Qr = recent[::-1] * self._invw
             fz = self._frozen
             if fz is not None and fz.node.shape[0] == self._node_event.n:
                 H, aH, roots, ra = kern.match_frozen(cand, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, Qr,
                                                      self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha,
-                                                     fz.scratch_stack, mark, alpha_of)
+                                                     fz.scratch_stack, alpha_of)
             else:
                 H, aH, roots, ra = kern.match(cand, self._node_rows.buf, Qr, self._children._mat, self._hyps_of._mat,
-                                              mark, alpha_of)
+                                              alpha_of)
             return Match(H, aH, self._hyp_len.buf[H], roots, ra)
         Q = (recent[::-1] * self._invw).T  # column k-1: e_{t-k+1}, width-scaled
         nan = np.isnan(recent[::-1]).any(axis=1).tolist() if np.isnan(recent).any() else None
