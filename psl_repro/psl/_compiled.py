@@ -9,6 +9,8 @@ bit-identical; plain Python until ``load()`` compiles them with numba
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from psl_repro import kernels
@@ -197,46 +199,60 @@ def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes
 
 
 @jit
-def root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_rank, mark, tail, all_ids):
+def root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_rank, mark, tail, all_ids, cdf, grid):
     """``RootIndex.candidates`` after its rebuild check: the roots inside the two narrowest
     per-dimension windows ``(q_d - w_d, q_d + w_d)`` (widened by ``tol``), plus the unindexed
     ``tail``; a superset of the matching roots, ids ascending. A NaN ``q_d`` is missing and
     gives no window; with none present, every root is a candidate. ``sorted_rank`` holds, per
     dimension, the indexed roots' ranks (positions in ``all_ids``) in value order; ``mark``
-    (a slot per rank) is scratch, left all False."""
+    (a slot per rank) is scratch, left all False. The two dimensions are picked by the window
+    sizes a coarse histogram ``cdf`` (roots below each of ``grid`` bins per unit of value)
+    estimates, and only they are searched exactly: any two windows give a superset, so the
+    pick changes the work, never the matches."""
     D = q.shape[0]
     R = sorted_rank.shape[1]
-    start = np.empty(D, dtype=np.int64)
-    count = np.empty(D, dtype=np.int64)
+    G = cdf.shape[1] - 1
     d1 = -1
     d2 = -1
+    e1 = R + 1
+    e2 = R + 1
     for d in range(D):
         if q[d] != q[d]:
-            count[d] = R + 1
-            start[d] = 0
-        else:
-            qlo = min(max(q[d] - w[d], clip_lo), clip_hi) + base[d] - tol
-            qhi = min(max(q[d] + w[d], clip_lo), clip_hi) + base[d] + tol
-            a = np.searchsorted(flat, qlo)
-            b = np.searchsorted(flat, qhi)
-            count[d] = b - a
-            start[d] = a - d * R
-        # the two smallest counts, ties to the lower dimension
-        if d1 < 0 or count[d] < count[d1]:
-            d2 = d1
-            d1 = d
-        elif d2 < 0 or count[d] < count[d2]:
-            d2 = d
-    if count[d1] == R + 1:
+            continue
+        vlo = min(max(q[d] - w[d], clip_lo), clip_hi)
+        vhi = min(max(q[d] + w[d], clip_lo), clip_hi)
+        blo = min(max(int(math.floor((vlo - clip_lo) * grid)), 0), G)
+        bhi = min(max(int(math.ceil((vhi - clip_lo) * grid)), 0), G)
+        est = cdf[d, bhi] - cdf[d, blo]
+        # the two smallest estimates, ties to the lower dimension
+        if d1 < 0 or est < e1:
+            d2, e2 = d1, e1
+            d1, e1 = d, est
+        elif d2 < 0 or est < e2:
+            d2, e2 = d, est
+    if d1 < 0:
         return all_ids.copy()
-    n1 = count[d1]
-    win1 = sorted_rank[d1, start[d1] : start[d1] + n1]
+    start = np.empty(2, dtype=np.int64)
+    count = np.empty(2, dtype=np.int64)
+    for j in range(2 if d2 >= 0 else 1):
+        d = d1 if j == 0 else d2
+        qlo = min(max(q[d] - w[d], clip_lo), clip_hi) + base[d] - tol
+        qhi = min(max(q[d] + w[d], clip_lo), clip_hi) + base[d] + tol
+        lo = np.searchsorted(flat, qlo)
+        count[j] = np.searchsorted(flat, qhi) - lo
+        start[j] = lo - d * R
+    if d2 >= 0 and count[1] < count[0]:  # the narrower exact window first
+        d1, d2 = d2, d1
+        start[0], start[1] = start[1], start[0]
+        count[0], count[1] = count[1], count[0]
+    n1 = count[0]
+    win1 = sorted_rank[d1, start[0] : start[0] + n1]
     nt = tail.shape[0]
-    if d2 >= 0 and n1 > 32 and count[d2] <= R:
-        win2 = sorted_rank[d2, start[d2] : start[d2] + count[d2]]
+    if d2 >= 0 and n1 > 32:
+        win2 = sorted_rank[d2, start[1] : start[1] + count[1]]
         for i in range(n1):
             mark[win1[i]] = True
-        buf = np.empty(min(n1, count[d2]), dtype=np.int64)
+        buf = np.empty(min(n1, count[1]), dtype=np.int64)
         n = 0
         for i in range(win2.shape[0]):
             if mark[win2[i]]:

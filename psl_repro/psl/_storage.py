@@ -164,6 +164,11 @@ class RootIndex:
         self._sorted_rank = order.T.copy()  # the same as positions in ids (the compiled path)
         self._R = len(ids)
         self._offsets = np.arange(D) * self._R
+        # the compiled path's coarse histogram: per dimension, the roots below each of 256 bins
+        # of the clip range, to pick the two narrowest windows before searching them exactly
+        self._grid = 256 / (self._hi - self._lo)
+        edges = self._lo + np.arange(257) / self._grid
+        self._cdf = np.stack([np.searchsorted(sv[:, d], edges, side="left") for d in range(D)]).astype(np.int64)
 
     def candidates(self, q: np.ndarray, q_present: np.ndarray | None, node_event: np.ndarray,
                    kernels=None) -> np.ndarray:
@@ -180,7 +185,7 @@ class RootIndex:
             if self._mark.shape[0] < node_event.shape[0]:
                 self._mark = np.zeros(2 * node_event.shape[0], dtype=bool)
             return kernels.root_candidates(q, self._w, self._lo, self._hi, self._base, self._tol, self._flat,
-                                           self._sorted_rank, self._mark, tail, self.ids.a)
+                                           self._sorted_rank, self._mark, tail, self.ids.a, self._cdf, self._grid)
         qlo = np.clip(q - self._w, self._lo, self._hi) + self._base - self._tol
         qhi = np.clip(q + self._w, self._lo, self._hi) + self._base + self._tol
         D = q.shape[0]
