@@ -161,13 +161,20 @@ class RootIndex:
         self._flat = (sv + self._base).T.ravel()
         self._tol = 1e-9 * (abs(float(self._base[-1])) + span + 1.0)
         self._sorted_ids = ids[order].T.copy()  # (D, R)
+        self._sorted_rank = order.T.copy()  # the same as positions in ids (the compiled path)
         self._R = len(ids)
         self._offsets = np.arange(D) * self._R
+        # the compiled path's coarse histogram: per dimension, the roots below each of 256 bins
+        # of the clip range, to pick the two narrowest windows before searching them exactly
+        self._grid = 256 / (self._hi - self._lo)
+        edges = self._lo + np.arange(257) / self._grid
+        self._cdf = np.stack([np.searchsorted(sv[:, d], edges, side="left") for d in range(D)]).astype(np.int64)
 
     def candidates(self, q: np.ndarray, q_present: np.ndarray | None, node_event: np.ndarray,
                    kernels=None) -> np.ndarray:
-        """A superset of the roots that match ``q``; ``kernels`` (psl_repro/kernels) computes the
-        same set compiled, in another order."""
+        """A superset of the roots that match ``q``; ``kernels`` (psl/_compiled.py) computes the
+        same set compiled, ids ascending (the frozen layout's order, which its walk reads
+        front to back)."""
         n = self.ids.n
         if _rebuild_due(n - self._n_idx, self._n_idx, 64):
             self.rebuild(node_event)
@@ -178,7 +185,7 @@ class RootIndex:
             if self._mark.shape[0] < node_event.shape[0]:
                 self._mark = np.zeros(2 * node_event.shape[0], dtype=bool)
             return kernels.root_candidates(q, self._w, self._lo, self._hi, self._base, self._tol, self._flat,
-                                           self._sorted_ids, self._mark, tail, self.ids.a)
+                                           self._sorted_rank, self._mark, tail, self.ids.a, self._cdf, self._grid)
         qlo = np.clip(q - self._w, self._lo, self._hi) + self._base - self._tol
         qhi = np.clip(q + self._w, self._lo, self._hi) + self._base + self._tol
         D = q.shape[0]
@@ -244,7 +251,7 @@ class FrozenForest:
         self.parent_pos = np.where(par >= 0, self.pos_of_node[np.maximum(par, 0)], -1)
         self.cols = np.ascontiguousarray(node_cols[:, order])
         self._slot = np.zeros(n, dtype=np.int64)
-        # for the compiled matching (psl_repro/kernels): the same events row-major, and scratch
+        # for the compiled matching (psl/_compiled.py): the same events row-major, and scratch
         self.rows = np.ascontiguousarray(self.cols.T)
         self.scratch_nodes = np.empty(n, dtype=np.int64)
         self.scratch_alpha = np.empty(n)

@@ -26,6 +26,7 @@ import numpy as np
 
 from psl_repro.errors import NotFittedError
 from psl_repro import kernels
+from psl_repro.psl import _compiled
 from psl_repro.psl._storage import Adjacency, Columns, FrozenForest, Grow, RootIndex
 from psl_repro.psl.membership import alpha_columns
 from psl_repro.psl.npzfile import load_npz, save_npz
@@ -175,7 +176,7 @@ class PSL(kernels.Backed):
         self._misses = Grow((C,), float)
         self._hyp_len = Grow((), np.int64)
         self._hyp_source = Grow((2,), np.int64)
-        self._kernels = kernels.load()  # None: the numpy path (psl_repro/kernels)
+        self._kernels = _compiled.load()  # None: the numpy path (psl/_compiled.py)
         self._init_indexes()
         self.random_state = random_state
         self._random = as_generator(random_state)
@@ -193,8 +194,7 @@ class PSL(kernels.Backed):
         self._lam_key: tuple | None = None
         self._lam_val: np.ndarray | None = None
         self._frozen: FrozenForest | None = None
-        self._hyp_mark = np.zeros(0, dtype=bool)  # scratch of the compiled matching, a slot per hypothesis
-        self._hyp_alpha = np.zeros(0)
+        self._hyp_alpha = np.zeros(0)  # scratch of the compiled matching, a slot per hypothesis
 
     def freeze(self) -> None:
         """Build the read-only matching indexes (done by :meth:`fit` and :meth:`load`).
@@ -399,21 +399,21 @@ class PSL(kernels.Backed):
         K = min(hist.shape[0], self._max_depth)
         recent = hist[hist.shape[0] - K :]
         kern = self._kernels
-        if kern is not None:  # the same matching, compiled (psl_repro/kernels); roots in another order
+        if kern is not None:  # the same matching, compiled (psl/_compiled.py); roots in another order
             cand = self._roots.candidates(hist[-1], None, self._node_event.a, kern)  # the kernel skips NaN
             n_h = self._hyp_node.n
-            if self._hyp_mark.shape[0] < n_h:
-                self._hyp_mark, self._hyp_alpha = np.zeros(2 * n_h, dtype=bool), np.empty(2 * n_h)
-            mark, alpha_of = self._hyp_mark[:n_h], self._hyp_alpha[:n_h]
+            if self._hyp_alpha.shape[0] < n_h:
+                self._hyp_alpha = np.empty(2 * n_h)
+            alpha_of = self._hyp_alpha[:n_h]
             Qr = recent[::-1] * self._invw
             fz = self._frozen
             if fz is not None and fz.node.shape[0] == self._node_event.n:
                 H, aH, roots, ra = kern.match_frozen(cand, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, Qr,
                                                      self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha,
-                                                     fz.scratch_stack, mark, alpha_of)
+                                                     fz.scratch_stack, alpha_of)
             else:
                 H, aH, roots, ra = kern.match(cand, self._node_rows.buf, Qr, self._children._mat, self._hyps_of._mat,
-                                              mark, alpha_of)
+                                              alpha_of)
             return Match(H, aH, self._hyp_len.buf[H], roots, ra)
         Q = (recent[::-1] * self._invw).T  # column k-1: e_{t-k+1}, width-scaled
         nan = np.isnan(recent[::-1]).any(axis=1).tolist() if np.isnan(recent).any() else None
@@ -628,7 +628,7 @@ class PSL(kernels.Backed):
 
     def _predict_compiled(self, m: Match, lv: np.ndarray, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
         """``_predict`` and ``_context_predictions`` with the powers from one compiled pass
-        (psl_repro/kernels); the draw is the same ``rng.random()``, taken only when some power
+        (psl/_compiled.py); the draw is the same ``rng.random()``, taken only when some power
         is positive."""
         n = m.n_matching
         p, cs = np.empty(n), np.empty(n)

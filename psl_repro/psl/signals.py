@@ -32,16 +32,17 @@ def prediction_errors(event, predicted, widths, kernels=None) -> np.ndarray:
     Means over the rows of a C-contiguous array equal the one-row means bit for bit (numpy
     sums each contiguous row pairwise, as it sums one row; over a strided axis it would not;
     tests/test_psl_signals.py). Rows whose missing dimensions differ are done one by one.
-    ``kernels`` (psl_repro/kernels) computes the same compiled.
+    ``kernels`` (psl/_compiled.py) computes the same compiled.
     """
     out = np.ones(len(predicted))
     rows = [i for i, p in enumerate(predicted) if p is not None]
     if not rows:
         return out
-    if kernels is not None and len(event) <= 128:  # compiled, numpy's summation order (psl_repro/kernels)
-        errs = np.empty(len(rows))
-        kernels.prediction_errors(np.asarray(event, dtype=float), np.stack([predicted[i] for i in rows]).astype(float),
-                                  np.asarray(widths, dtype=float), errs)
+    if kernels is not None and len(event) <= 128:  # compiled, numpy's summation order (psl/_compiled.py)
+        errs, arg = np.empty(len(rows)), np.empty(len(rows))
+        kernels.delta_and_exponent(np.asarray(event, dtype=float),
+                                   np.stack([predicted[i] for i in rows]).astype(float), np.ones(len(rows), dtype=bool),
+                                   np.asarray(widths, dtype=float), 1.0, errs, arg)
         out[rows] = errs
         return out
     mu = dim_membership(event, np.stack([predicted[i] for i in rows]), widths)
@@ -79,3 +80,26 @@ class ContextConfidence:
         g = np.maximum(g, self.floor)
         self.gamma = g / g.sum()
         return self.gamma.copy()
+
+    def observe(self, event, predicted, widths, kernels=None) -> tuple[np.ndarray, np.ndarray]:
+        """δ_t of every context's prediction ``predicted`` (a list of events or None, in the
+        order of ``contexts``) against ``event`` (eq. 14), then γ_t from it (eq. 15): the
+        same bits as ``prediction_errors`` and ``update``. ``kernels`` (psl/_compiled.py)
+        computes both in one pass, numpy only taking the exponential."""
+        C = len(self.contexts)
+        if kernels is None or len(event) > 128 or C > 128:
+            d = prediction_errors(event, predicted, widths, kernels)
+            return d, self.update(d)
+        event = np.asarray(event, dtype=float)
+        P = np.empty((C, event.shape[0]))
+        has = np.zeros(C, dtype=bool)
+        for k, p in enumerate(predicted):
+            if p is not None:
+                P[k] = p
+                has[k] = True
+        d, arg, g = np.empty(C), np.empty(C), np.empty(C)
+        kernels.delta_and_exponent(event, P, has, np.asarray(widths, dtype=float), 2.0 * self.sigma**2, d, arg)
+        kernels.gamma_step(self.gamma, np.exp(arg), self.floor, g)
+        self.gamma = g
+        return d, g.copy()
+

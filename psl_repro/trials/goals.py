@@ -10,7 +10,7 @@ from typing import Mapping
 
 import numpy as np
 
-from psl_repro import kernels as _kernels
+from psl_repro.trials import _compiled as _kernels
 from psl_repro.events import WIDTH_LASER
 from psl_repro.outcomes import Outcome
 
