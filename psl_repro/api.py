@@ -227,7 +227,7 @@ def analyze(log: str | os.PathLike, seed: int | None = None, say: Callable[[str]
         with heartbeat("analyze"):  # off a terminal: a line every 10 s (docs/failure.md)
             r = results.compute(con, seed=seed)
         results.print_tables(r, say)
-        if r.coherence is not None:  # issue 37's instruments (docs/coherence.md)
+        if getattr(r, "coherence", None) is not None:  # issue 37's instruments (docs/coherence.md)
             from analysis import coherence
 
             say("\n" + coherence.text(r.coherence))

@@ -221,8 +221,8 @@ def test_teleoperator_own_lines_and_lapses_widen_the_spread(default_plan, defaul
 
     base = route_spread(default_plan, default_demos)
     orig = T.draw_style
-    monkeypatch.setattr(R, "draw_style", lambda rng: dataclasses.replace(
-        orig(rng), line_sigma=0.18, line_length=2.2, lapse_rate=0.17, lapse_bias=0.22, lapse_duration=1.0))
+    monkeypatch.setattr(R, "draw_style", lambda rng, *a: dataclasses.replace(
+        orig(rng, *a), line_sigma=0.18, line_length=2.2, lapse_rate=0.17, lapse_bias=0.22, lapse_duration=1.0))
     plan = default_plan
     demos = [R.record_demonstration(plan, "ToKitchen", rep, seed=0) for rep in range(4)]  # verified: no contact
     wide = route_spread(plan, demos)["ToKitchen"]
