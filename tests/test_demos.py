@@ -221,6 +221,7 @@ def test_import_refuses_unknown_files(tmp_path):
         import_demos(tmp_path / "x.json")
 
 
+@pytest.mark.slow
 def test_demonstrate_command_records_draws_and_then_refuses(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["demonstrate", "--out", str(out), "--seed", "0", "--verify-runs", "1"]) == 0

@@ -111,6 +111,7 @@ def test_verdict_needs_equivalence_not_a_large_p():
     assert differ.verdict(0.001, Interval(-0.15, -0.2, -0.1, 90), wide) == "kNN better"
 
 
+@pytest.mark.slow
 def test_a_grid_with_the_gru_shows_its_rates_beside_the_pair(tmp_path):
     """gru in the learner key: its rows join the table and the figure; the pairs stay PSL against kNN."""
     points, trials = _data()

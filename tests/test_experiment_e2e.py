@@ -107,6 +107,7 @@ def test_single_trial_rerun_with_its_seed_is_identical(quick_log, tmp_path, mode
     cb.close()
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_completes_without_duplicates(quick_run, prepared, tmp_path):
     out = copy_run(prepared(profile="quick"), tmp_path / "killed")
     env = {**os.environ, "PSL_REPRO_NO_PROGRESS": "1"}

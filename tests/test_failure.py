@@ -213,6 +213,7 @@ def _pre_trial_leftover(out: Path, config_json: str) -> None:
     con.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("resume", [[], ["--resume"]])
 def test_a_run_that_failed_before_its_first_trial_is_taken_over(tmp_path, resume):
     out = tmp_path / "run"

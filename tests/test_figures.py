@@ -42,6 +42,7 @@ def test_figure_script_runs_alone(quick_log, tmp_path):
     check_png(tmp_path / "fig07_goal_rates.png")
 
 
+@pytest.mark.slow
 def test_figures_without_their_data_say_so(quick_log, tmp_path):
     """No covert runs and no bed-elevator runs: figures still draw, with a note in them."""
     copy = tmp_path / "thin.duckdb"

@@ -220,6 +220,7 @@ def test_disk_full_while_drawing_figures_is_one_line(capsys, quick_log, small_di
         assert png.read_bytes().endswith(b"IEND\xaeB`\x82"), png
 
 
+@pytest.mark.slow
 def test_disk_full_while_writing_the_report_leaves_no_truncated_report(capsys, quick_log, tmp_path, monkeypatch):
     """Simulated at the write boundary: the write gets half of the text out, then ENOSPC."""
     import psl_repro.report as report

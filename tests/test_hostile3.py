@@ -351,6 +351,7 @@ def test_a_log_with_a_row_is_not_taken_over_as_empty(tmp_path, quick_log):
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 @pytest.mark.parametrize("command,sig,code,word", [("sweep", "SIGINT", 130, "interrupted"),
                                                    ("recognize", "SIGTERM", 143, "terminated")])
+@pytest.mark.slow
 def test_a_signal_during_pool_work_is_one_line_without_a_leak_warning(quick_log, tmp_path, command, sig, code, word):
     """The workers' tqdm bars made a named semaphore that a terminated worker leaked: the
     resource tracker's "leaked semaphore" warning came after the one line (issue 33)."""

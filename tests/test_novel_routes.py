@@ -179,6 +179,7 @@ def test_recognize_drives_the_default_apartments_novel_routes(demos_log):
     assert "| storage-tv | ToTV |" in md
 
 
+@pytest.mark.slow
 def test_recognize_takes_a_routes_file_and_no_novel_turns_them_off(demos_log, tmp_path):
     f = tmp_path / "one.toml"
     f.write_text(ONE)

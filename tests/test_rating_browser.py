@@ -59,6 +59,7 @@ def _ready(driver, url: str) -> None:
     browser.wait_for(driver, "document.body.dataset.state === 'ready'")
 
 
+@pytest.mark.slow
 def test_a_scripted_rater_rates_reloads_resumes_and_the_kappa_table_appears(deck_log, tmp_path):
     import duckdb
 

@@ -101,6 +101,7 @@ def test_a_log_without_demonstrations_is_refused(tmp_path):
     assert r.returncode == 2 and not (tmp_path / "missing.duckdb").exists()
 
 
+@pytest.mark.slow
 def test_recognize_end_to_end_with_knn(log_copy):
     """The real command on a real quick-profile log: held-out demonstrations, novel overt trials and
     the drives along the default apartment's novel routes (tests/test_novel_routes.py)."""

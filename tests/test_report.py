@@ -56,6 +56,7 @@ def test_analyze_prints_key_tables(quick_log):
     assert "goal-reach rates" in out and "Welch p" in out and "classifier agreement" in out
 
 
+@pytest.mark.slow
 def test_figures_command_and_replay(quick_log, tmp_path):
     proc = cli("figures", "--db", str(quick_log), "--out", str(tmp_path / "f"))
     assert len(list((tmp_path / "f").glob("fig*.png"))) == 8, proc.stdout
@@ -159,6 +160,7 @@ def test_figures_link_their_example_runs_to_the_explorer(quick_run):
     assert f"overt trial {int(o['trial_id'])} beside covert trial {int(c['trial_id'])}" in md and url in md
 
 
+@pytest.mark.slow
 def test_figures_drawn_beside_the_analysis_give_the_serial_report(quick_run, tmp_path, monkeypatch):
     """run-all draws the figures in a worker process and in its own beside the analysis
     (docs/performance.md, Report); drawn one after another in one process from the same log, they
@@ -220,6 +222,7 @@ def test_the_figure_worker_let_go_early_is_gone_when_the_report_is(quick_log, tm
         con.close()
 
 
+@pytest.mark.slow
 def test_the_api_draws_what_the_figures_command_draws(quick_log, tmp_path):
     """api.figures and api.report are what `figures` and `figures --report` call (psl_repro/api.py)."""
     from psl_repro import api

@@ -42,6 +42,7 @@ def pool_sweep(tiny_grid, tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_equals_the_process_pool(pool_sweep, tmp_path):
     pytest.importorskip("distributed")
     one = tmp_path / "one.toml"  # one of the pool's two points: a point is a point on either executor
