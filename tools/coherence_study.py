@@ -4,6 +4,9 @@ point logs and the paper profile's logs:
     python tools/coherence_study.py --runs runs --paper /work/shared-runs/psl-seed{0,1,2}/log.duckdb \
         --out docs/coherence
 
+``--runs`` takes several folders; where the same point (factor and point id) lies in more than one,
+the folder named last wins (a sweep extended with ``--resume`` in a copy of an older folder).
+
 A sweep folder ``runs/coh-<factor>/points/<point id>/log.duckdb`` is one point at one seed; the
 point is the point id without its seed (and without ``verify_runs``). Each log's numbers come from
 analysis/coherence.py (``point_row``) and analysis/distortions.py (the bed → elevator skip); they
@@ -83,17 +86,20 @@ def point_of(factor: str, point_id: str) -> tuple[str, int]:
     return (f"{factor}: {label}" if label else factor), seed
 
 
-def collect(runs: Path, paper: list[Path], cache: Path) -> pd.DataFrame:
+def collect(runs: list[Path], paper: list[Path], cache: Path) -> pd.DataFrame:
     rows = json.loads(cache.read_text()) if cache.is_file() else {}
     todo = [("paper profile", i, Path(p), None) for i, p in enumerate(paper)]
     todo += [("paper profile, first 10 repetitions", i, Path(p), 10) for i, p in enumerate(paper)]
-    for d in sorted(runs.glob("coh-*")):
-        factor = d.name[len("coh-"):]
-        for p in sorted((d / "points").glob("*/log.duckdb")):
-            if not (p.parent / "run.txt").is_file() or "done in" not in (p.parent / "run.txt").read_text():
-                continue  # unfinished point
-            label, seed = point_of(factor, p.parent.name)
-            todo.append((label, seed, p, None))
+    found: dict[tuple[str, str], Path] = {}  # (factor, point id) -> log; a later folder wins
+    for folder in runs:
+        for d in sorted(folder.glob("coh-*")):
+            for p in sorted((d / "points").glob("*/log.duckdb")):
+                if not (p.parent / "run.txt").is_file() or "done in" not in (p.parent / "run.txt").read_text():
+                    continue  # unfinished point
+                found[(d.name[len("coh-"):], p.parent.name)] = p
+    for (factor, point_id), p in sorted(found.items()):
+        label, seed = point_of(factor, point_id)
+        todo.append((label, seed, p, None))
     out = []
     for label, seed, p, reps in todo:
         key = f"{p.resolve()}:{p.stat().st_size}:{reps}"
@@ -204,10 +210,15 @@ def figure(df: pd.DataFrame, path: Path) -> None:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="the covert-coherence study's table and figure (docs/coherence.md)")
-    p.add_argument("--runs", type=Path, default=ROOT / "runs")
+    p.add_argument("--runs", type=Path, nargs="+", default=[ROOT / "runs"],
+                   help="folders holding the sweeps coh-<factor>/ (default: runs); a later folder wins on the same point")
     p.add_argument("--paper", type=Path, nargs="*", default=[])
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "coherence")
     args = p.parse_args(argv)
+    for f in [*args.runs, *args.paper]:
+        if not f.exists():
+            print(f"{f}: no such file or folder", file=sys.stderr)
+            return 2
     args.out.mkdir(parents=True, exist_ok=True)
     df = collect(args.runs, args.paper, args.out / "rows.json")
     t = table(df)
