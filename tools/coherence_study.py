@@ -5,7 +5,7 @@ point logs and the paper profile's logs:
         --out docs/coherence
 
 ``--runs`` takes several folders; where the same point (factor and point id) lies in more than one,
-the folder named last wins (a sweep extended with ``--resume`` in a copy of an older folder).
+the folder named last wins (a sweep folder holds one grid, so a factor's later points lie in another folder).
 
 A sweep folder ``runs/coh-<factor>/points/<point id>/log.duckdb`` is one point at one seed; the
 point is the point id without its seed (and without ``verify_runs``). Each log's numbers come from
