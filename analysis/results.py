@@ -50,19 +50,25 @@ class Results:
         return len(self.trials) > 0
 
 
-def figure_parts(con, tr: pd.DataFrame | None = None, plan=None) -> dict:
+def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None) -> dict:
     """The parts of :func:`compute` that figures draw (the floor plan, storage room, abbreviation,
     first losses), on their own: the report computes them first and draws those figures while the
-    rest is computed, then hands them to compute (docs/performance.md, Report)."""
+    rest is computed, then hands them to compute (docs/performance.md, Report). ``ready(key, part)``,
+    if given, is called as each part is done (the storage room first: Figure 10 draws longest)."""
     from analysis import coherence, lost_match, takeover
 
     tr = data.trials(con) if tr is None else tr
     plan = data.plan_from_log(con) if plan is None else plan  # read once for every part
-    return {"plan": plan, "storage": distortions.storage_room(con, plan=plan),
-            "abbreviation": distortions.abbreviation(con, plan=plan),
-            "losses": lost_match.from_log(con) if len(tr) else pd.DataFrame(),
-            "takeover": takeover.diagnose_or_why(con),
-            "coherence": coherence.compute(con, plan) if len(tr) else None}
+    ready = ready or (lambda key, part: None)
+    got = {"plan": plan}
+    for key, part in (("storage", lambda: distortions.storage_room(con, plan=plan)),
+                      ("abbreviation", lambda: distortions.abbreviation(con, plan=plan)),
+                      ("losses", lambda: lost_match.from_log(con) if len(tr) else pd.DataFrame()),
+                      ("coherence", lambda: coherence.compute(con, plan) if len(tr) else None),
+                      ("takeover", lambda: takeover.diagnose_or_why(con))):
+        got[key] = part()
+        ready(key, got[key])
+    return {k: got[k] for k in ("plan", "storage", "abbreviation", "losses", "takeover", "coherence")}
 
 
 def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) -> Results:

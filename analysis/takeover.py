@@ -141,6 +141,8 @@ class Model:
         seq_ctx = np.array([self.contexts.index(ctx_of_demo[int(i)]) for i in places.demo_ids], dtype=np.int64)
         src = np.asarray(psl.sources(), dtype=np.int64).reshape(-1, 2)[:, 0]
         self.origin = np.where(src >= 0, seq_ctx[np.maximum(src, 0)], -1)
+        # C_C(h) of every hypothesis, read once: elementwise, so each step's rows are the same bits
+        self.confidence = psl.context_confidence(np.arange(len(self.origin)))
 
     def step(self, events: np.ndarray, t: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
         """At step t: matching hypotheses per origin, their power per origin, and the power of
@@ -154,10 +156,13 @@ class Model:
         counts = np.bincount(org[ok], minlength=k)
         power = np.bincount(org[ok], weights=p[ok], minlength=k)
         # each power split by the context whose record gave it (its share of eq. 8's sum)
-        w = self.psl.context_confidence(m.ids) * lam[None, :]
+        w = self.confidence[m.ids] * lam[None, :]
         tot = w.sum(axis=1, keepdims=True)
         part = p[:, None] * np.divide(w, tot, out=np.zeros_like(w), where=tot > 0)
-        by_record = np.stack([np.bincount(org[ok], weights=part[ok, j], minlength=k) for j in range(k)], axis=1)
+        # one bincount over (origin, record) pairs: each bin sums its rows in the same order
+        c = part.shape[1]
+        by_record = np.bincount((org[ok][:, None] * c + np.arange(c)).ravel(), weights=part[ok].ravel(),
+                                minlength=k * c).reshape(k, c)
         return counts, power, {"ids": m.ids, "power": p, "origin": org, "by_record": by_record}
 
 

@@ -81,6 +81,9 @@ def figure_names(con) -> tuple[str, ...]:
 FIGURE_WORKERS = 1
 #: Figures drawn from analysis.results.figure_parts, and from the whole analysis (the others need only the log).
 FROM_PARTS = ("fig10_storage_room", "fig11_bed_elevator", "diag_lost_matches", "diag_takeover", "diag_coherence")
+#: the part of results.figure_parts each of them draws: queued as soon as that part is done
+PART_OF = {"fig10_storage_room": "storage", "fig11_bed_elevator": "abbreviation", "diag_lost_matches": "losses",
+           "diag_takeover": "takeover", "diag_coherence": "coherence"}
 FROM_RESULTS = ("fig07_goal_rates",)  # its goal rates are the analysis' (paper_figures/fig07_goal_rates.py)
 #: Slowest first, so that the last figures to start are short ones (about 0.4-1 s each on the paper profile).
 DRAW_ORDER = ("fig10_storage_room", "fig05_laser_scans", "fig11_bed_elevator", "fig08_covert_failures",
@@ -238,7 +241,7 @@ class Drawing:
 
 def analyse(con, drawing: Drawing):
     """``(results.compute, its seconds)`` with the figures drawn beside it: those that need only the
-    log from the start, Figures 10-11 and the diagnostic once results.figure_parts is done, Figure 7
+    log from the start, Figures 10-11 and the diagnostics each once its part of results.figure_parts is done, Figure 7
     after the rest (docs/performance.md, Report). ``drawing.results()`` then waits for them."""
     from analysis import install_views, results as R
     from paper_figures.common import Log
@@ -250,11 +253,15 @@ def analyse(con, drawing: Drawing):
         if name not in FROM_PARTS + FROM_RESULTS:
             drawing.add(name, log)
     t0 = time.perf_counter()
-    parts = R.figure_parts(con, plan=log.plan())
+
+    def ready(key, part):  # each figure of a part queued as soon as its part is done
+        log.add(**{key: part})
+        for name in names:
+            if name in FROM_PARTS and PART_OF[name] == key:
+                drawing.add(name, log)
+
+    parts = R.figure_parts(con, plan=log.plan(), ready=ready)
     log.add(**parts)
-    for name in names:
-        if name in FROM_PARTS:
-            drawing.add(name, log)
     r = R.compute(con, parts=parts)
     seconds = time.perf_counter() - t0
     log.results = r
