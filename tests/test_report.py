@@ -274,3 +274,20 @@ def test_figures_help_names_the_figures_that_exist():
     for name in FIGURES + RECOGNITION_FIGURES:
         assert str(int(name[3:5])) in text
     assert "4-11" not in text and "take" in text
+
+
+def test_figure_parts_hands_each_part_over_as_it_is_done(quick_log):
+    """analyse queues Figures 10-11 and the diagnostics as their parts come (report.PART_OF): every
+    part that a figure draws is handed over once, storage room first, and is the part returned."""
+    from analysis import install_views, results as R
+    from psl_repro import eventlog, report
+
+    con = eventlog.open_log(quick_log, read_only=True)
+    try:
+        install_views(con)
+        got = []
+        parts = R.figure_parts(con, ready=lambda key, part: got.append((key, part)))
+    finally:
+        con.close()
+    assert [k for k, _ in got][0] == "storage" and sorted(k for k, _ in got) == sorted(set(report.PART_OF.values()))
+    assert all(parts[k] is p for k, p in got)

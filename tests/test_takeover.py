@@ -134,6 +134,15 @@ def test_powers_recomputed_from_the_log_match_the_run(quick_log):
         for t in range(0, len(steps), 7):
             counts, power, each = model.step(ev, t, lam)
             assert len(each["ids"]) == steps["n_matching"].iloc[t]
+            # C_C(h) read once per model, and the one-bincount split: the per-step computation's bits
+            w = model.psl.context_confidence(each["ids"]) * lam[None, :]
+            assert np.array_equal(model.confidence[each["ids"]] * lam[None, :], w)
+            tot = w.sum(axis=1, keepdims=True)
+            part = each["power"][:, None] * np.divide(w, tot, out=np.zeros_like(w), where=tot > 0)
+            org, ok = each["origin"], each["origin"] >= 0
+            cols = [np.bincount(org[ok], weights=part[ok, j], minlength=len(model.contexts))
+                    for j in range(part.shape[1])]
+            assert np.array_equal(np.stack(cols, axis=1), each["by_record"])
             h = steps["hypothesis_id"].iloc[t]
             if pd.notna(h):
                 assert int(h) in set(each["ids"].tolist())

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from psl_repro.report.figures import (CAPTIONS, DIAGNOSTICS, DRAW_ORDER, FIGURE_WORKERS, FIGURES, FROM_PARTS,
-                                      FROM_RESULTS, GOALLESS_FIGURES, RECOGNITION_FIGURES, Drawing, analyse,
+                                      FROM_RESULTS, GOALLESS_FIGURES, PART_OF, RECOGNITION_FIGURES, Drawing, analyse,
                                       draw_figures, figure_names)
 from psl_repro.report.inputs import ReportInputs, gather
 from psl_repro.report.render import Doc, write_text
@@ -31,7 +31,7 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["CAPTIONS", "DIAGNOSTICS", "DRAW_ORDER", "FIGURES", "FIGURE_WORKERS", "FROM_PARTS", "FROM_RESULTS",
-           "GOALLESS_FIGURES", "GOALLESS_SECTIONS", "RECOGNITION_FIGURES", "SECTIONS", "Doc", "Drawing",
+           "GOALLESS_FIGURES", "GOALLESS_SECTIONS", "PART_OF", "RECOGNITION_FIGURES", "SECTIONS", "Doc", "Drawing",
            "ReportInputs", "analyse", "as_run_facts", "build", "captions", "draw_figures", "explore_links",
            "figure_names", "finish_run", "gather", "overt_partner", "run_time_parts", "write_report", "write_text"]
 
