@@ -17,8 +17,8 @@ from psl_repro import kernels
 
 from psl_repro.benches import describe_us, in_units, target
 
-#: median step targets (paper-profile model, 2 cores; docs/performance.md)
-STEP_TARGET_US = {"overt": 250.0, "covert": 150.0}
+#: median step targets (paper-profile model, 2 cores, idle; issue 38; docs/performance.md)
+STEP_TARGET_US = {"overt": 150.0, "covert": 90.0}
 TRAIN_TARGET_S = 10.0  # 8 epochs on the 12 demonstrations
 
 #: (part, the functions whose cumulative time it is, the parts inside them to subtract), for
