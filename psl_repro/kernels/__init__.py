@@ -10,7 +10,9 @@ arctangents stay in numpy, whose implementations a compiled loop need not match.
 
 The kernels live beside the numpy code they mirror, each owner's in its ``_compiled.py``
 (``psl/_compiled.py``, ``world/_compiled.py``, ``baselines/_compiled.py``,
-``trials/_compiled.py``), as plain Python functions marked with :func:`jit`. Importing them
+``trials/_compiled.py``), as plain Python functions marked with :func:`jit`. Each mirrors its
+numpy reference line for line in its arithmetic: the same operations in the same order, numpy's
+error model, sums in numpy's order (``kernels/sums.py``). Importing them
 imports no numba; ``load(module)`` compiles a module's marked functions with numba when the
 backend is numba, and gives the module, or None for the numpy path.
 

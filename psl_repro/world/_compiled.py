@@ -1,10 +1,8 @@
 """The compiled twins of the laser (Section 5): ``laser.cast_rays`` after its arctangents,
 and ``laser.Laser.scan``'s noise and sector means.
 
-Each mirrors its numpy reference line for line in its arithmetic (the same operations in
-the same order, numpy's error model, sums in numpy's order), so the results are
-bit-identical; plain Python until ``load()`` compiles them with numba
-(psl_repro/kernels; docs/performance.md, "Compiled kernels"; tests/test_kernels.py).
+Bit-identical to their numpy reference, by the rules of ``psl_repro/kernels`` (its docstring;
+docs/performance.md, "Compiled kernels"; tests/test_kernels.py).
 """
 
 from __future__ import annotations
