@@ -16,7 +16,7 @@ import warnings
 from pathlib import Path
 
 
-from psl_repro import __version__, api, crash
+from psl_repro import __version__, api, crash, paths
 from psl_repro.config import SETTINGS, find
 from psl_repro.envs_cli import add_parsers as add_env_parsers  # export, evaluate (issue 35)
 from psl_repro.errors import CheckFailed, UsageError
@@ -92,20 +92,6 @@ def _out_file(text: str) -> Path:
     if text.endswith(("/", os.sep)) or (os.altsep and text.endswith(os.altsep)):
         raise UsageError(f"{text}: names a folder (it ends in a slash); give a file name")
     return path_arg(text)
-
-
-def _out_folder(command: str, old_suffixes: set[str], hint: str):
-    """An argparse type for ``--out DIR``, a folder in every command: a name ending in one of the
-    ``old_suffixes`` (the file ``--out`` named before) is refused with ``hint``, the new option."""
-
-    def parse(text: str) -> Path:
-        path = path_arg(text)
-        if path.suffix.lower() in old_suffixes and not path.is_dir():
-            raise UsageError(f"{command} --out {text}: --out names a folder in every command; {hint}")
-        return path
-
-    parse.__name__ = "folder"
-    return parse
 
 
 def _add_parser(sub, name: str, help: str, description: str | None = None):
@@ -198,7 +184,7 @@ def _add_train(sub) -> None:
     p = _add_parser(sub, "train", "train and save a model (PSL, or a baseline) from a log's demonstrations")
     p.add_argument("--db", type=path_arg, required=True, help="a log holding demonstrations (from demonstrate or run-all)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--out", type=_out_folder("train", {".npz"}, "name the model file with --model-file FILE"),
+    where.add_argument("--out", type=paths.folder_arg("train", {".npz"}, "name the model file with --model-file FILE"),
                        default=None, metavar="DIR", help="folder for DIR/model.npz (default: the log's folder)")
     where.add_argument("--model-file", type=_out_file, default=None, metavar="FILE",
                        help="the model file to write instead (a new .npz)")
@@ -239,7 +225,7 @@ def _add_trial(sub) -> None:
     p.add_argument("--condition", default=None, help="with --seed: start-goal, e.g. bed-kitchen")
     p.add_argument("--mode", default=None, choices=("overt", "covert"), help="with --seed: overt or covert")
     p.add_argument("--model", type=path_arg, default=None, help="model file (default: the log's newest model)")
-    p.add_argument("--out", type=_out_folder("trial", {".duckdb", ".db"}, "give a folder: the trial is written "
+    p.add_argument("--out", type=paths.folder_arg("trial", {".duckdb", ".db"}, "give a folder: the trial is written "
                                              "to DIR/log.duckdb"),
                    default=None, metavar="DIR", help="also write the trial to DIR/log.duckdb (a new log)")
     _add_trial_options(p)
@@ -423,7 +409,7 @@ def _add_replay(sub) -> None:
     p.add_argument("--db", type=path_arg, required=True, help="the run's log.duckdb (opened read-only)")
     p.add_argument("--trial", type=_int_option("--trial", 0, TRIAL_ID_MAX), required=True, help="trial_id (see: query --db FILE \"SELECT * FROM trials\")")
     where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--out", type=_out_folder("replay", {".gif"}, "name the GIF with --gif FILE"), metavar="DIR",
+    where.add_argument("--out", type=paths.folder_arg("replay", {".gif"}, "name the GIF with --gif FILE"), metavar="DIR",
                        help="folder for DIR/trial-<trial>.gif")
     where.add_argument("--gif", type=_out_file, metavar="FILE", help="the GIF to write instead, e.g. trial.gif")
     p.add_argument("--frames", type=_int_option("--frames", 1, MAX_COUNT), default=None, help="at most this many frames, spread evenly at real time (default: every step, 20 per second)")

@@ -9,6 +9,7 @@ including a missing optional dependency (gymnasium, minari), which names what to
 from __future__ import annotations
 
 
+from psl_repro import paths
 from psl_repro.paths import arg as path_arg
 from psl_repro.errors import UsageError
 
@@ -37,14 +38,14 @@ def add_export(sub) -> None:
     p.add_argument("--db", type=path_arg, required=True, help="a log holding demonstrations (opened read-only)")
     p.add_argument("--format", choices=FORMATS, default="minari",
                    help="minari (default: needs the gymnasium extra), csv or parquet (docs/importing.md)")
-    p.add_argument("--out", type=path_arg, required=True, metavar="DIR",
+    p.add_argument("--out", type=paths.folder_arg("export", {f".{f}" for f in FORMATS if f != "minari"},
+                                                  f"the file is DIR/{EXPORT_STEM}.csv or DIR/{EXPORT_STEM}.parquet"),
+                   required=True, metavar="DIR",
                    help="minari: the datasets root folder (MINARI_DATASETS_PATH); csv, parquet: the folder for "
                         "DIR/demonstrations.csv or .parquet")
     p.add_argument("--trials", action="store_true", help="minari: the overt trials too, as psl_repro/trials-v0")
 
     def run(args) -> int:
-        from psl_repro import paths
-
         if not args.db.is_file():
             raise UsageError(f"--db {args.db}: no such file")
         if args.format == "minari":
@@ -55,9 +56,6 @@ def add_export(sub) -> None:
             return 0
         if args.trials:
             raise UsageError("--trials: only with --format minari (the import format holds demonstrations)")
-        if args.out.suffix.lower() in {f".{f}" for f in FORMATS} and not args.out.is_dir():
-            raise UsageError(f"export --out {args.out}: --out names a folder in every command; the file is "
-                             f"DIR/{EXPORT_STEM}.{args.format}")
         from psl_repro import atomic, eventlog
         from psl_repro.demos.importer import export_demos
         from psl_repro.demos.record import load_demos
@@ -99,7 +97,6 @@ def add_evaluate(sub) -> None:
     _option(p, "max_steps")
 
     def run(args) -> int:
-        from psl_repro import paths
         from psl_repro.envs.evaluate import DEFAULT_REPETITIONS, evaluate, load_policy
         from psl_repro.progress import heartbeat
         from psl_repro.trials.runner import TrialSettings

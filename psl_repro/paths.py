@@ -28,6 +28,21 @@ def arg(text: str) -> Path:
 arg.__name__ = "path"
 
 
+def folder_arg(command: str, old_suffixes: set[str], hint: str):
+    """The argparse type of ``--out DIR``, a folder in every command: a name ending in one of the
+    ``old_suffixes`` (the file ``--out`` named before) is refused with ``hint``, where the file goes
+    now or the option that names it."""
+
+    def parse(text: str) -> Path:
+        path = arg(text)
+        if path.suffix.lower() in old_suffixes and not path.is_dir():
+            raise UsageError(f"{command} --out {text}: --out names a folder in every command; {hint}")
+        return path
+
+    parse.__name__ = "folder"
+    return parse
+
+
 def name_max(path: Path) -> int:
     """The longest file name the file system under ``path`` allows (bytes; 255 on Linux, macOS)."""
     try:

@@ -19,6 +19,7 @@ import numpy as np
 
 from psl_repro import events as E
 from psl_repro.errors import UsageError
+from psl_repro import paths
 from psl_repro.paths import arg as path_arg
 
 
@@ -210,17 +211,13 @@ def add_parser(sub) -> None:
     from psl_repro.settings import add_option
 
     add_option(p, find("seed"), default=0, help="seed of PSL's draws (default 0)")
-    p.add_argument("--out", type=path_arg, default=None, metavar="DIR",
+    p.add_argument("--out", type=paths.folder_arg("simulate", {".csv"}, "the steps go to DIR/simulation.csv"),
+                   default=None, metavar="DIR",
                    help="write every step to DIR/simulation.csv")
 
     def run(args) -> int:
         csv = None
         if args.out is not None:
-            from psl_repro import paths
-
-            if args.out.suffix.lower() == ".csv" and not args.out.is_dir():
-                raise UsageError(f"simulate --out {args.out}: --out names a folder in every command; the steps go to "
-                                 "DIR/simulation.csv")
             csv = paths.new_file(paths.out_dir(args.out) / "simulation.csv", replace=True)
             csv.parent.mkdir(parents=True, exist_ok=True)
         simulate(args.db, args.goal, args.model, args.start_demo, args.start_scan, args.steps, args.seed, csv,

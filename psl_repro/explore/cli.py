@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from psl_repro.errors import UsageError
 from psl_repro.explore.options import int_option
+from psl_repro import paths
 from psl_repro.paths import arg as path_arg
 
 
@@ -53,7 +54,8 @@ def add_ratings(sub) -> None:
                     "stdout or DIR/ratings.csv (--out DIR). docs/explore.md, Rating.")
     p.add_argument("--db", type=path_arg, required=True, help="the rated log (opened read-only)")
     p.add_argument("--ratings", type=path_arg, default=None, help="the side file (default: beside the log)")
-    p.add_argument("--out", type=path_arg, default=None, metavar="DIR",
+    p.add_argument("--out", type=paths.folder_arg("ratings", {".csv"}, "the CSV is DIR/ratings.csv"), default=None,
+                   metavar="DIR",
                    help="write the CSV to DIR/ratings.csv (a new file) instead of stdout")
 
     def run(args) -> int:
@@ -66,9 +68,6 @@ def add_ratings(sub) -> None:
         side = args.ratings or AR.ratings_path(args.db)
         target = None
         if args.out is not None:
-            if args.out.suffix.lower() == ".csv" and not args.out.is_dir():
-                raise UsageError(f"ratings --out {args.out}: --out names a folder in every command; the CSV is "
-                                 "DIR/ratings.csv")
             target = paths.new_file(paths.out_dir(args.out) / "ratings.csv")
         con = open_log(args.db)
         try:
