@@ -37,6 +37,7 @@ from analysis import data, metrics
 from analysis.distortions import COHERENT_JUMP_M, FIRST_STEPS, JUMP_M, START_S, STORAGE
 from psl_repro.trials.goals import first_goal, outcome
 from psl_repro.outcomes import STEP_SECONDS, Outcome
+from psl_repro.psl.membership import membership
 
 #: the paper's storage distortion (Section 7.1): covert storage exit 17.5 s against 4.0 s overt;
 #: we call it a prolongation when the covert exit by the dead-reckoned path is at least this many
@@ -52,14 +53,12 @@ def start_room_share(inside) -> float:
 
 
 def matching_events(y1, demo_laser, eps: float) -> np.ndarray:
-    """Which demonstration events match e_1 = (∅, y_1): membership over the laser sectors only (the
-    motor part of e_1 is missing) positive, ``min_s (1 - |y1_s - d_s| / eps) > 0``."""
-    y1 = np.asarray(y1, dtype=float)
+    """Which demonstration events match e_1 = (∅, y_1): PSL's membership (eqs. 3-5,
+    ``psl.membership``) over the laser sectors only (the motor part of e_1 is missing) positive."""
     d = np.asarray(demo_laser, dtype=float)
     if not len(d):
         return np.zeros(0, dtype=bool)
-    mu = 1.0 - np.abs(d - y1[None, :]).max(axis=1) / float(eps)
-    return mu > 0.0
+    return np.atleast_1d(membership(d, np.asarray(y1, dtype=float)[None, :], float(eps))) > 0.0
 
 
 def count_jumps(px, py, jump_m: float = COHERENT_JUMP_M) -> int:
