@@ -43,7 +43,11 @@ def workload() -> None:
     psl = PSL(PSLParams.text(widths=WIDTHS), list(CONTEXTS), random_state=rng)
     psl.fit(demos, epochs=1)  # teaching: match, root_candidates, teach_records, history_problem
     h = demos[0][1][:5]
-    _, cpreds = psl.predict_with_contexts(h, dict.fromkeys(CONTEXTS, 1.0), rng)  # match_frozen, powers
+    lam = dict.fromkeys(CONTEXTS, 1.0)
+    _, cpreds = psl.predict_with_contexts(h, lam, rng)  # predict_frozen
+    psl.match(h)  # match_frozen (the analysis' matching)
+    psl.teach(h[:-1], h[-1], CONTEXTS[0], rng)  # the frozen layout is now stale: the next prediction
+    psl.predict_with_contexts(h, lam, rng)  # takes the two steps, match and powers
     gamma = ContextConfidence(CONTEXTS, sigma=0.2)
     gamma.observe(h[-1], [cpreds[c] for c in CONTEXTS], psl._w, _compiled.load())  # δ and γ
     plan = load_map()

@@ -311,6 +311,29 @@ def powers(alpha, length, ids, combined, confidence, p, cs, best):
 
 
 @jit
+def predict_frozen(q, w, clip_lo, clip_hi, base, tol, flat, sorted_rank, mark, tail, all_ids, cdf, grid,
+                   pos_of_node, end, depth, rows, node_at, Qr, hyps_of, nodes, alpha, stack, alpha_of,
+                   hyp_len, combined, confidence, best):
+    """One prediction step's compiled part in one call (``PSL.predict_with_contexts``):
+    ``root_candidates`` for the newest event ``q``, ``match_frozen`` over them, then
+    ``powers`` of the matches; the arguments are theirs, in their order. Returns the matching
+    hypotheses (ids ascending), their alpha and length, their powers and the running sum,
+    with ``best`` filled as ``powers`` fills it (untouched when nothing matches)."""
+    cand = root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_rank, mark, tail, all_ids, cdf, grid)
+    H, aH, roots, ra = match_frozen(cand, pos_of_node, end, depth, rows, node_at, Qr, hyps_of, nodes, alpha, stack,
+                                    alpha_of)
+    n = H.shape[0]
+    L = np.empty(n, dtype=hyp_len.dtype)
+    for i in range(n):
+        L[i] = hyp_len[H[i]]
+    p = np.empty(n)
+    cs = np.empty(n)
+    if n > 0:
+        powers(aH, L, H, combined, confidence, p, cs, best)
+    return H, aH, L, p, cs
+
+
+@jit
 def teach_records(H, alpha, length, c, hits, misses, hyp_parent, squared, target_rows, q, p, cs, mu):
     """The record part of one teach step (Section 4.1; ``PSL._teach``): the power ``p`` of each
     matching hypothesis under context ``c``'s confidence (its own record, else its parent's,

@@ -170,6 +170,20 @@ class RootIndex:
         edges = self._lo + np.arange(257) / self._grid
         self._cdf = np.stack([np.searchsorted(sv[:, d], edges, side="left") for d in range(D)]).astype(np.int64)
 
+    def compiled_args(self, node_event: np.ndarray) -> tuple | None:
+        """The index's arguments of ``root_candidates`` after the query (psl/_compiled.py), as
+        :meth:`candidates` passes them, after the same rebuild check; None when the index is
+        not usable (every root is then a candidate)."""
+        n = self.ids.n
+        if _rebuild_due(n - self._n_idx, self._n_idx, 64):
+            self.rebuild(node_event)
+        if not self._usable:
+            return None
+        if self._mark.shape[0] < node_event.shape[0]:
+            self._mark = np.zeros(2 * node_event.shape[0], dtype=bool)
+        return (self._w, self._lo, self._hi, self._base, self._tol, self._flat, self._sorted_rank, self._mark,
+                self.ids.buf[self._n_idx : n], self.ids.a, self._cdf, self._grid)
+
     def candidates(self, q: np.ndarray, q_present: np.ndarray | None, node_event: np.ndarray,
                    kernels=None) -> np.ndarray:
         """A superset of the roots that match ``q``; ``kernels`` (psl/_compiled.py) computes the

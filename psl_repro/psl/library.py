@@ -620,11 +620,50 @@ class PSL(kernels.Backed):
         self._check_fitted()
         hist = self._check_history(history)
         lv = self._lam(lam)
+        if self._kernels is not None and self.params.selection == "roulette":
+            got = self._predict_fused(hist, lv, rng)
+            if got is not None:
+                return got
         m = self._match(hist)
         rng = self._rng(rng)
         if self._kernels is not None and m.n_matching and self.params.selection == "roulette":
             return self._predict_compiled(m, lv, rng)
         return self._predict(m, lv, rng), self._context_predictions(m)
+
+    def _predict_fused(self, hist: np.ndarray, lv: np.ndarray, rng) -> tuple[Prediction, dict] | None:
+        """``_match`` and ``_predict_compiled`` on the frozen layout in one compiled call
+        (``predict_frozen``, psl/_compiled.py): the same matches, powers and draw; None when
+        the layout or the root index is not there (the caller then takes the two steps)."""
+        fz = self._frozen
+        n_nodes = self._node_event.n
+        if fz is None or fz.node.shape[0] != n_nodes:
+            return None
+        index = self._roots.compiled_args(self._node_event.a)
+        if index is None:
+            return None
+        n_h = self._hyp_node.n
+        if self._hyp_alpha.shape[0] < n_h:
+            self._hyp_alpha = np.empty(2 * n_h)
+        K = min(hist.shape[0], self._max_depth)
+        recent = hist[hist.shape[0] - K :]
+        best = np.empty(len(self.contexts), dtype=np.int64)
+        H, aH, L, p, cs = self._kernels.predict_frozen(
+            hist[-1], *index, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, recent[::-1] * self._invw,
+            self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha, fz.scratch_stack, self._hyp_alpha[:n_h],
+            self._hyp_len.buf, self._combined(lv), self._all_confidence(), best)
+        n = H.shape[0]
+        if n == 0:
+            return Prediction(None, 0, -1, 0, 0.0, 0.0), dict.fromkeys(self.contexts)
+        targets = self._hyp_target.buf
+        cpreds = {c: (None if b < 0 else targets[H[b]].copy()) for c, b in zip(self.contexts, best.tolist())}
+        total = cs[n - 1]
+        if total <= 0:
+            return Prediction(None, n, -1, 0, 0.0, 0.0), cpreds
+        j = min(int(cs.searchsorted(self._rng(rng).random() * total, side="right")), n - 1)
+        h = int(H[j])
+        s0, s1 = self._hyp_source.buf[h].tolist()
+        return (Prediction(targets[h].copy(), n, h, int(L[j]), float(aH[j]), float(p[j]),
+                           None if s0 < 0 else (s0, s1)), cpreds)
 
     def _predict_compiled(self, m: Match, lv: np.ndarray, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
         """``_predict`` and ``_context_predictions`` with the powers from one compiled pass
