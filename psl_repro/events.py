@@ -14,6 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
+try:  # the ufunc np.clip calls (numpy/_core/_methods.py), for one event's 20 values
+    from numpy._core.umath import clip as _clip
+except ImportError:  # numpy < 2
+    from numpy.core.umath import clip as _clip
+
 N_SECTORS = 20
 LASER_RANGE = 16.0
 
@@ -45,7 +50,7 @@ def make_event(u_lin: float, u_ang: float, sectors: np.ndarray) -> np.ndarray:
     e = np.empty(D)
     e[U_ANG] = u_ang
     e[U_LIN] = u_lin
-    e[LASER] = np.clip(sectors, 0.0, LASER_RANGE)
+    _clip(sectors, 0.0, LASER_RANGE, out=e[LASER])  # np.clip's own ufunc, without its wrapper's cost
     return e
 
 

@@ -71,6 +71,7 @@ class ContextConfidence:
         self.sigma = float(sigma)
         self.floor = float(floor)
         self.gamma = np.full(len(self.contexts), 1.0 / len(self.contexts))
+        self._buf: tuple | None = None  # observe's scratch
 
     def update(self, delta: Mapping[str, float] | np.ndarray) -> np.ndarray:
         d = np.array([delta[c] for c in self.contexts], dtype=float) if isinstance(delta, Mapping) else np.asarray(delta, dtype=float)
@@ -91,13 +92,18 @@ class ContextConfidence:
             d = prediction_errors(event, predicted, widths, kernels)
             return d, self.update(d)
         event = np.asarray(event, dtype=float)
-        P = np.empty((C, event.shape[0]))
-        has = np.zeros(C, dtype=bool)
+        D = event.shape[0]
+        buf = self._buf
+        if buf is None or buf[0].shape[1] != D:  # kept between steps: the kernel reads the rows ``has`` marks
+            buf = self._buf = (np.empty((C, D)), np.zeros(C, dtype=bool), np.empty(C))
+        P, has, arg = buf
         for k, p in enumerate(predicted):
-            if p is not None:
+            if p is None:
+                has[k] = False
+            else:
                 P[k] = p
                 has[k] = True
-        d, arg, g = np.empty(C), np.empty(C), np.empty(C)
+        d, g = np.empty(C), np.empty(C)
         kernels.delta_and_exponent(event, P, has, np.asarray(widths, dtype=float), 2.0 * self.sigma**2, d, arg)
         kernels.gamma_step(self.gamma, np.exp(arg), self.floor, g)
         self.gamma = g

@@ -339,10 +339,13 @@ def policy_actor(policy, context: str | None, tw: TrialWorld, n_max: int, clip: 
         view = seen[: t + 1]
         view.flags.writeable = False
         u = policy(view, context, scan=tw.ranges) if scan else policy(view, context)
-        try:
-            u_lin, u_ang = (float(v) for v in np.asarray(u, dtype=float).reshape(2))
-        except (TypeError, ValueError):
-            raise ValueError(f"policy returned {u!r} at step {t}; expected a command (u_lin, u_ang)") from None
+        if type(u) is tuple and len(u) == 2 and type(u[0]) is float and type(u[1]) is float:
+            u_lin, u_ang = u  # PSLPolicy's own commands: already two floats
+        else:
+            try:
+                u_lin, u_ang = (float(v) for v in np.asarray(u, dtype=float).reshape(2))
+            except (TypeError, ValueError):
+                raise ValueError(f"policy returned {u!r} at step {t}; expected a command (u_lin, u_ang)") from None
         return clip_command(u_lin, u_ang) if clip else (u_lin, u_ang)
 
     return act
