@@ -92,6 +92,43 @@ def test_matching_and_predictions_agree_with_nan_dimensions_and_lambda(seed):
     assert ra.random() == rb.random()  # the same number of draws
 
 
+def test_matching_agrees_when_stored_events_have_nan():
+    """A library taught events with a missing dimension keeps NaN in its stored events: the
+    compiled walk then tests every dimension for NaN (``rows_nan``), and still gives the
+    numpy path's matches and predictions."""
+    rng = np.random.default_rng(5)
+    demos = _sequences(rng)
+    params = PSLParams.text(widths=(1.0, 0.8, 1.2), train_skip=0)
+    psl = _with_backend(PSL(params, ["A", "B"], random_state=6), "numba")
+    psl.fit(demos, epochs=2)
+    for ctx, ev in demos:  # fit refuses NaN; teach takes histories with a dimension missing
+        for t in range(2, ev.shape[0], 4):
+            h = ev[max(0, t - 4) : t].copy()
+            h[:, 0] = np.nan
+            psl.teach(h, ev[t], ctx, rng)
+    psl.freeze()
+    assert psl._frozen.rows_nan
+    ra, rb = np.random.default_rng(12), np.random.default_rng(12)
+    checked = 0
+    for _ctx, ev in demos:
+        for t in range(1, ev.shape[0], 2):
+            h = ev[max(0, t - 6) : t + 1] + rng.normal(0.0, 0.2, (min(t, 6) + 1, 3))
+            ma = _with_backend(psl, "numba")._match(h)
+            mb = _with_backend(psl, "numpy")._match(h)
+            np.testing.assert_array_equal(ma.ids, mb.ids)
+            np.testing.assert_array_equal(ma.alpha, mb.alpha)
+            pa, ca = _with_backend(psl, "numba").predict_with_contexts(h, {"A": 1.0, "B": 0.2}, ra)
+            pb, cb = _with_backend(psl, "numpy").predict_with_contexts(h, {"A": 1.0, "B": 0.2}, rb)
+            assert _same_prediction(pa, pb)
+            for c in ca:
+                assert (ca[c] is None) == (cb[c] is None)
+                if ca[c] is not None:
+                    np.testing.assert_array_equal(ca[c], cb[c])
+            checked += ma.n_matching > 0
+    assert checked > 20
+    assert ra.random() == rb.random()
+
+
 def test_the_laser_reads_the_same_ranges_and_sectors(default_plan):
     from psl_repro.world import _compiled
     from psl_repro.world.laser import Laser

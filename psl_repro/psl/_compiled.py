@@ -42,6 +42,40 @@ def _membership(rows, node, Q, k):
 
 
 @jit(inline=True)
+def _membership_present(rows, node, Q, k, present, n_present):
+    """``_membership`` for a stored event without NaN: the dimensions of ``Q[k]`` that are
+    present are listed in ``present[k, :n_present[k]]``, so only they are read, with no NaN
+    test. The same value where it matters: the maximum is the same whatever the order, and a
+    dimension off by a whole width again ends the loop with a value <= 0."""
+    m = 0.0
+    for j in range(n_present[k]):
+        d = present[k, j]
+        v = abs(rows[node, d] - Q[k, d])
+        if v >= 1.0:
+            return 1.0 - v
+        if v > m:
+            m = v
+    if n_present[k] == 0:
+        return 0.0
+    return 1.0 - m
+
+
+@jit(inline=True)
+def _present_dims(Q):
+    """Per row of ``Q``, its non-NaN dimensions (``present[k, :n[k]]``, ascending)."""
+    K = Q.shape[0]
+    D = Q.shape[1]
+    present = np.empty((K, D), dtype=np.int64)
+    n = np.zeros(K, dtype=np.int64)
+    for k in range(K):
+        for d in range(D):
+            if Q[k, d] == Q[k, d]:
+                present[k, n[k]] = d
+                n[k] += 1
+    return present, n
+
+
+@jit(inline=True)
 def _push(buf_i, buf_f, n, i, f):
     if n == buf_i.shape[0]:
         new_i = np.empty(2 * n, dtype=buf_i.dtype)
@@ -150,20 +184,26 @@ def _hypotheses(nodes, alpha, n, hyps_of, alpha_of):
 
 
 @jit
-def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes, alpha, stack, alpha_of):
+def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes, alpha, stack, alpha_of,
+                 rows_nan):
     """``match`` over the frozen preorder layout (psl/_storage.py, FrozenForest): each matched
     root's subtree is one block of ``rows`` (width-scaled events in preorder), scanned in
     order, and a node that does not match skips its whole subtree. ``nodes``, ``alpha``
     (a slot per node), ``stack`` (one per depth) and ``alpha_of`` (one per hypothesis) are
-    scratch."""
+    scratch. ``rows_nan``: whether any stored event has a NaN (else each membership reads
+    only the history's present dimensions, ``_membership_present``)."""
     K = Q.shape[0]
+    present, n_present = _present_dims(Q)
     nr = 0
     n = 0
     roots = np.empty(cand.shape[0], dtype=np.int64)
     ra = np.empty(cand.shape[0])
     for c in range(cand.shape[0]):
         p = pos_of_node[cand[c]]
-        a = _membership(rows, p, Q, 0)
+        if rows_nan:
+            a = _membership(rows, p, Q, 0)
+        else:
+            a = _membership_present(rows, p, Q, 0, present, n_present)
         if not a > 0:
             continue
         roots[nr] = cand[c]
@@ -180,7 +220,10 @@ def match_frozen(cand, pos_of_node, end, depth, rows, node_at, Q, hyps_of, nodes
             if d > K:  # deeper than the history reaches
                 i = end[i]
                 continue
-            a = _membership(rows, i, Q, d - 1)
+            if rows_nan:
+                a = _membership(rows, i, Q, d - 1)
+            else:
+                a = _membership_present(rows, i, Q, d - 1, present, n_present)
             ap = stack[d - 2]
             if ap < a:
                 a = ap
@@ -312,7 +355,7 @@ def powers(alpha, length, ids, combined, confidence, p, cs, best):
 
 @jit
 def predict_frozen(q, w, clip_lo, clip_hi, base, tol, flat, sorted_rank, mark, tail, all_ids, cdf, grid,
-                   pos_of_node, end, depth, rows, node_at, Qr, hyps_of, nodes, alpha, stack, alpha_of,
+                   pos_of_node, end, depth, rows, node_at, Qr, hyps_of, nodes, alpha, stack, alpha_of, rows_nan,
                    hyp_len, combined, confidence, best):
     """One prediction step's compiled part in one call (``PSL.predict_with_contexts``):
     ``root_candidates`` for the newest event ``q``, ``match_frozen`` over them, then
@@ -321,7 +364,7 @@ def predict_frozen(q, w, clip_lo, clip_hi, base, tol, flat, sorted_rank, mark, t
     with ``best`` filled as ``powers`` fills it (untouched when nothing matches)."""
     cand = root_candidates(q, w, clip_lo, clip_hi, base, tol, flat, sorted_rank, mark, tail, all_ids, cdf, grid)
     H, aH, roots, ra = match_frozen(cand, pos_of_node, end, depth, rows, node_at, Qr, hyps_of, nodes, alpha, stack,
-                                    alpha_of)
+                                    alpha_of, rows_nan)
     n = H.shape[0]
     L = np.empty(n, dtype=hyp_len.dtype)
     for i in range(n):

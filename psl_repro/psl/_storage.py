@@ -267,6 +267,7 @@ class FrozenForest:
         self._slot = np.zeros(n, dtype=np.int64)
         # for the compiled matching (psl/_compiled.py): the same events row-major, and scratch
         self.rows = np.ascontiguousarray(self.cols.T)
+        self.rows_nan = bool(np.isnan(self.rows).any())
         self.scratch_nodes = np.empty(n, dtype=np.int64)
         self.scratch_alpha = np.empty(n)
         self.scratch_stack = np.empty(int(self.depth.max()) if n else 1)

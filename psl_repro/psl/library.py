@@ -410,7 +410,7 @@ class PSL(kernels.Backed):
             if fz is not None and fz.node.shape[0] == self._node_event.n:
                 H, aH, roots, ra = kern.match_frozen(cand, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, Qr,
                                                      self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha,
-                                                     fz.scratch_stack, alpha_of)
+                                                     fz.scratch_stack, alpha_of, fz.rows_nan)
             else:
                 H, aH, roots, ra = kern.match(cand, self._node_rows.buf, Qr, self._children._mat, self._hyps_of._mat,
                                               alpha_of)
@@ -650,7 +650,7 @@ class PSL(kernels.Backed):
         H, aH, L, p, cs = self._kernels.predict_frozen(
             hist[-1], *index, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, recent[::-1] * self._invw,
             self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha, fz.scratch_stack, self._hyp_alpha[:n_h],
-            self._hyp_len.buf, self._combined(lv), self._all_confidence(), best)
+            fz.rows_nan, self._hyp_len.buf, self._combined(lv), self._all_confidence(), best)
         n = H.shape[0]
         if n == 0:
             return Prediction(None, 0, -1, 0, 0.0, 0.0), dict.fromkeys(self.contexts)
