@@ -30,6 +30,8 @@ _SECTOR_COUNT = np.bincount(BEAM_SECTOR, minlength=N_SECTORS).astype(float)
 _TWO_PI = 2.0 * math.pi
 _SPAN_EPS = 1e-9  # beam units: a beam this close outside a span still tests the segment
 _NO_SIDES = np.zeros(0, dtype=bool)
+_FIRST, _SECOND, _LAST = float(BEAM_ANGLES[0]), float(BEAM_ANGLES[1]), float(BEAM_ANGLES[-1])
+_TURNS: dict[int, np.ndarray] = {}  # np.arange(period) of the compiled cast, made once per period
 _NO_NOISE = np.zeros(0)
 
 
@@ -156,16 +158,19 @@ class Laser:
         """``cast_rays`` for the laser's own beams, its angle arithmetic done on the three angles
         it uses (each as ``BEAM_ANGLES + theta`` would hold it), then the kernel."""
         th = float(pose[2])
-        a0, a1 = float(BEAM_ANGLES[0]) + th, float(BEAM_ANGLES[1]) + th
+        a0, a1 = _FIRST + th, _SECOND + th
         step = a1 - a0
         period = int(round(_TWO_PI / step))
         if (period < N_BEAMS or abs(period * step - _TWO_PI) > 1e-9
-                or abs((float(BEAM_ANGLES[-1]) + th - a0) - step * (N_BEAMS - 1)) > 1e-9):
+                or abs((_LAST + th - a0) - step * (N_BEAMS - 1)) > 1e-9):
             return cast_rays(self.segments, pose[:2], BEAM_ANGLES + th, self.max_range, self.one_sided, self.kernels)
         ox, oy = float(pose[0]), float(pose[1])
         rel = self.segments - np.array((ox, oy, ox, oy))
         back = a0 - 0.5 * (_TWO_PI - step * (N_BEAMS - 1))
-        ang = a0 + step * np.arange(period)
+        turn = _TURNS.get(period)
+        if turn is None:
+            turn = _TURNS[period] = np.arange(period)
+        ang = a0 + step * turn
         sides = _NO_SIDES if self.one_sided is None else self.one_sided
         return self.kernels.cast_spans(rel, np.arctan2(rel[:, 1::2], rel[:, 0::2]), sides, np.cos(ang), np.sin(ang),
                                        period, N_BEAMS, step, a0, back, self.max_range, _SPAN_EPS)

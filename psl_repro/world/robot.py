@@ -166,6 +166,11 @@ class World:
         k = 0
         collided = False
         contact = self._contact
+        touched, cp_space = self._touched, space._space
+        # Space.step's queues: only a queued body, shape or callback needs Space.step itself; the
+        # substeps below queue nothing (pre_solve only sets ``touched``), so once a substep has
+        # run Space.step the queues stay empty for the rest of the step
+        queued = bool(space._bodies_to_check or space._add_later or space._remove_later or space._post_step_callbacks)
         for _ in range(self.substeps):
             k += 1
             if contact:  # restart the ramp from the measured speeds
@@ -185,12 +190,14 @@ class World:
             if not contact:
                 set_vel(b, vel)
                 set_w(b, w)
-            self._touched[0] = False
-            if space._bodies_to_check or space._add_later or space._remove_later or space._post_step_callbacks:
+            touched[0] = False
+            if queued:
                 space.step(h)
+                queued = bool(space._bodies_to_check or space._add_later or space._remove_later
+                              or space._post_step_callbacks)
             else:  # what Space.step does when it has nothing queued
-                _cp.cpSpaceStep(space._space, h)
-            contact = self._contact_now()
+                _cp.cpSpaceStep(cp_space, h)
+            contact = touched[0]  # = self._contact_now()
             collided |= contact
         self._contact = contact
         self.v, self.w = v, w
