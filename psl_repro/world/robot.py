@@ -197,7 +197,7 @@ class World:
                               or space._post_step_callbacks)
             else:  # what Space.step does when it has nothing queued
                 _cp.cpSpaceStep(cp_space, h)
-            contact = touched[0]  # = self._contact_now()
+            contact = self._contact_now()
             collided |= contact
         self._contact = contact
         self.v, self.w = v, w
