@@ -21,10 +21,11 @@ import sys
 import time
 from pathlib import Path
 
+import duckdb
 from tqdm import tqdm
 
 from psl_repro.provenance import code_version
-from psl_repro import eventlog
+from psl_repro import crash, eventlog
 from psl_repro.config import (PSL_OVERRIDES, RunConfig, check_run_options, check_workers,  # noqa: F401 (re-exported)
                                psl_params, settings_differences)
 from psl_repro.errors import UsageError
@@ -182,9 +183,18 @@ def _run_in_worker(spec: TrialSpec) -> TrialResult:
     return run_trial(spec, _WORKER)
 
 
+#: finished trials are written together, in one transaction, once the first of them has waited
+#: this long or this many wait (an insert's fixed cost is most of a short trial's write;
+#: docs/performance.md, docs/failure.md)
+WRITE_EVERY_S = 1.0
+WRITE_BATCH = 16
+
+
 def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path, workers: int, show: bool,
                say=None) -> None:
-    """Run ``specs`` and write each trial as it finishes (one transaction per trial).
+    """Run ``specs`` and write the trials as they finish, each trial whole: those finished
+    within ``WRITE_EVERY_S`` of each other (at most ``WRITE_BATCH``) in one transaction. When
+    the run stops on an error or a signal, the finished trials still waiting are written first.
 
     ``say``, when given, gets one line per written trial (``--verbose``).
     """
@@ -193,22 +203,50 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
     bar = tqdm(total=len(specs), desc="trials", unit="trial", disable=not show)
     lines = Lines("trials", len(specs), enabled=None if not show else False)  # off a terminal: a line every 10 s
     done = 0
+    waiting: list[TrialResult] = []
+    since = [0.0]  # when the oldest waiting trial finished
 
-    def written(r: TrialResult) -> None:
+    def flush() -> None:
         nonlocal done
-        eventlog.write_trial(con, r.row, r.events, r.signals)
-        done += 1
-        bar.update(1)
-        lines.tick()
-        if say is not None:
-            row = r.row
-            say(f"trial {done}/{len(specs)}: #{row['trial_id']} {row['condition']} {row['mode']} -> {row['outcome']}"
-                f" ({row['end_reason']}, {row['n_steps']} steps)")
+        batch = sorted(waiting, key=lambda r: r.row["trial_id"])
+        eventlog.write_trials(con, [(r.row, r.events, r.signals) for r in batch])
+        waiting.clear()
+        for r in batch:
+            done += 1
+            bar.update(1)
+            lines.tick()
+            if say is not None:
+                row = r.row
+                say(f"trial {done}/{len(specs)}: #{row['trial_id']} {row['condition']} {row['mode']} -> "
+                    f"{row['outcome']} ({row['end_reason']}, {row['n_steps']} steps)")
+
+    def finished(r: TrialResult) -> None:
+        if not waiting:
+            since[0] = time.monotonic()
+        waiting.append(r)
+
+    def due(last_one: bool) -> bool:
+        return bool(waiting) and (last_one or len(waiting) >= WRITE_BATCH
+                                  or time.monotonic() - since[0] >= WRITE_EVERY_S)
+
+    def flush_on_stop(exc: BaseException) -> None:
+        """The finished trials of a run that stops: written, unless writing is what failed."""
+        if waiting and not isinstance(exc, duckdb.Error) and not crash.disk_full(exc):
+            try:
+                flush()
+            except Exception:  # the stop's own error is the one to report
+                pass
 
     try:
         if workers == 1 or len(specs) <= 1:
-            for spec in specs:
-                written(run_trial(spec, ctx))
+            try:
+                for i, spec in enumerate(specs):
+                    finished(run_trial(spec, ctx))
+                    if due(i == len(specs) - 1):
+                        flush()
+            except BaseException as exc:
+                flush_on_stop(exc)
+                raise
             return
         args = (str(model_path), ctx.plan.source, ctx.plan.name, dict(ctx.classifier.prototypes), ctx.settings,
                 ctx.run_id, ctx.model_id, ctx.places, ctx.start_poses)
@@ -219,10 +257,17 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
             try:
                 with signals_deferred():  # a Ctrl-C while the workers start lands after it (docs/failure.md)
                     futures = [pool.submit(_run_in_worker, s) for s in specs]
-                for fut in cf.as_completed(futures):
-                    written(fut.result())
-            except BaseException:
+                pending = set(futures)
+                while pending:
+                    wait = None if not waiting else max(0.0, WRITE_EVERY_S - (time.monotonic() - since[0]))
+                    ready, pending = cf.wait(pending, timeout=wait, return_when=cf.FIRST_COMPLETED)
+                    for fut in sorted(ready, key=futures.index):
+                        finished(fut.result())
+                    if due(not pending):
+                        flush()
+            except BaseException as exc:
                 stop_pool(pool)  # Ctrl-C, SIGTERM or an error: no worker outlives the run
+                flush_on_stop(exc)
                 raise
     finally:
         bar.close()

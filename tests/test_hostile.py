@@ -565,11 +565,11 @@ def test_progress_lines_when_stderr_is_not_a_terminal(capsys, monkeypatch):
     monkeypatch.setattr(progress, "EVERY_S", 0.0)
 
     class R:
-        row = {}
+        row = {"trial_id": 0}
         events = signals = None
 
     monkeypatch.setattr(experiment, "run_trial", lambda spec, ctx: R())
-    monkeypatch.setattr(eventlog, "write_trial", lambda *a: None)
+    monkeypatch.setattr(eventlog, "write_trials", lambda *a: None)
     experiment.run_trials(None, [1, 2, 3], None, None, workers=1, show=False)
     err = capsys.readouterr().err
     assert "trials: 3/3 (100 %)" in err

@@ -10,7 +10,7 @@ import os
 import re
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator, Mapping
+from typing import Iterator, Mapping, Sequence
 
 import duckdb
 import numpy as np
@@ -20,7 +20,7 @@ from psl_repro.errors import UsageError
 from psl_repro.eventlog.schema import SCHEMA_VERSION, TABLES
 from psl_repro.outcomes import STEP_SECONDS
 
-__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "completed_trials", "read_laser", "one", "logged_settings", "check_readable", "open_checked", "holds_nothing",
+__all__ = ["SCHEMA_VERSION", "TABLES", "open_log", "create_schema", "to_arrow", "append", "transaction", "write_trial", "write_trials", "completed_trials", "read_laser", "one", "logged_settings", "check_readable", "open_checked", "holds_nothing",
            "step_seconds", "columns"]
 
 
@@ -318,6 +318,19 @@ def write_trial(con: duckdb.DuckDBPyConnection, row: Mapping, events: Mapping, s
         append(con, "trial_events", events)
         append(con, "context_signals", signals)
         append(con, "trials", row)
+
+
+def write_trials(con: duckdb.DuckDBPyConnection, trials: Sequence[tuple[Mapping, Mapping, Mapping]]) -> None:
+    """Several trials, each ``(row, events, signals)``, in one transaction: one insert per table
+    for all of them (an insert's fixed cost is most of a short trial's write;
+    docs/performance.md). All of them land or none."""
+    if not trials:
+        return
+    with transaction(con):
+        for table, k in (("trial_events", 1), ("context_signals", 2), ("trials", 0)):
+            parts = [to_arrow(t[k]) for t in trials]
+            # a column that is NULL in one trial (Arrow type null) takes the others' type
+            append(con, table, parts[0] if len(parts) == 1 else pa.concat_tables(parts, promote_options="permissive"))
 
 
 def completed_trials(con: duckdb.DuckDBPyConnection) -> set[int]:
