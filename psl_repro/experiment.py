@@ -86,7 +86,7 @@ def ensure_verification(con, run_id: str, plan, demos, profile: Profile, config:
                                                   config.settings, params=psl_params(config.psl_overrides))
                 secs = time.perf_counter() - t0
         V.write_verifications(con, run_id, results, profile.epochs)
-        beside = " (beside training)" if pending is not None else ""
+        beside = " (beside training and the trials)" if pending is not None else ""
         say(f"demonstration check (paper, Section 5): {secs:.1f} s{beside}")
     V.announce(results, config.strict_verify, say)
 
@@ -347,31 +347,40 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
         if beside is None:
             ensure_verification(con, run_id, plan, demos, profile, config, say)
             psl, model_id, model_path = ensure_model(con, run_id, demos, profile, config.seed, out, say, show, config)
-        else:  # the check in its own process while this one trains (docs/performance.md)
+        else:
+            # the check in its own process while this one trains, and on while the trials run: it
+            # outlasts training, and without --strict-verify (which runs it first) its verdict is a
+            # warning that nothing before the report reads (docs/performance.md)
             from psl_repro.workers import stop_pool
 
-            pool, fut = beside
             try:
                 psl, model_id, model_path = ensure_model(con, run_id, demos, profile, config.seed, out, say, show,
                                                          config)
-                ensure_verification(con, run_id, plan, demos, profile, config, say, pending=fut)
             except BaseException:
-                stop_pool(pool)
+                stop_pool(beside[0])
                 raise
-            pool.shutdown()
-        ctx = TrialContext(plan, psl, demo_classifier(demos, plan), config.settings, run_id, model_id,
-                           demo_places(demos), demo_start_poses(demos, plan))
-        specs = trial_list(plan, profile, config.seed, config.settings.lambda_mode)
-        done = eventlog.completed_trials(con)
-        todo = [s for s in specs if s.trial_id not in done]
-        if done:
-            say(f"trials: {len(done)} of {len(specs)} already in the log")
-        t0 = time.perf_counter()
-        if todo:
-            _phase(con, run_id, "trials", "start")
-            run_trials(con, todo, ctx, model_path, workers, show, say if verbose else None)
-            _phase(con, run_id, "trials", "finish", time.perf_counter() - t0)
-            say(f"trials: ran {len(todo)} in {time.perf_counter() - t0:.1f} s")
+        try:
+            ctx = TrialContext(plan, psl, demo_classifier(demos, plan), config.settings, run_id, model_id,
+                               demo_places(demos), demo_start_poses(demos, plan))
+            specs = trial_list(plan, profile, config.seed, config.settings.lambda_mode)
+            done = eventlog.completed_trials(con)
+            todo = [s for s in specs if s.trial_id not in done]
+            if done:
+                say(f"trials: {len(done)} of {len(specs)} already in the log")
+            t0 = time.perf_counter()
+            if todo:
+                _phase(con, run_id, "trials", "start")
+                run_trials(con, todo, ctx, model_path, workers, show, say if verbose else None)
+                _phase(con, run_id, "trials", "finish", time.perf_counter() - t0)
+                say(f"trials: ran {len(todo)} in {time.perf_counter() - t0:.1f} s")
+            if beside is not None:
+                ensure_verification(con, run_id, plan, demos, profile, config, say, pending=beside[1])
+        except BaseException:
+            if beside is not None:
+                stop_pool(beside[0])
+            raise
+        if beside is not None:
+            beside[0].shutdown()
         from psl_repro.report import finish_run
 
         if report:  # with one worker (a sweep point) the figures are drawn in this process, as the trials ran
