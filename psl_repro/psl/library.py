@@ -486,21 +486,19 @@ class PSL(kernels.Backed):
         fallback = np.where(phas & has_par[:, None], pc, 0.0)
         return np.where(has, own, fallback)
 
-    def _combined_record(self, h: int, lam: np.ndarray) -> tuple[float, float]:
-        """lambda-weighted hits and misses of h over contexts holding a record (the growth rule)."""
-        hits, misses = self._hits.buf[h], self._misses.buf[h]
-        has = (hits + misses) > 0
+    def _record_in(self, h: int, c: int) -> tuple[float, float]:
+        """h's hits and misses in context c, else its parent's there, else (0, 0): the record the
+        growth rule reads (the taught context's; the parent's when h has none, as in the
+        reference implementation)."""
+        hits, misses = self._hits.buf[h, c], self._misses.buf[h, c]
+        if hits + misses > 0:
+            return float(hits), float(misses)
         p = int(self._hyp_parent.buf[h])
         if p >= 0:
-            ph, pm = self._hits.buf[p], self._misses.buf[p]
-            use_p = ~has & ((ph + pm) > 0)
-            hits = np.where(use_p, ph, hits)
-            misses = np.where(use_p, pm, misses)
-            has = has | use_p
-        wsum = float((lam * has).sum())
-        if wsum <= 0:
-            return 0.0, 0.0
-        return float((lam * has * hits).sum() / wsum), float((lam * has * misses).sum() / wsum)
+            hits, misses = self._hits.buf[p, c], self._misses.buf[p, c]
+            if hits + misses > 0:
+                return float(hits), float(misses)
+        return 0.0, 0.0
 
     # ------------------------------------------------------------------ prediction (Section 4.1)
     def _choose(self, p: np.ndarray, m: Match, rng: np.random.Generator | None) -> int:
@@ -804,7 +802,7 @@ class PSL(kernels.Backed):
                                         tgt * self._invw, p, cs, mu)
             self._version += 1
             total = cs[-1]
-            j = min(int(np.searchsorted(cs, rng.random() * total, side="right")), M - 1) if total > 0 else -1
+            j = min(int(cs.searchsorted(rng.random() * total, side="right")), M - 1) if total > 0 else -1
             if j >= 0 and mu[j] > ahat:  # step 3
                 return True
             cand = np.flatnonzero((m.alpha >= ahat) & (mu >= ahat))
@@ -840,13 +838,11 @@ class PSL(kernels.Backed):
         j = self._parent_of(m, cand, c)
         parent = int(H[j])
         Lp, ap = int(m.length[j]), float(m.alpha[j])
-        others = np.ones(m.n_matching, dtype=bool)
-        others[j] = False
-        if not ((m.length[others] > Lp).any() or (m.alpha[others] >= ap).any()):
+        # another matching hypothesis longer than the parent (the parent's own length is not
+        # longer than itself) or with alpha at least the parent's (the parent's own counts once)
+        if not ((m.length > Lp).any() or np.count_nonzero(m.alpha >= ap) > 1):
             return
-        lam = np.zeros(len(self.contexts))
-        lam[c] = 1.0
-        hits, misses = self._combined_record(parent, lam)
+        hits, misses = self._record_in(parent, c)
         if not (hits >= self.params.growth_hits or misses >= self.params.growth_misses):
             return
         if self.params.max_length is not None and Lp >= self.params.max_length:
