@@ -144,9 +144,10 @@ class Model:
         # C_C(h) of every hypothesis, read once: elementwise, so each step's rows are the same bits
         self.confidence = psl.context_confidence(np.arange(len(self.origin)))
 
-    def step(self, events: np.ndarray, t: int, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+    def step(self, events: np.ndarray, t: int, lam: np.ndarray, split: bool = True
+             ) -> tuple[np.ndarray, np.ndarray, dict | None]:
         """At step t: matching hypotheses per origin, their power per origin, and the power of
-        each matching hypothesis (by id)."""
+        each matching hypothesis (by id) with its split by record (None unless ``split``)."""
         from psl_repro.trials.history import history_window
 
         m, p = self.psl.powers(history_window(events, t, self.psl.history_length), lam)
@@ -155,6 +156,8 @@ class Model:
         ok = org >= 0
         counts = np.bincount(org[ok], minlength=k)
         power = np.bincount(org[ok], weights=p[ok], minlength=k)
+        if not split:
+            return counts, power, None
         # each power split by the context whose record gave it (its share of eq. 8's sum)
         w = self.confidence[m.ids] * lam[None, :]
         tot = w.sum(axis=1, keepdims=True)
@@ -171,17 +174,21 @@ def _db_path(con) -> Path:
     return Path(row[0])
 
 
-def _model(con, demos):
-    """The log's model with its origins, or None (no model file, or not PSL)."""
+def _model(con, demos, learned=None):
+    """The log's model with its origins, or None (no model file, or not PSL). ``learned``: the
+    trial context the log's trials ran with (its ``psl`` and ``places``), when the caller holds it
+    in memory (run-all): the model file is then not loaded again."""
     from psl_repro.config import logged_trial_settings
     from psl_repro.errors import UsageError
     from psl_repro.single import context_from_connection
     from psl_repro.trials.runner import TrialSettings
 
-    try:  # through this connection: run-all's report holds the log open for writing
-        ctx = context_from_connection(con, _db_path(con).parent, TrialSettings(**logged_trial_settings(con)))
-    except UsageError:  # no model, or its file is gone; the diagnosis then says so
-        return None
+    ctx = learned
+    if ctx is None:
+        try:  # through this connection: run-all's report holds the log open for writing
+            ctx = context_from_connection(con, _db_path(con).parent, TrialSettings(**logged_trial_settings(con)))
+        except UsageError:  # no model, or its file is gone; the diagnosis then says so
+            return None
     if not hasattr(ctx.psl, "powers") or ctx.places is None:
         return None
     return Model(ctx.psl, demos, ctx.places)
@@ -276,7 +283,7 @@ def route_sharing(route_demo, route: Route, model: Model, lam: np.ndarray, setti
     k = model.contexts.index(route.context)
     rows = []
     for t in range(len(ev)):
-        counts, power, _ = model.step(ev, t, lam)
+        counts, power, _ = model.step(ev, t, lam, split=False)
         total = power.sum()
         rows.append({"step": t, "x": float(d.x[t]), "y": float(d.y[t]), "along_m": float(along[t]),
                      **{f"n_{c}": int(n) for c, n in zip(model.contexts, counts)},
@@ -358,12 +365,13 @@ def _rerun_check(con, plan, behavior, demos, route: Route, settings: dict, origi
     return pd.DataFrame(rows), note
 
 
-def diagnose(con, behaviors: tuple[str, ...] | None = None, check: bool = True) -> dict:
+def diagnose(con, behaviors: tuple[str, ...] | None = None, check: bool = True, learned=None) -> dict:
     """The diagnosis of a log: ``{"available", "why", "runs", "routes", "check", "check_notes"}``.
 
     ``runs``: one row per lost overt run of each behaviour's own condition; ``routes``: per
     behaviour, the route-sharing frame of its first demonstration; ``check``: one row per failed
-    check run (rerun); ``check_notes``: per behaviour, what the rerun gave.
+    check run (rerun); ``check_notes``: per behaviour, what the rerun gave. ``learned``: the
+    trial context the trials ran with, if the caller holds it (:func:`_model`).
     """
     from analysis import data
     from psl_repro.config import logged_trial_settings
@@ -380,7 +388,7 @@ def diagnose(con, behaviors: tuple[str, ...] | None = None, check: bool = True) 
     meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
     demos = used_demos(load_demos(con), json.loads(meta.get("config_json", "{}")).get("demos_per_behavior", 4))
     settings = logged_trial_settings(con)
-    model = _model(con, demos)
+    model = _model(con, demos, learned)
     origin_of_demo = {d.demo_id: d.context for d in demos}
     out["contexts"] = tuple(dict.fromkeys(d.context for d in demos))
     rows, checks = [], []
@@ -422,11 +430,11 @@ def diagnose(con, behaviors: tuple[str, ...] | None = None, check: bool = True) 
     return out
 
 
-def diagnose_or_why(con) -> dict:
+def diagnose_or_why(con, learned=None) -> dict:
     """:func:`diagnose`, or, when it fails, an unavailable diagnosis naming the error (a broken
     diagnosis must not lose the report; the traceback is printed)."""
     try:
-        return diagnose(con)
+        return diagnose(con, learned=learned)
     except Exception as exc:
         from psl_repro import crash
 

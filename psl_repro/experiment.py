@@ -330,7 +330,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
         from psl_repro.report import finish_run
 
         if report:  # with one worker (a sweep point) the figures are drawn in this process, as the trials ran
-            finish_run(con, out, say, workers=None if workers > 1 else 0)
+            finish_run(con, out, say, workers=None if workers > 1 else 0, learned=ctx)  # its model: not reloaded
         if state != "finished":
             started = dict(con.execute("SELECT key, value FROM meta").fetchall())["started_at"]
             with eventlog.transaction(con):

@@ -75,15 +75,17 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
     return md, htm
 
 
-def finish_run(con, out: Path, say=print, workers: int | None = None) -> None:
+def finish_run(con, out: Path, say=print, workers: int | None = None, learned=None) -> None:
     """The analysis with the figures drawn beside it (:func:`analyse`), its printed tables and the
     report. The report's "figures" time is what the figures add after the analysis. ``workers``:
-    figure worker processes (default FIGURE_WORKERS; 0: drawn in this process after the analysis)."""
+    figure worker processes (default FIGURE_WORKERS; 0: drawn in this process after the analysis).
+    ``learned``: the trial context the log's trials ran with (run-all's, its model in memory), so
+    that the take-over's diagnosis does not load the model file again; None: it is loaded."""
     t0 = time.perf_counter()
     with Drawing(Path(out) / "figures", workers) as drawing:  # first: the worker imports while this process does
         from analysis import recognition as AR, results as R
 
-        r, t_analysis = analyse(con, drawing)
+        r, t_analysis = analyse(con, drawing, learned)
         if AR.goalless(r.trials):  # λ modes all, recognition: no goal to judge (docs/recognition.md)
             say("where the robot goes from each start (λ mode " + ", ".join(AR.lambda_modes(r.trials)) + "):")
             say(AR.reached_shares(r.trials, seed=r.seed).to_string(index=False))

@@ -239,10 +239,11 @@ class Drawing:
         return out
 
 
-def analyse(con, drawing: Drawing):
+def analyse(con, drawing: Drawing, learned=None):
     """``(results.compute, its seconds)`` with the figures drawn beside it: those that need only the
     log from the start, Figures 10-11 and the diagnostics each once its part of results.figure_parts is done, Figure 7
-    after the rest (docs/performance.md, Report). ``drawing.results()`` then waits for them."""
+    after the rest (docs/performance.md, Report). ``drawing.results()`` then waits for them.
+    ``learned``: the trial context the log's trials ran with, if held in memory (results.figure_parts)."""
     from analysis import install_views, results as R
     from paper_figures.common import Log
 
@@ -260,7 +261,7 @@ def analyse(con, drawing: Drawing):
             if name in FROM_PARTS and PART_OF[name] == key:
                 drawing.add(name, log)
 
-    parts = R.figure_parts(con, plan=log.plan(), ready=ready)
+    parts = R.figure_parts(con, plan=log.plan(), ready=ready, learned=learned)
     log.add(**parts)
     r = R.compute(con, parts=parts)
     seconds = time.perf_counter() - t0
