@@ -384,16 +384,32 @@ def place_diagnostics(con, plan=None) -> dict:
 
 
 # ------------------------------------------------------------------ storage room: the paper's windows
+def _runs(steps: pd.DataFrame) -> list[tuple[tuple, np.ndarray]]:
+    """``steps.groupby(["trial_id", "mode"], sort=True)``'s groups as (key, row positions), each
+    in the rows' order: one grouping, then plain arrays per run instead of a frame per run."""
+    if not len(steps):
+        return []
+    idx = steps.groupby(["trial_id", "mode"], sort=True).indices
+    return [(k, idx[k]) for k in sorted(idx)]
+
+
+def _mean(x: np.ndarray) -> float:
+    """``Series.mean`` of NaN-free float64 values (the same sum and count): NaN when empty."""
+    return float(x.sum() / len(x)) if len(x) else np.nan
+
+
 def window_means(steps: pd.DataFrame, windows: dict[str, float], column: str = "delta") -> pd.DataFrame:
     """Per run: the mean of ``column`` over its steps with 0 < t < windows[mode] (Section 7.1:
     δ over 0 < t < 4 s overt and 0 < t < 7.5 s covert). Columns trial_id, mode, mean, steps."""
     rows = []
-    for (tid, mode), g in steps.groupby(["trial_id", "mode"], sort=True):
+    t, v = steps["t"].to_numpy(float), steps[column].to_numpy(float)
+    for (tid, mode), pos in _runs(steps):
         w = windows.get(mode)
         if w is None:
             continue
-        v = g.loc[(g["t"] > 0) & (g["t"] < w), column].dropna()
-        rows.append({"trial_id": tid, "mode": mode, "mean": float(v.mean()) if len(v) else np.nan, "steps": len(v)})
+        x = v[pos][(t[pos] > 0) & (t[pos] < w)]
+        x = x[~np.isnan(x)]
+        rows.append({"trial_id": tid, "mode": mode, "mean": _mean(x), "steps": len(x)})
     return pd.DataFrame(rows, columns=["trial_id", "mode", "mean", "steps"])
 
 
@@ -401,11 +417,11 @@ def room_means(steps: pd.DataFrame, column: str) -> pd.DataFrame:
     """Per run: the mean of ``column`` over its steps in the room and elsewhere (``in_room``).
     Columns trial_id, mode, in_room, elsewhere (NaN when a run has no steps on a side)."""
     rows = []
-    for (tid, mode), g in steps.groupby(["trial_id", "mode"], sort=True):
-        v = g.dropna(subset=[column])
-        ins, outs = v.loc[v["in_room"], column], v.loc[~v["in_room"], column]
-        rows.append({"trial_id": tid, "mode": mode, "in_room": float(ins.mean()) if len(ins) else np.nan,
-                     "elsewhere": float(outs.mean()) if len(outs) else np.nan})
+    v, inside = steps[column].to_numpy(float), steps["in_room"].to_numpy(bool)
+    for (tid, mode), pos in _runs(steps):
+        x, i = v[pos], inside[pos]
+        ok = ~np.isnan(x)
+        rows.append({"trial_id": tid, "mode": mode, "in_room": _mean(x[ok & i]), "elsewhere": _mean(x[ok & ~i])})
     return pd.DataFrame(rows, columns=["trial_id", "mode", "in_room", "elsewhere"])
 
 

@@ -4,6 +4,7 @@ exits, percept similarity. No I/O here; every function is tested against hand-co
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import numpy as np
@@ -24,14 +25,25 @@ def proportion_ci(x, seed: int = DEFAULT_SEED, level: float = LEVEL, n_resamples
     """Percentile bootstrap interval of the mean of 0/1 data (scipy.stats.bootstrap, seeded).
 
     Fewer than two observations give (nan, nan); constant data give the constant twice (every
-    resample is the same).
+    resample is the same). The same data, seed and settings give the same interval, so it is
+    computed once per process (the report asks for many of them twice).
     """
-    from scipy import stats  # here, not at the top: figure workers never load scipy
     x = np.asarray(x, dtype=float)
     if len(x) < 2:
         return float("nan"), float("nan")
     if np.all(x == x[0]):
         return float(x[0]), float(x[0])
+    if isinstance(seed, (int, np.integer)):  # a Generator's draws differ from call to call: not kept
+        return _mean_ci(x.tobytes(), int(seed), float(level), int(n_resamples))
+    return _mean_ci.__wrapped__(x.tobytes(), seed, level, n_resamples)
+
+
+@functools.lru_cache(maxsize=4096)
+def _mean_ci(data: bytes, seed, level: float, n_resamples: int) -> tuple[float, float]:
+    """proportion_ci's bootstrap of the float64 values in ``data``."""
+    from scipy import stats  # here, not at the top: figure workers never load scipy
+
+    x = np.frombuffer(data, dtype=float)
     res = stats.bootstrap((x,), np.mean, n_resamples=n_resamples, confidence_level=level, method="percentile",
                           vectorized=True, rng=np.random.default_rng(seed))
     return float(res.confidence_interval.low), float(res.confidence_interval.high)

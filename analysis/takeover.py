@@ -240,6 +240,7 @@ def run_diagnosis(steps: pd.DataFrame, laser: np.ndarray, route: Route, origin_o
     other_power = np.zeros(len(model.contexts))  # other origins' power in the window, by record context
     hyp = steps["hypothesis_id"].to_numpy()
     logged_n = steps["n_matching"].to_numpy()
+    fallback = steps["fallback"].to_numpy()
     for t in range(lo, end):
         counts, power, each = model.step(ev, t, lam)
         if len(each["ids"]) != int(logged_n[t]):
@@ -249,7 +250,7 @@ def run_diagnosis(steps: pd.DataFrame, laser: np.ndarray, route: Route, origin_o
             p_leave.append(1.0 - power[route_k] / total)
             other_power += np.delete(each["by_record"], route_k, axis=0).sum(axis=0) / total
         h = hyp[t]
-        if pd.isna(h) or bool(steps["fallback"].iloc[t]):
+        if pd.isna(h) or bool(fallback[t]):
             continue
         pos = np.searchsorted(each["ids"], int(h))
         if pos >= len(each["ids"]) or each["ids"][pos] != int(h):
