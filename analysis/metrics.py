@@ -49,21 +49,24 @@ def _mean_ci(data: bytes, seed, level: float, n_resamples: int) -> tuple[float, 
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def _ordered_groups(df: pd.DataFrame, by: tuple[str, ...]):
-    """Groups in a stable order: modes overt then covert, others by first appearance."""
+def _ordered_groups(df: pd.DataFrame, by: tuple[str, ...], columns=None):
+    """Groups in a stable order: modes overt then covert, others by first appearance. ``columns``:
+    the only columns the groups' frames need (default all: each group copies every column)."""
+    sub = df if columns is None else df[list(columns)]
     if not by:
-        yield (), df
+        yield (), sub
         return
     keys = df[list(by)].drop_duplicates()
     if "mode" in by:
         rank = {m: i for i, m in enumerate(MODES)}
         keys = keys.assign(_r=keys["mode"].map(lambda m: rank.get(m, len(rank)))).sort_values(
             "_r", kind="stable").drop(columns="_r")
+    values = {col: df[col].to_numpy() for col in by}  # compared as plain arrays: missing equals nothing
     for _, k in keys.iterrows():
         mask = np.ones(len(df), dtype=bool)
         for col in by:
-            mask &= (df[col] == k[col]).to_numpy()
-        yield tuple(k[c] for c in by), df[mask]
+            mask &= values[col] == k[col]
+        yield tuple(k[c] for c in by), sub[mask]
 
 
 def goal_rates(trials: pd.DataFrame, by=("mode",), outcome: str = "outcome", seed: int = DEFAULT_SEED) -> pd.DataFrame:
@@ -73,7 +76,7 @@ def goal_rates(trials: pd.DataFrame, by=("mode",), outcome: str = "outcome", see
     """
     by = tuple(by)
     rows = []
-    for key, g in _ordered_groups(trials, by):
+    for key, g in _ordered_groups(trials, by, columns=[outcome]):
         row = dict(zip(by, key))
         row["n"] = len(g)
         for o in OUTCOMES:
@@ -90,7 +93,7 @@ def execution_times(trials: pd.DataFrame, by=("mode", "condition")) -> pd.DataFr
     """Execution time (goal_time_s) of the runs that reached a goal: n, mean, sd, median, min, max."""
     by = tuple(by)
     rows = []
-    for key, g in _ordered_groups(trials, by):
+    for key, g in _ordered_groups(trials, by, columns=["goal_time_s"]):
         t = g["goal_time_s"].dropna().to_numpy(dtype=float)
         rows.append({**dict(zip(by, key)), "runs": len(g), "n": len(t),
                      "mean": t.mean() if len(t) else np.nan, "sd": t.std(ddof=1) if len(t) > 1 else np.nan,
