@@ -62,12 +62,21 @@ def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, lea
     tr = data.trials(con) if tr is None else tr
     plan = data.plan_from_log(con) if plan is None else plan  # read once for every part
     ready = ready or (lambda key, part: None)
+    model = {"learned": learned}
+
+    def load():  # before the abbreviation, which then uses the compiled kernels the model loads
+        if model["learned"] is None and len(tr):  # (the same bits; docs/performance.md, Report)
+            try:
+                model["learned"] = takeover.learned_context(con)
+            except Exception:  # the diagnosis loads it again and names the error
+                pass
+
     got = {"plan": plan}
     for key, part in (("storage", lambda: distortions.storage_room(con, plan=plan)),
-                      ("abbreviation", lambda: distortions.abbreviation(con, plan=plan)),
+                      ("abbreviation", lambda: load() or distortions.abbreviation(con, plan=plan)),
                       ("losses", lambda: lost_match.from_log(con) if len(tr) else pd.DataFrame()),
                       ("coherence", lambda: coherence.compute(con, plan) if len(tr) else None),
-                      ("takeover", lambda: takeover.diagnose_or_why(con, learned))):
+                      ("takeover", lambda: takeover.diagnose_or_why(con, model["learned"]))):
         got[key] = part()
         ready(key, got[key])
     return {k: got[k] for k in ("plan", "storage", "abbreviation", "losses", "takeover", "coherence")}

@@ -174,21 +174,33 @@ def _db_path(con) -> Path:
     return Path(row[0])
 
 
-def _model(con, demos, learned=None):
-    """The log's model with its origins, or None (no model file, or not PSL). ``learned``: the
-    trial context the log's trials ran with (its ``psl`` and ``places``), when the caller holds it
-    in memory (run-all): the model file is then not loaded again."""
+def learned_context(con, check: bool = True):
+    """The trial context of the log's run, its model loaded from the log's model file, or None (no
+    model, or its file is gone; the diagnosis then says so). With ``check``, None also for a log
+    the diagnosis reads no model of (not PSL, or no goal-directed trials)."""
+    from analysis import data
     from psl_repro.config import logged_trial_settings
     from psl_repro.errors import UsageError
     from psl_repro.single import context_from_connection
     from psl_repro.trials.runner import TrialSettings
 
-    ctx = learned
-    if ctx is None:
-        try:  # through this connection: run-all's report holds the log open for writing
-            ctx = context_from_connection(con, _db_path(con).parent, TrialSettings(**logged_trial_settings(con)))
-        except UsageError:  # no model, or its file is gone; the diagnosis then says so
+    if check:
+        n, goals = con.execute("SELECT count(*), count(goal_area) FROM trials").fetchone()
+        if not n or not goals or data._learner(con) != "psl":
             return None
+    try:  # through this connection: run-all's report holds the log open for writing
+        return context_from_connection(con, _db_path(con).parent, TrialSettings(**logged_trial_settings(con)))
+    except UsageError:
+        return None
+
+
+def _model(con, demos, learned=None):
+    """The log's model with its origins, or None (no model file, or not PSL). ``learned``: the
+    trial context the log's trials ran with (its ``psl`` and ``places``), when the caller holds it
+    in memory (run-all): the model file is then not loaded again."""
+    ctx = learned_context(con, check=False) if learned is None else learned
+    if ctx is None:
+        return None
     if not hasattr(ctx.psl, "powers") or ctx.places is None:
         return None
     return Model(ctx.psl, demos, ctx.places)
