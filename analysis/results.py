@@ -82,8 +82,10 @@ def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, lea
     return {k: got[k] for k in ("plan", "storage", "abbreviation", "losses", "takeover", "coherence")}
 
 
-def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) -> Results:
-    """Every statistic of the report; ``parts``: figure_parts of the same log, if already computed."""
+def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None, ready=None) -> Results:
+    """Every statistic of the report; ``parts``: figure_parts of the same log, if already computed.
+    ``ready("judged", {"seed", "judged", "judged_condition"})``, if given, is called as soon as the
+    goal rates under every judgement are done (Figure 7 draws them while the rest is computed)."""
     from analysis import claims, install_views  # claims needs verdicts, which needs this module
 
     data.check_log(con)
@@ -106,6 +108,8 @@ def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) ->
     storage, abbreviation = parts["storage"], parts["abbreviation"]
     judged = metrics.judged_rates(tr, ("mode",), seed=seed) if len(tr) else {}
     judged_condition = metrics.judged_rates(tr, by_cond, seed=seed) if len(tr) else {}
+    if ready is not None:
+        ready("judged", {"seed": seed, "judged": judged, "judged_condition": judged_condition})
 
     def rates(by, judgement: str) -> pd.DataFrame:  # judged_rates' frame: the same call, bootstrapped once
         done = judged if by == ("mode",) else judged_condition

@@ -110,6 +110,17 @@ class Log:
 
         return self._once("coherence", lambda: coherence.compute(self.con, self.plan()))
 
+    def judged(self) -> dict | None:
+        """The report's goal rates under every judgement (``{"seed", "judged", "judged_condition"}``:
+        metrics.judged_rates per mode and per mode and condition), handed over by the report as soon
+        as they are done, or from its ``results``; None when neither holds them."""
+        if "judged" in self._memo:
+            return self._memo["judged"]
+        r = self.results
+        if r is not None and r.judged:
+            return {"seed": r.seed, "judged": r.judged, "judged_condition": r.judged_condition}
+        return None
+
     def losses(self):
         """analysis.lost_match.from_log: the first loss of each overt run (the diagnostic)."""
         if self.results is not None:

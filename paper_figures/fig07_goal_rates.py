@@ -52,11 +52,11 @@ def draw(con_or_db_path, out_dir) -> Path:
 def frames(log) -> dict:
     """What Figure 7 shows: the trials, the floor plan and the goal rates with their intervals."""
     tr = log.trials()
-    r = log.results
-    if r is not None and r.seed == metrics.DEFAULT_SEED and r.judged and "place_outcome" in tr:
+    r = log.judged()
+    if r is not None and r["seed"] == metrics.DEFAULT_SEED and r["judged"] and "place_outcome" in tr:
         # the report's rates are the same per-group bootstraps (docs/performance.md, Report)
-        rates, overall = (headline_from_judged(d) for d in (r.judged_condition, r.judged))
-        path_rates, path_all = r.judged_condition["path"], r.judged["path"]
+        rates, overall = (headline_from_judged(d) for d in (r["judged_condition"], r["judged"]))
+        path_rates, path_all = r["judged_condition"]["path"], r["judged"]["path"]
     else:
         # the headline judgement: overt by the true path, covert by the imagined place (Section 7's
         # by-eye judgement); the diamonds give the covert dead-reckoned path beside it

@@ -84,7 +84,9 @@ FROM_PARTS = ("fig10_storage_room", "fig11_bed_elevator", "diag_lost_matches", "
 #: the part of results.figure_parts each of them draws: queued as soon as that part is done
 PART_OF = {"fig10_storage_room": "storage", "fig11_bed_elevator": "abbreviation", "diag_lost_matches": "losses",
            "diag_takeover": "takeover", "diag_coherence": "coherence"}
-FROM_RESULTS = ("fig07_goal_rates",)  # its goal rates are the analysis' (paper_figures/fig07_goal_rates.py)
+#: its goal rates are the analysis' (paper_figures/fig07_goal_rates.py): queued as soon as
+#: results.compute has them, while the rest of it is computed
+FROM_RESULTS = ("fig07_goal_rates",)
 #: Slowest first, so that the last figures to start are short ones (about 0.4-1 s each on the paper profile).
 DRAW_ORDER = ("fig10_storage_room", "fig05_laser_scans", "fig11_bed_elevator", "fig08_covert_failures",
               "fig06_context_signals", "diag_lost_matches", "diag_takeover", "diag_coherence", "fig04_environment", "fig09_execution_times",
@@ -242,7 +244,7 @@ class Drawing:
 def analyse(con, drawing: Drawing, learned=None):
     """``(results.compute, its seconds)`` with the figures drawn beside it: those that need only the
     log from the start, Figures 10-11 and the diagnostics each once its part of results.figure_parts is done, Figure 7
-    after the rest (docs/performance.md, Report). ``drawing.results()`` then waits for them.
+    as soon as results.compute has its goal rates (docs/performance.md, Report). ``drawing.results()`` then waits for them.
     ``learned``: the trial context the log's trials ran with, if held in memory (results.figure_parts)."""
     from analysis import install_views, results as R
     from paper_figures.common import Log
@@ -261,12 +263,18 @@ def analyse(con, drawing: Drawing, learned=None):
             if name in FROM_PARTS and PART_OF[name] == key:
                 drawing.add(name, log)
 
+    def rates_ready(key, part):  # Figure 7 from the goal rates, as soon as compute has them
+        log.add(**{key: part})
+        for name in names:
+            if name in FROM_RESULTS and name not in drawing.names:
+                drawing.add(name, log)
+
     parts = R.figure_parts(con, plan=log.plan(), ready=ready, learned=learned)
     log.add(**parts)
-    r = R.compute(con, parts=parts)
+    r = R.compute(con, parts=parts, ready=rates_ready)
     seconds = time.perf_counter() - t0
     log.results = r
     for name in names:
-        if name in FROM_RESULTS:
+        if name in FROM_RESULTS and name not in drawing.names:  # compute had no goal rates to hand over
             drawing.add(name, log)
     return r, seconds
