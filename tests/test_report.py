@@ -294,3 +294,35 @@ def test_figure_parts_hands_each_part_over_as_it_is_done(quick_log):
         con.close()
     assert [k for k, _ in got][0] == "storage" and sorted(k for k, _ in got) == sorted(set(report.PART_OF.values()))
     assert all(parts[k] is p for k, p in got)
+
+
+def test_the_takeover_from_run_alls_model_in_memory_is_the_one_from_its_file(quick_log, tmp_path):
+    """run-all hands the report the model it trained (report.finish_run's ``learned``) instead of
+    loading model.npz again: the take-over's diagnosis from the retrained model in memory (the same
+    model: ensure_model checks its file against the logged id) equals the one from the log's file."""
+    import json
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from analysis import takeover
+    from psl_repro import eventlog, experiment as X
+    from psl_repro.demos.record import load_demos
+    from psl_repro.trials.from_demos import demo_places, used_demos
+
+    con = eventlog.open_log(quick_log, read_only=True)
+    try:
+        meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+        config = X.RunConfig(profile="quick")  # quick_run's (tests/conftest.py)
+        demos = used_demos(load_demos(con), json.loads(meta["config_json"]).get("demos_per_behavior", 4))
+        psl, _, _ = X.ensure_model(con, meta["run_id"], demos, config.resolved_profile(), 0, tmp_path,
+                                   lambda line: None, False, config)  # retrained: not the file's object
+        mem = takeover.diagnose(con, learned=SimpleNamespace(psl=psl, places=demo_places(demos)))
+        loaded = takeover.diagnose(con)
+    finally:
+        con.close()
+    assert loaded["model"] and mem["model"] and len(loaded["runs"]) and "p_leave" in loaded["runs"]
+    pd.testing.assert_frame_equal(mem["runs"], loaded["runs"])
+    assert mem["routes"].keys() == loaded["routes"].keys() and loaded["routes"]
+    for b in loaded["routes"]:
+        pd.testing.assert_frame_equal(mem["routes"][b], loaded["routes"][b])
