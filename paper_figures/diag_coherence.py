@@ -34,9 +34,13 @@ def frames(log) -> dict:
     return {"coherence": log.coherence()}
 
 
+#: margins and gaps (figure fractions): room for the title, the panel titles and the labels
+LAYOUT = {"left": 0.05, "right": 0.995, "bottom": 0.075, "top": 0.86, "wspace": 0.2}
+
+
 def render(f: dict, out_dir) -> Path:
     c = f["coherence"]
-    fig = style.figure(13.0, 4.0)
+    fig = style.figure(13.0, 4.0, fixed=LAYOUT)
     ax, bx, cx = fig.subplots(1, 3)
     runs = c.runs
     if c.note or not len(runs):

@@ -36,12 +36,16 @@ def frames(log) -> dict:
     return {"plan": log.plan(), "trials": tr, "panels": panels, "step_seconds": log.step_seconds()}
 
 
+#: margins and gaps (figure fractions): room for the title, the panel titles, the labels and the legend
+LAYOUT = {"left": 0.06, "right": 0.99, "bottom": 0.13, "top": 0.9, "wspace": 0.17, "hspace": 0.08}
+
+
 def render(f: dict, out_dir) -> Path:
     """Figure 6 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
     plan, tr, step = f["plan"], f["trials"], f["step_seconds"]
     with style.context():
-        fig = style.figure(10.0, 5.8)
+        fig = style.figure(10.0, 5.8, fixed=LAYOUT)
         axes = fig.subplots(2, 2, sharex="col")
         contexts = []
         for j, (mode, row, how, sig) in enumerate(f["panels"]):
@@ -74,7 +78,7 @@ def render(f: dict, out_dir) -> Path:
                           label=c + (" (goal context, λ = 1)" if tr.empty or c == tr[tr.condition == CONDITION]["context"].iloc[0] else " (λ = 0.1)"))
                    for c in contexts] if contexts else []
         handles.append(Line2D([], [], color="black", lw=0.8, ls=":", label="goal reached"))
-        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
+        style.bottom_legend(fig, handles=handles, ncol=len(handles))
         fig.suptitle(f"Figure 6: {CONDITION.replace('-', ' → ')}, δ per context (thin: per step; thick: "
                      f"{SMOOTH_S:g} s mean) and γ per context")
         return style.save(fig, Path(out_dir) / FILENAME)

@@ -52,12 +52,16 @@ def frames(log) -> dict:
             "step_seconds": step}
 
 
+#: margins (figure fractions): room for the title, the counts above the axes, the labels and the legend
+LAYOUT = {"left": 0.045, "right": 0.995, "bottom": 0.165, "top": 0.83}
+
+
 def render(f: dict, out_dir) -> Path:
     """Figure 9 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
     tr, plan, tt, per, td = f["trials"], f["plan"], f["tt"], f["per"], f["tt_durations"]
     with style.context():
-        fig = style.figure(11.0, 4.8)
+        fig = style.figure(11.0, 4.8, fixed=LAYOUT)
         ax = fig.add_subplot()
         conds = list(dict.fromkeys(tr["condition"]))
         rng = np.random.default_rng(0)  # horizontal jitter of the dots only
@@ -94,7 +98,7 @@ def render(f: dict, out_dir) -> Path:
                           label="covert time to goal (open; imagined place)"),
                    Line2D([], [], ls="none", marker="_", color="#999999",
                           label="duration of every run (second line: set by our end rules)")]
-        fig.legend(handles=handles, loc="outside lower center", ncol=3, frameon=False)
+        style.bottom_legend(fig, handles=handles, ncol=3)
         way = "" if np.isnan(tt["mean_a"]) or np.isnan(tt["mean_b"]) else (
             ", covert longer" if tt["mean_b"] > tt["mean_a"] else ", covert shorter")
         ax.set_title(f"time to goal: overt {tt['mean_a']:.1f} ± {tt['sd_a']:.1f} s (n = {tt['n_a']}), covert "

@@ -82,11 +82,27 @@ def context_color(name: str, known: tuple[str, ...] = ()) -> str:
     return EXTRA_COLORS[i % len(EXTRA_COLORS)]
 
 
-def figure(width: float, height: float) -> Figure:
-    """A new figure (inches), not registered with pyplot."""
+def figure(width: float, height: float, fixed: dict | None = None) -> Figure:
+    """A new figure (inches), not registered with pyplot: with constrained layout, or with the fixed
+    margins and gaps ``fixed`` (``subplots_adjust``'s fractions: left, right, bottom, top, wspace,
+    hspace), which draws in about a third less time (no layout solve and no extra draw for it;
+    docs/performance.md, Report). A fixed figure places its legend below the axes by
+    :func:`bottom_legend`."""
     from matplotlib.figure import Figure
 
+    if fixed is not None:
+        fig = Figure(figsize=(width, height))
+        fig.subplots_adjust(**fixed)
+        return fig
     return Figure(figsize=(width, height), layout="constrained")
+
+
+def bottom_legend(fig: Figure, **kwargs):
+    """A figure legend centred below the axes: outside them under constrained layout, in the bottom
+    margin of a fixed figure (:func:`figure`)."""
+    if fig.get_layout_engine() is not None:
+        return fig.legend(loc="outside lower center", frameon=False, **kwargs)
+    return fig.legend(loc="lower center", bbox_to_anchor=(0.5, 0.0), frameon=False, **kwargs)
 
 
 def save(fig: Figure, path: str | Path) -> Path:
