@@ -34,11 +34,15 @@ def frames(log) -> dict:
     return {"plan": log.plan(), "trials": log.trials(), "losses": log.losses()}
 
 
+#: margins and gaps (figure fractions): room for the title, the two-line panel title, the labels and the rotated dimension names
+LAYOUT = {"left": 0.05, "right": 0.99, "bottom": 0.1, "top": 0.875, "wspace": 0.12}
+
+
 def render(f: dict, out_dir) -> Path:
     """The diagnostic from ``frames``' result alone."""
     plan, tr, lo = f["plan"], f["trials"], f["losses"]
     with style.context():
-        fig = style.figure(11.5, 5.6)
+        fig = style.figure(11.5, 5.6, fixed=LAYOUT)
         ax, bx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.6, 1]})
         draw_plan(ax, plan, area_names=False)
         common.map_axes(ax, plan, pad=1.0)

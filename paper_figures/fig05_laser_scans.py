@@ -80,11 +80,15 @@ def frames(log) -> dict:
     return {"plan": log.plan(), "panels": panels, "step_seconds": log.step_seconds()}
 
 
+#: margins and gaps (figure fractions): room for the two-line title, the panel titles and the labels
+LAYOUT = {"left": 0.05, "right": 0.995, "bottom": 0.075, "top": 0.88, "wspace": 0.06}
+
+
 def render(f: dict, out_dir) -> Path:
     """Figure 5 from ``frames``' result alone."""
     plan = f["plan"]
     with style.context():
-        fig = style.figure(11.5, 6.2)
+        fig = style.figure(11.5, 6.2, fixed=LAYOUT)
         axes = fig.subplots(1, 2, sharex=True, sharey=True)
         for ax, (mode, row, how, st, las) in zip(axes, f["panels"]):
             panel(ax, plan, row, how, mode, st, las, f["step_seconds"])

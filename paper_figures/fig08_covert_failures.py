@@ -55,11 +55,15 @@ def frames(log) -> dict:
     return {"plan": log.plan(), "trials": tr, "steps": steps}
 
 
+#: margins and gaps (figure fractions): room for the two-line title, the panel titles, the labels and the legends of up to PER_PANEL runs below the maps
+LAYOUT = {"left": 0.06, "right": 0.99, "bottom": 0.18, "top": 0.87, "wspace": 0.12}
+
+
 def render(f: dict, out_dir) -> Path:
     """Figure 8 from ``frames``' result alone."""
     plan, tr = f["plan"], f["trials"]
     with style.context():
-        fig = style.figure(11.5, 6.4)
+        fig = style.figure(11.5, 6.4, fixed=LAYOUT)
         axes = fig.subplots(1, 2, sharex=True, sharey=True)
         for ax, outcome in zip(axes, OUTCOMES):
             draw_plan(ax, plan, area_names=False)
