@@ -326,3 +326,28 @@ def test_the_takeover_from_run_alls_model_in_memory_is_the_one_from_its_file(qui
     assert mem["routes"].keys() == loaded["routes"].keys() and loaded["routes"]
     for b in loaded["routes"]:
         pd.testing.assert_frame_equal(mem["routes"][b], loaded["routes"][b])
+
+
+def test_compute_hands_figure_7_its_goal_rates_before_the_rest(quick_log):
+    """results.compute hands over the judged goal rates as soon as they are done (``ready``), and
+    Figure 7's frames from them are those from the finished results (docs/performance.md, Report)."""
+    import pandas as pd
+
+    from analysis import install_views, results as R
+    from paper_figures import fig07_goal_rates as F7
+    from paper_figures.common import Log
+    from psl_repro import eventlog
+
+    con = eventlog.open_log(quick_log, read_only=True)
+    try:
+        install_views(con)
+        got = []
+        r = R.compute(con, ready=lambda key, part: got.append((key, part)))
+        early = Log(con)
+        early.add(judged=got[0][1])
+        a, b = F7.frames(early), F7.frames(Log(con, r))
+    finally:
+        con.close()
+    assert [k for k, _ in got] == ["judged"] and got[0][1]["judged"] is r.judged and got[0][1]["seed"] == r.seed
+    for key in ("rates", "overall", "path_rates", "path_all", "trials"):
+        pd.testing.assert_frame_equal(a[key], b[key])
