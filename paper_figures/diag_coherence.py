@@ -35,7 +35,7 @@ def frames(log) -> dict:
 
 
 #: margins and gaps (figure fractions): room for the title, the panel titles and the labels
-LAYOUT = {"left": 0.05, "right": 0.995, "bottom": 0.075, "top": 0.86, "wspace": 0.2}
+LAYOUT = {"left": 0.052, "right": 0.995, "bottom": 0.075, "top": 0.86, "wspace": 0.2}
 
 
 def render(f: dict, out_dir) -> Path:

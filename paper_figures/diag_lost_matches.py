@@ -35,7 +35,7 @@ def frames(log) -> dict:
 
 
 #: margins and gaps (figure fractions): room for the title, the two-line panel title, the labels and the rotated dimension names
-LAYOUT = {"left": 0.05, "right": 0.99, "bottom": 0.1, "top": 0.875, "wspace": 0.12}
+LAYOUT = {"left": 0.052, "right": 0.99, "bottom": 0.1, "top": 0.875, "wspace": 0.12}
 
 
 def render(f: dict, out_dir) -> Path:

@@ -81,7 +81,7 @@ def frames(log) -> dict:
 
 
 #: margins and gaps (figure fractions): room for the two-line title, the panel titles and the labels
-LAYOUT = {"left": 0.05, "right": 0.995, "bottom": 0.075, "top": 0.88, "wspace": 0.06}
+LAYOUT = {"left": 0.052, "right": 0.995, "bottom": 0.075, "top": 0.88, "wspace": 0.06}
 
 
 def render(f: dict, out_dir) -> Path:
