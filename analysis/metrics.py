@@ -4,6 +4,7 @@ exits, percept similarity. No I/O here; every function is tested against hand-co
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import numpy as np
@@ -24,34 +25,48 @@ def proportion_ci(x, seed: int = DEFAULT_SEED, level: float = LEVEL, n_resamples
     """Percentile bootstrap interval of the mean of 0/1 data (scipy.stats.bootstrap, seeded).
 
     Fewer than two observations give (nan, nan); constant data give the constant twice (every
-    resample is the same).
+    resample is the same). The same data, seed and settings give the same interval, so it is
+    computed once per process (the report asks for many of them twice).
     """
-    from scipy import stats  # here, not at the top: figure workers never load scipy
     x = np.asarray(x, dtype=float)
     if len(x) < 2:
         return float("nan"), float("nan")
     if np.all(x == x[0]):
         return float(x[0]), float(x[0])
+    if isinstance(seed, (int, np.integer)):  # a Generator's draws differ from call to call: not kept
+        return _mean_ci(x.tobytes(), int(seed), float(level), int(n_resamples))
+    return _mean_ci.__wrapped__(x.tobytes(), seed, level, n_resamples)
+
+
+@functools.lru_cache(maxsize=4096)
+def _mean_ci(data: bytes, seed, level: float, n_resamples: int) -> tuple[float, float]:
+    """proportion_ci's bootstrap of the float64 values in ``data``."""
+    from scipy import stats  # here, not at the top: figure workers never load scipy
+
+    x = np.frombuffer(data, dtype=float)
     res = stats.bootstrap((x,), np.mean, n_resamples=n_resamples, confidence_level=level, method="percentile",
                           vectorized=True, rng=np.random.default_rng(seed))
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def _ordered_groups(df: pd.DataFrame, by: tuple[str, ...]):
-    """Groups in a stable order: modes overt then covert, others by first appearance."""
+def _ordered_groups(df: pd.DataFrame, by: tuple[str, ...], columns=None):
+    """Groups in a stable order: modes overt then covert, others by first appearance. ``columns``:
+    the only columns the groups' frames need (default all: each group copies every column)."""
+    sub = df if columns is None else df[list(columns)]
     if not by:
-        yield (), df
+        yield (), sub
         return
     keys = df[list(by)].drop_duplicates()
     if "mode" in by:
         rank = {m: i for i, m in enumerate(MODES)}
         keys = keys.assign(_r=keys["mode"].map(lambda m: rank.get(m, len(rank)))).sort_values(
             "_r", kind="stable").drop(columns="_r")
+    values = {col: df[col].to_numpy() for col in by}  # compared as plain arrays: missing equals nothing
     for _, k in keys.iterrows():
         mask = np.ones(len(df), dtype=bool)
         for col in by:
-            mask &= (df[col] == k[col]).to_numpy()
-        yield tuple(k[c] for c in by), df[mask]
+            mask &= values[col] == k[col]
+        yield tuple(k[c] for c in by), sub[mask]
 
 
 def goal_rates(trials: pd.DataFrame, by=("mode",), outcome: str = "outcome", seed: int = DEFAULT_SEED) -> pd.DataFrame:
@@ -61,7 +76,7 @@ def goal_rates(trials: pd.DataFrame, by=("mode",), outcome: str = "outcome", see
     """
     by = tuple(by)
     rows = []
-    for key, g in _ordered_groups(trials, by):
+    for key, g in _ordered_groups(trials, by, columns=[outcome]):
         row = dict(zip(by, key))
         row["n"] = len(g)
         for o in OUTCOMES:
@@ -78,7 +93,7 @@ def execution_times(trials: pd.DataFrame, by=("mode", "condition")) -> pd.DataFr
     """Execution time (goal_time_s) of the runs that reached a goal: n, mean, sd, median, min, max."""
     by = tuple(by)
     rows = []
-    for key, g in _ordered_groups(trials, by):
+    for key, g in _ordered_groups(trials, by, columns=["goal_time_s"]):
         t = g["goal_time_s"].dropna().to_numpy(dtype=float)
         rows.append({**dict(zip(by, key)), "runs": len(g), "n": len(t),
                      "mean": t.mean() if len(t) else np.nan, "sd": t.std(ddof=1) if len(t) > 1 else np.nan,

@@ -50,29 +50,42 @@ class Results:
         return len(self.trials) > 0
 
 
-def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None) -> dict:
+def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, learned=None) -> dict:
     """The parts of :func:`compute` that figures draw (the floor plan, storage room, abbreviation,
     first losses), on their own: the report computes them first and draws those figures while the
     rest is computed, then hands them to compute (docs/performance.md, Report). ``ready(key, part)``,
-    if given, is called as each part is done (the storage room first: Figure 10 draws longest)."""
+    if given, is called as each part is done (the storage room first: Figure 10 draws longest).
+    ``learned``: the trial context the log's trials ran with, when the caller holds it (run-all):
+    the take-over's diagnosis then does not load the model file again (analysis.takeover._model)."""
     from analysis import coherence, lost_match, takeover
 
     tr = data.trials(con) if tr is None else tr
     plan = data.plan_from_log(con) if plan is None else plan  # read once for every part
     ready = ready or (lambda key, part: None)
+    model = {"learned": learned}
+
+    def load():  # before the abbreviation, which then uses the compiled kernels the model loads
+        if model["learned"] is None and len(tr):  # (the same bits; docs/performance.md, Report)
+            try:
+                model["learned"] = takeover.learned_context(con)
+            except Exception:  # the diagnosis loads it again and names the error
+                pass
+
     got = {"plan": plan}
     for key, part in (("storage", lambda: distortions.storage_room(con, plan=plan)),
-                      ("abbreviation", lambda: distortions.abbreviation(con, plan=plan)),
+                      ("abbreviation", lambda: load() or distortions.abbreviation(con, plan=plan)),
                       ("losses", lambda: lost_match.from_log(con) if len(tr) else pd.DataFrame()),
                       ("coherence", lambda: coherence.compute(con, plan) if len(tr) else None),
-                      ("takeover", lambda: takeover.diagnose_or_why(con))):
+                      ("takeover", lambda: takeover.diagnose_or_why(con, model["learned"]))):
         got[key] = part()
         ready(key, got[key])
     return {k: got[k] for k in ("plan", "storage", "abbreviation", "losses", "takeover", "coherence")}
 
 
-def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) -> Results:
-    """Every statistic of the report; ``parts``: figure_parts of the same log, if already computed."""
+def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None, ready=None) -> Results:
+    """Every statistic of the report; ``parts``: figure_parts of the same log, if already computed.
+    ``ready("judged", {"seed", "judged", "judged_condition"})``, if given, is called as soon as the
+    goal rates under every judgement are done (Figure 7 draws them while the rest is computed)."""
     from analysis import claims, install_views  # claims needs verdicts, which needs this module
 
     data.check_log(con)
@@ -95,6 +108,8 @@ def compute(con, seed: int = metrics.DEFAULT_SEED, parts: dict | None = None) ->
     storage, abbreviation = parts["storage"], parts["abbreviation"]
     judged = metrics.judged_rates(tr, ("mode",), seed=seed) if len(tr) else {}
     judged_condition = metrics.judged_rates(tr, by_cond, seed=seed) if len(tr) else {}
+    if ready is not None:
+        ready("judged", {"seed": seed, "judged": judged, "judged_condition": judged_condition})
 
     def rates(by, judgement: str) -> pd.DataFrame:  # judged_rates' frame: the same call, bootstrapped once
         done = judged if by == ("mode",) else judged_condition
