@@ -1,6 +1,10 @@
 """Shared fixtures, made once per session: the default floor plan and its 12 demonstrations,
 pre-trial run folders (demonstrations and model logged, no trial yet) that run-all takes
 over, and one quick-profile run. Tests copy a folder rather than recording or training again.
+Under pytest-xdist the folders are made once for all workers (``shared``: the first worker to
+ask makes it, the others wait for it and copy it), and the controller compiles the numba
+kernels into numba's cache before the workers need them (``pytest_sessionstart``), so a fresh
+clone compiles them once, not once per worker.
 
 ``cli`` runs the command line in this process (no interpreter start-up); ``run_cli`` in a
 subprocess, for what needs one (signals, exit codes of a killed process).
@@ -8,6 +12,7 @@ subprocess, for what needs one (signals, exit codes of a killed process).
 
 from __future__ import annotations
 
+import fcntl
 import io
 import os
 import shutil
@@ -35,6 +40,84 @@ def pytest_cmdline_main(config):
         config.option.numprocesses = 2
         if config.option.dist == "no":
             config.option.dist = "loadfile"
+
+
+#: held (exclusively) by the controller while it warms numba's cache; a worker waits on it
+WARM_LOCK = "PSL_REPRO_TEST_WARM_LOCK"
+
+
+def _is_worker(config) -> bool:
+    return hasattr(config, "workerinput") or "PYTEST_XDIST_WORKER" in os.environ
+
+
+def pytest_sessionstart(session):
+    """In the xdist controller, before the workers start: compile every numba kernel into
+    numba's on-disk cache, the kernels split over two processes (the two cores), while the
+    workers start and collect; each worker waits for it before its first test. With a warm
+    cache this loads it (about a second); a fresh clone would otherwise compile all kernels in
+    each worker (about 15 s of CPU each)."""
+    config = session.config
+    if _is_worker(config) or not (getattr(config.option, "numprocesses", 0) or 0):
+        return
+    from psl_repro import kernels
+
+    if kernels.requested() == "numpy" or kernels.active() != "numba":
+        return
+    import tempfile
+    import threading
+
+    lock = Path(tempfile.mkdtemp(prefix="psl-repro-warm-")) / "lock"
+    f = open(lock, "w")
+    fcntl.flock(f, fcntl.LOCK_EX)
+    os.environ[WARM_LOCK] = str(lock)  # the workers inherit it
+    env = {**os.environ, "PSL_REPRO_NO_PROGRESS": "1"}
+    procs = [subprocess.Popen([sys.executable, "-c", f"from psl_repro.benches.start import workload; workload({part!r})"],
+                              cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for part in ("psl", "rest")]
+
+    def wait():
+        try:
+            for p in procs:
+                err = p.communicate()[1]
+                if p.returncode != 0:  # the tests that use the kernels fail with their own message
+                    sys.stderr.write(f"conftest: warming numba's cache failed:\n{err}")
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+            f.close()
+
+    threading.Thread(target=wait, daemon=True).start()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _kernels_warm():
+    """A worker's first test waits until the controller has warmed numba's cache."""
+    lock = os.environ.get(WARM_LOCK)
+    if lock and os.path.exists(lock):
+        with open(lock) as f:
+            fcntl.flock(f, fcntl.LOCK_SH)
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def shared(tmp_path_factory, name: str, build) -> Path:
+    """The folder ``build(folder)`` makes, made once per test session: under xdist by the first
+    worker that asks (a file lock; the others wait for it), else in this process. Treat it as
+    read-only: copy it before writing (``copy_run``)."""
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        d = tmp_path_factory.mktemp(name)
+        build(d)
+        return d
+    root = tmp_path_factory.getbasetemp().parent / "shared"  # the session's folder, common to the workers
+    root.mkdir(exist_ok=True)
+    d = root / name
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (root / f"{name}.done").exists():
+            if d.exists():  # a worker that failed making it
+                shutil.rmtree(d)
+            d.mkdir()
+            build(d)
+            (root / f"{name}.done").touch()
+    return d
 
 
 def run_cli(*args: str, check: bool = True, timeout: float = 900, env: dict | None = None) -> subprocess.CompletedProcess:
@@ -100,10 +183,12 @@ def default_demos(default_plan):
 
 
 @pytest.fixture(scope="session")
-def prepared(tmp_path_factory, default_plan, default_demos):
+def prepared(tmp_path_factory, default_plan, request):
     """``prepared(**RunConfig fields)``: a folder holding what run-all logs before its first trial
     for that configuration (meta, the seed-0 demonstrations, the check, the model), made once per
-    configuration; copy it (``prepared_copy``) and run-all takes it over and reuses all of it."""
+    configuration (``shared``); copy it (``copy_run``) and run-all takes it over and reuses all of it."""
+    import hashlib
+
     from psl_repro import experiment as X
     from psl_repro import eventlog
     from psl_repro.demos.record import write_demos
@@ -115,8 +200,10 @@ def prepared(tmp_path_factory, default_plan, default_demos):
         config = X.RunConfig(settings=TrialSettings(**(settings or {})), **fields)
         assert config.seed == 0 and config.map_path is None, "the prepared demonstrations are seed 0's"
         config_json = config.to_json(default_plan.map_id)
-        if config_json not in made:
-            out = tmp_path_factory.mktemp("prepared") / "run"
+
+        def build(d: Path) -> None:
+            demos = request.getfixturevalue("default_demos")
+            out = d / "run"
             out.mkdir()
             profile = config.resolved_profile()
             run_id = f"{profile.name}-seed{config.seed}-{default_plan.map_id[:8]}"
@@ -125,12 +212,15 @@ def prepared(tmp_path_factory, default_plan, default_demos):
                 with eventlog.transaction(con):
                     eventlog.append(con, "meta", {"key": ["run_id", "config_json", "started_at"],
                                                   "value": [run_id, config_json, "2024-01-01T00:00:00"]})
-                write_demos(con, default_plan, default_demos)
-                X.ensure_verification(con, run_id, default_plan, default_demos, profile, config, lambda line: None)
-                X.ensure_model(con, run_id, default_demos, profile, config.seed, out, lambda line: None, False, config)
+                write_demos(con, default_plan, demos)
+                X.ensure_verification(con, run_id, default_plan, demos, profile, config, lambda line: None)
+                X.ensure_model(con, run_id, demos, profile, config.seed, out, lambda line: None, False, config)
             finally:
                 con.close()
-            made[config_json] = out
+
+        if config_json not in made:
+            key = hashlib.sha256(config_json.encode()).hexdigest()[:16]
+            made[config_json] = shared(tmp_path_factory, f"prepared-{key}", build) / "run"
         return made[config_json]
 
     return make
@@ -143,10 +233,14 @@ def copy_run(src: Path, dst: Path) -> Path:
 
 @pytest.fixture(scope="session")
 def quick_run(tmp_path_factory, prepared) -> Path:
-    """The out directory of ``run-all --profile quick --workers 2`` (log.duckdb, model, figures, report)."""
-    out = copy_run(prepared(profile="quick"), tmp_path_factory.mktemp("quick") / "run")
-    cli("run-all", "--profile", "quick", "--workers", "2", "--out", out)
-    return out
+    """The out directory of ``run-all --profile quick --workers 2`` (log.duckdb, model, figures,
+    report), made once (``shared``); each worker has its own copy, which its tests may add to."""
+
+    def build(d: Path) -> None:
+        out = copy_run(prepared(profile="quick"), d / "run")
+        cli("run-all", "--profile", "quick", "--workers", "2", "--out", out)
+
+    return copy_run(shared(tmp_path_factory, "quick", build) / "run", tmp_path_factory.mktemp("quick") / "run")
 
 
 @pytest.fixture(scope="session")

@@ -14,7 +14,7 @@ import urllib.request
 import numpy as np
 import pytest
 
-from tests.conftest import run_cli
+from tests.conftest import cli
 from tests.explore_helpers import explore_log, start_explore, stop  # noqa: F401  (explore_log: a fixture)
 
 
@@ -144,24 +144,36 @@ def _one_line_exit_2(proc, needle: str):
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr, proc.stderr
 
 
-def test_missing_and_corrupt_logs(tmp_path):
-    _one_line_exit_2(run_cli("explore", "--db", str(tmp_path / "nope.duckdb"), check=False), "no such log file")
+@pytest.fixture()
+def never_serve(monkeypatch):
+    """explore runs in this process (``cli``): a bad option must stop it before it serves, and a
+    server that starts serving is a failure, not a hang."""
+    from http.server import ThreadingHTTPServer
+
+    def served(self, *a, **k):
+        raise AssertionError("explore started serving")
+
+    monkeypatch.setattr(ThreadingHTTPServer, "serve_forever", served)
+
+
+def test_missing_and_corrupt_logs(tmp_path, never_serve):
+    _one_line_exit_2(cli("explore", "--db", str(tmp_path / "nope.duckdb"), check=False), "no such log file")
     bad = tmp_path / "bad.duckdb"
     bad.write_bytes(b"this is not a database" * 100)
-    _one_line_exit_2(run_cli("explore", "--db", str(bad), check=False), "bad.duckdb")
+    _one_line_exit_2(cli("explore", "--db", str(bad), check=False), "bad.duckdb")
 
 
-def test_remote_host_needs_allow_remote(explore_log):
-    _one_line_exit_2(run_cli("explore", "--db", str(explore_log), "--host", "0.0.0.0", check=False), "--allow-remote")
+def test_remote_host_needs_allow_remote(explore_log, never_serve):
+    _one_line_exit_2(cli("explore", "--db", str(explore_log), "--host", "0.0.0.0", check=False), "--allow-remote")
 
 
-def test_port_in_use(explore_log):
+def test_port_in_use(explore_log, never_serve):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         s.listen(1)
         port = s.getsockname()[1]
-        _one_line_exit_2(run_cli("explore", "--db", str(explore_log), "--port", str(port), check=False), "in use")
-    _one_line_exit_2(run_cli("explore", "--db", str(explore_log), "--port", "70000", check=False), "--port")
+        _one_line_exit_2(cli("explore", "--db", str(explore_log), "--port", str(port), check=False), "in use")
+    _one_line_exit_2(cli("explore", "--db", str(explore_log), "--port", "70000", check=False), "--port")
 
 
 def test_ctrl_c_stops_cleanly(explore_log):
@@ -199,7 +211,7 @@ def test_replay_draws_the_imagined_track(explore_log, tmp_path, server):
 
     tid = _covert_trial(server)
     gif = tmp_path / "t.gif"
-    proc = run_cli("replay", "--db", str(explore_log), "--trial", str(tid), "--gif", str(gif), "--frames", "6")
+    proc = cli("replay", "--db", str(explore_log), "--trial", str(tid), "--gif", str(gif), "--frames", "6")
     assert "6 frames" in proc.stdout
     im = Image.open(gif)
     assert im.n_frames == 6
@@ -213,7 +225,7 @@ def test_replay_draws_the_imagined_track(explore_log, tmp_path, server):
 @pytest.mark.slow
 def test_simulate_from_a_demo_and_from_a_scan_file(explore_log, tmp_path):
     out = tmp_path / "sim" / "simulation.csv"  # simulate --out DIR writes DIR/simulation.csv
-    proc = run_cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-demo", "5",
+    proc = cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-demo", "5",
                    "--steps", "60", "--seed", "1", "--out", str(out.parent))
     assert "covert simulation towards ToKitchen" in proc.stdout and "steps per demonstration: demo " in proc.stdout
     assert "  imagined place: " in proc.stdout  # the place judgement, from the log's floor plan
@@ -221,12 +233,12 @@ def test_simulate_from_a_demo_and_from_a_scan_file(explore_log, tmp_path):
 
     df = pd.read_csv(out)
     assert 2 <= len(df) <= 61 and np.isnan(df["u_ang"][0]) and (df["source_demo_id"][1:] >= 1).all()
-    again = run_cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-demo", "5",
+    again = cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-demo", "5",
                     "--steps", "60", "--seed", "1")
     assert again.stdout.splitlines()[0] == proc.stdout.splitlines()[0]  # same seed, same simulation
     scan = tmp_path / "scan.txt"
     scan.write_text(", ".join(f"{v:.3f}" for v in df.filter(like="laser_").iloc[0]))
-    by_scan = run_cli("simulate", "--db", str(explore_log), "--goal", "GoOut", "--start-scan", str(scan),
+    by_scan = cli("simulate", "--db", str(explore_log), "--goal", "GoOut", "--start-scan", str(scan),
                       "--steps", "30")
     assert "towards GoOut" in by_scan.stdout and "scan.txt" in by_scan.stdout
 
@@ -234,11 +246,11 @@ def test_simulate_from_a_demo_and_from_a_scan_file(explore_log, tmp_path):
 def test_simulate_bad_input(explore_log, tmp_path):
     short = tmp_path / "short.txt"
     short.write_text("1 2 3")
-    _one_line_exit_2(run_cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-scan",
+    _one_line_exit_2(cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-scan",
                              str(short), check=False), "expected 20 sector ranges")
-    _one_line_exit_2(run_cli("simulate", "--db", str(explore_log), "--goal", "Nowhere", check=False),
+    _one_line_exit_2(cli("simulate", "--db", str(explore_log), "--goal", "Nowhere", check=False),
                      "not a context or behaviour")
-    _one_line_exit_2(run_cli("simulate", "--db", str(explore_log), "--goal", "ToTV", "--start-demo", "999",
+    _one_line_exit_2(cli("simulate", "--db", str(explore_log), "--goal", "ToTV", "--start-demo", "999",
                              check=False), "no such demonstration")
 
 

@@ -25,40 +25,50 @@ from psl_repro.benches import target
 WARM_TARGET_S = 2.0
 
 
-def workload() -> None:
-    """Every compiled kernel, called once with the argument types a run uses."""
+#: the parts of :func:`workload`, each calling its own kernels (the test suite compiles them in parallel)
+PARTS = ("psl", "rest")
+
+
+def workload(part: str | None = None) -> None:
+    """Every compiled kernel, called once with the argument types a run uses; ``part`` (one of
+    :data:`PARTS`) calls only PSL's kernels, or only the others (laser, goals, kNN)."""
+    if part not in (None, *PARTS):
+        raise ValueError(f"workload part {part!r}: expected one of {', '.join(PARTS)}")
     import numpy as np
 
-    from psl_repro.baselines.knn import KNN, KNNParams
     from psl_repro.benches.psl import CONTEXTS, WIDTHS, synthetic_demos
-    from psl_repro.psl import PSL, ContextConfidence, PSLParams, _compiled
-    from psl_repro.trials import _compiled as goal_kernels
-    from psl_repro.trials.goals import best_membership
-    from psl_repro.world import _compiled as world_kernels
-    from psl_repro.world.floorplan import load_map
-    from psl_repro.world.laser import Laser
 
     demos = [(c, e[:60]) for c, e in synthetic_demos(0, per_context=1)]
     rng = np.random.default_rng(0)
-    psl = PSL(PSLParams.text(widths=WIDTHS), list(CONTEXTS), random_state=rng)
-    psl.fit(demos, epochs=1)  # teaching: match, root_candidates, teach_records, history_problem
     h = demos[0][1][:5]
-    lam = dict.fromkeys(CONTEXTS, 1.0)
-    _, cpreds = psl.predict_with_contexts(h, lam, rng)  # predict_frozen
-    psl.match(h)  # match_frozen (the analysis' matching)
-    psl.teach(h[:-1], h[-1], CONTEXTS[0], rng)  # the frozen layout is now stale: the next prediction
-    psl.predict_with_contexts(h, lam, rng)  # takes the two steps, match and powers
-    gamma = ContextConfidence(CONTEXTS, sigma=0.2)
-    gamma.observe(h[-1], [cpreds[c] for c in CONTEXTS], psl._w, _compiled.load())  # δ and γ
-    plan = load_map()
-    laser = Laser.for_plan(plan, kernels=world_kernels.load())
-    _, sectors = laser.scan((1.0, 1.0, 0.3), rng)  # cast_spans, noisy_sectors
-    protos = np.stack([sectors, sectors + 0.5])
-    best_membership(sectors[None, :], protos, dtype=np.float64, kernels=goal_kernels.load())
-    best_membership(sectors[None, :], protos, dtype=np.float32, kernels=goal_kernels.load())
-    knn = KNN(KNNParams(widths=WIDTHS), CONTEXTS)
-    knn.fit(demos)
-    knn.predict_with_contexts(h, dict.fromkeys(CONTEXTS, 1.0), rng)  # nearest_by_context
+    if part in (None, "psl"):
+        from psl_repro.psl import PSL, ContextConfidence, PSLParams, _compiled
+
+        psl = PSL(PSLParams.text(widths=WIDTHS), list(CONTEXTS), random_state=rng)
+        psl.fit(demos, epochs=1)  # teaching: match, root_candidates, teach_records, history_problem
+        lam = dict.fromkeys(CONTEXTS, 1.0)
+        _, cpreds = psl.predict_with_contexts(h, lam, rng)  # predict_frozen
+        psl.match(h)  # match_frozen (the analysis' matching)
+        psl.teach(h[:-1], h[-1], CONTEXTS[0], rng)  # the frozen layout is now stale: the next prediction
+        psl.predict_with_contexts(h, lam, rng)  # takes the two steps, match and powers
+        gamma = ContextConfidence(CONTEXTS, sigma=0.2)
+        gamma.observe(h[-1], [cpreds[c] for c in CONTEXTS], psl._w, _compiled.load())  # δ and γ
+    if part in (None, "rest"):
+        from psl_repro.baselines.knn import KNN, KNNParams
+        from psl_repro.trials import _compiled as goal_kernels
+        from psl_repro.trials.goals import best_membership
+        from psl_repro.world import _compiled as world_kernels
+        from psl_repro.world.floorplan import load_map
+        from psl_repro.world.laser import Laser
+
+        laser = Laser.for_plan(load_map(), kernels=world_kernels.load())
+        _, sectors = laser.scan((1.0, 1.0, 0.3), rng)  # cast_spans, noisy_sectors
+        protos = np.stack([sectors, sectors + 0.5])
+        best_membership(sectors[None, :], protos, dtype=np.float64, kernels=goal_kernels.load())
+        best_membership(sectors[None, :], protos, dtype=np.float32, kernels=goal_kernels.load())
+        knn = KNN(KNNParams(widths=WIDTHS), CONTEXTS)
+        knn.fit(demos)
+        knn.predict_with_contexts(h, dict.fromkeys(CONTEXTS, 1.0), rng)  # nearest_by_context
 
 
 def _process(env_extra: dict) -> tuple[float, str]:
