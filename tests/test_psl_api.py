@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -174,6 +175,10 @@ BROKEN = textwrap.dedent("""
 
 def test_the_conformance_check_fails_a_broken_learner_under_python_O():
     root = Path(__file__).resolve().parents[1]
-    r = subprocess.run([sys.executable, "-O", "-c", BROKEN], cwd=root, capture_output=True, text=True, timeout=120)
+    # the numpy path: under -O nothing has bytecode yet, and numba's hundreds of modules would
+    # be compiled from source (seconds); the contract does not depend on the kernels
+    env = {**os.environ, "PSL_REPRO_KERNELS": "numpy"}
+    r = subprocess.run([sys.executable, "-O", "-c", BROKEN], cwd=root, capture_output=True, text=True, timeout=120,
+                       env=env)
     assert r.returncode == 3, (r.stdout, r.stderr)
     assert "refused: sources()" in r.stdout

@@ -11,7 +11,7 @@ import pytest
 from psl_repro.errors import UsageError
 from psl_repro.sweep.grid import load_grid, parse_grid, point_config
 from psl_repro.sweep.run import run_sweep
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, cli
 from tests.world_helpers import compare_runs as _compare_runs
 
 SWEEPS = ROOT / "docs" / "sweeps"
@@ -181,9 +181,9 @@ def test_bad_grid_files_give_their_error(tmp_path, text, message):
 def test_bad_grid_through_the_cli_is_one_line_exit_2(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text('profile = "quick"\n[grid]\nsed = [1]\n')
-    proc = run_cli("sweep", "--grid", str(p), "--out", str(tmp_path / "out"), check=False)
+    proc = cli("sweep", "--grid", str(p), "--out", str(tmp_path / "out"), check=False)
     assert proc.returncode == 2 and proc.stderr.strip().count("\n") == 0 and "'sed'" in proc.stderr
-    missing = run_cli("sweep", "--grid", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"), check=False)
+    missing = cli("sweep", "--grid", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"), check=False)
     assert missing.returncode == 2 and "nope.toml" in missing.stderr
     assert not (tmp_path / "out").exists() and not (tmp_path / "o").exists()
 
