@@ -53,7 +53,8 @@ def _is_worker(config) -> bool:
 def pytest_sessionstart(session):
     """In the xdist controller, before the workers start: compile every numba kernel into
     numba's on-disk cache, the kernels split over two processes (the two cores), while the
-    workers start and collect; each worker waits for it before its first test. With a warm
+    workers start and collect; a worker waits for it before it first loads a kernel
+    (``pytest_configure``). With a warm
     cache this loads it (about a second); a fresh clone would otherwise compile all kernels in
     each worker (about 15 s of CPU each)."""
     config = session.config
@@ -88,14 +89,25 @@ def pytest_sessionstart(session):
     threading.Thread(target=wait, daemon=True).start()
 
 
-@pytest.fixture(scope="session", autouse=True)
-def _kernels_warm():
-    """A worker's first test waits until the controller has warmed numba's cache."""
+def pytest_configure(config):
+    """In an xdist worker while the controller warms numba's cache: the first compiling of a
+    kernel in this process (``kernels.load``) waits for the warming to end, and loads the cache it
+    left; the tests before it need no kernel and run at once."""
     lock = os.environ.get(WARM_LOCK)
-    if lock and os.path.exists(lock):
-        with open(lock) as f:
-            fcntl.flock(f, fcntl.LOCK_SH)
-            fcntl.flock(f, fcntl.LOCK_UN)
+    if not (_is_worker(config) and lock and os.path.exists(lock)):
+        return
+    from psl_repro import kernels
+
+    build = kernels._build
+
+    def build_when_warm(module):
+        if not kernels._built:
+            with open(lock) as f:
+                fcntl.flock(f, fcntl.LOCK_SH)
+                fcntl.flock(f, fcntl.LOCK_UN)
+        return build(module)
+
+    kernels._build = build_when_warm
 
 
 def shared(tmp_path_factory, name: str, build) -> Path:
@@ -175,11 +187,17 @@ def default_plan():
 
 
 @pytest.fixture(scope="session")
-def default_demos(default_plan):
-    """The 12 demonstrations of the default apartment at seed 0 (what run-all records at seed 0)."""
+def default_demos(tmp_path_factory, default_plan):
+    """The 12 demonstrations of the default apartment at seed 0 (what run-all records at seed 0),
+    recorded once (``shared``, pickled for the other worker)."""
+    import pickle
+
     from psl_repro.demos.record import record_demonstrations
 
-    return record_demonstrations(default_plan, seed=0)
+    def build(d: Path) -> None:
+        (d / "demos.pickle").write_bytes(pickle.dumps(record_demonstrations(default_plan, seed=0)))
+
+    return pickle.loads((shared(tmp_path_factory, "demos", build) / "demos.pickle").read_bytes())
 
 
 @pytest.fixture(scope="session")

@@ -62,11 +62,13 @@ WORDS = {"truncated": "truncated log", "text": "not a DuckDB file", "other": "no
 def never_serve(monkeypatch):
     """explore must refuse before it serves: a server started here is a failure, not a hang."""
     import psl_repro.explore.server as server
+    import psl_repro.explore.workbench as workbench  # imported first, so that its own name stays the real one
 
     def served(*a, **k):
         raise AssertionError("explore started serving a bad log")
 
     monkeypatch.setattr(server, "make_server", served)
+    monkeypatch.setattr(workbench, "make_server", served)
 
 
 @pytest.mark.parametrize("kind", ["truncated", "text", "other", "version"])
