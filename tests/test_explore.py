@@ -222,7 +222,6 @@ def test_replay_draws_the_imagined_track(explore_log, tmp_path, server):
     assert (np.abs(last - first).sum(axis=2) > 60).sum() > 200  # the track and robot moved
 
 
-@pytest.mark.slow
 def test_simulate_from_a_demo_and_from_a_scan_file(explore_log, tmp_path):
     out = tmp_path / "sim" / "simulation.csv"  # simulate --out DIR writes DIR/simulation.csv
     proc = cli("simulate", "--db", str(explore_log), "--goal", "ToKitchen", "--start-demo", "5",
