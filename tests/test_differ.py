@@ -31,9 +31,16 @@ def _data():
     return pd.DataFrame(points), pd.DataFrame(trials)
 
 
-def test_rates_and_paired_tests_hand_computed():
+@pytest.fixture(scope="module")
+def levels():
+    """``level_rows`` of the made-up trials by dropout level, computed once (its bootstraps take
+    seconds); the tests that read it do not change it."""
     points, trials = _data()
-    rates, pairs = differ.level_rows(trials, points, ["laser_dropout"])
+    return differ.level_rows(trials, points, ["laser_dropout"])
+
+
+def test_rates_and_paired_tests_hand_computed(levels):
+    rates, pairs = levels
     r = rates.set_index(["x", "learner"])
     assert r.loc[(0.2, "knn"), "correct"].estimate == pytest.approx(5 / 9)
     assert r.loc[(0.2, "knn"), "failed"].estimate == pytest.approx(4 / 9)
@@ -85,10 +92,10 @@ def test_axes_of_a_combined_grid():
         [("combined", ["laser_dropout", "drive_bias"])]
 
 
-def test_seed_level_tests_holm_and_verdicts():
+def test_seed_level_tests_holm_and_verdicts(levels):
     """Issue 30 item 6: seeds as strata, Holm over the report's levels, equivalence for "no difference"."""
     points, trials = _data()
-    _, pairs = differ.level_rows(trials, points, ["laser_dropout"])
+    _, pairs = levels
     p = differ.adjust(pairs).set_index("x")
     assert p.loc[0.2, "mh"].strata == 2 and p.loc[0.2, "diff"].estimate == pytest.approx(4 / 9)
     assert p.loc[0.2, "p_holm"] >= p.loc[0.2, "mh"].p  # Holm never lowers a p

@@ -375,7 +375,7 @@ def test_sweep_scheduler_is_checked_before_anything_is_written(tmp_path, monkeyp
     pytest.importorskip("distributed")
     import psl_repro.sweep.executors as ex
 
-    monkeypatch.setattr(ex, "CONNECT_TIMEOUT_S", 2)
+    monkeypatch.setattr(ex, "CONNECT_TIMEOUT_S", 0.5)
     grid = tmp_path / "g.toml"
     grid.write_text(GRID + "seed = [0]\n")
     out = tmp_path / "s"
