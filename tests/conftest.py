@@ -27,6 +27,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("PSL_REPRO_NO_PROGRESS", "1")
+# The suite starts a few hundred Python processes (the xdist workers, command lines, their pools):
+# with PYTHONDONTWRITEBYTECODE each compiles the same sources again (the workers' collection alone
+# takes seconds longer). Bytecode goes to the git-ignored __pycache__ folders, beside numba's cache.
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
 
 @pytest.hookimpl(tryfirst=True)
