@@ -58,6 +58,18 @@ def _same_prediction(p, q) -> bool:
         q.n_matching, q.hypothesis_id, q.length, q.alpha, q.power, q.source)
 
 
+def _assert_the_same_predictions(psl, h, lam, ra, rb) -> None:
+    """predict_with_contexts on both backends: the same prediction and per-context targets,
+    each drawing from its own generator (``ra``, ``rb``, seeded alike)."""
+    pa, ca = _with_backend(psl, "numba").predict_with_contexts(h, lam, ra)
+    pb, cb = _with_backend(psl, "numpy").predict_with_contexts(h, lam, rb)
+    assert _same_prediction(pa, pb)
+    for c in ca:
+        assert (ca[c] is None) == (cb[c] is None)
+        if ca[c] is not None:
+            np.testing.assert_array_equal(ca[c], cb[c])
+
+
 @pytest.mark.parametrize("seed", [0, 3])
 def test_matching_and_predictions_agree_with_nan_dimensions_and_lambda(seed):
     psl, demos = _train("numba", seed)
@@ -80,13 +92,7 @@ def test_matching_and_predictions_agree_with_nan_dimensions_and_lambda(seed):
             oa, ob = np.argsort(ma.root_ids), np.argsort(mb.root_ids)  # roots: in no particular order
             np.testing.assert_array_equal(ma.root_ids[oa], mb.root_ids[ob])
             np.testing.assert_array_equal(ma.root_alpha[oa], mb.root_alpha[ob])
-            pa, ca = _with_backend(psl, "numba").predict_with_contexts(h, lam, ra)
-            pb, cb = _with_backend(psl, "numpy").predict_with_contexts(h, lam, rb)
-            assert _same_prediction(pa, pb)
-            for c in ca:
-                assert (ca[c] is None) == (cb[c] is None)
-                if ca[c] is not None:
-                    np.testing.assert_array_equal(ca[c], cb[c])
+            _assert_the_same_predictions(psl, h, lam, ra, rb)
             checked += ma.n_matching > 0
     assert checked > 20
     assert ra.random() == rb.random()  # the same number of draws
@@ -117,13 +123,7 @@ def test_matching_agrees_when_stored_events_have_nan():
             mb = _with_backend(psl, "numpy")._match(h)
             np.testing.assert_array_equal(ma.ids, mb.ids)
             np.testing.assert_array_equal(ma.alpha, mb.alpha)
-            pa, ca = _with_backend(psl, "numba").predict_with_contexts(h, {"A": 1.0, "B": 0.2}, ra)
-            pb, cb = _with_backend(psl, "numpy").predict_with_contexts(h, {"A": 1.0, "B": 0.2}, rb)
-            assert _same_prediction(pa, pb)
-            for c in ca:
-                assert (ca[c] is None) == (cb[c] is None)
-                if ca[c] is not None:
-                    np.testing.assert_array_equal(ca[c], cb[c])
+            _assert_the_same_predictions(psl, h, {"A": 1.0, "B": 0.2}, ra, rb)
             checked += ma.n_matching > 0
     assert checked > 20
     assert ra.random() == rb.random()
