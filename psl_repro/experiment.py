@@ -204,7 +204,7 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
     lines = Lines("trials", len(specs), enabled=None if not show else False)  # off a terminal: a line every 10 s
     done = 0
     waiting: list[TrialResult] = []
-    since = [0.0]  # when the oldest waiting trial finished
+    since = 0.0  # when the oldest waiting trial finished
 
     def flush() -> None:
         nonlocal done
@@ -221,13 +221,14 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
                     f"{row['outcome']} ({row['end_reason']}, {row['n_steps']} steps)")
 
     def finished(r: TrialResult) -> None:
+        nonlocal since
         if not waiting:
-            since[0] = time.monotonic()
+            since = time.monotonic()
         waiting.append(r)
 
     def due(last_one: bool) -> bool:
         return bool(waiting) and (last_one or len(waiting) >= WRITE_BATCH
-                                  or time.monotonic() - since[0] >= WRITE_EVERY_S)
+                                  or time.monotonic() - since >= WRITE_EVERY_S)
 
     def flush_on_stop(exc: BaseException) -> None:
         """The finished trials of a run that stops: written, unless writing is what failed."""
@@ -259,9 +260,9 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
                     futures = [pool.submit(_run_in_worker, s) for s in specs]
                 pending = set(futures)
                 while pending:
-                    wait = None if not waiting else max(0.0, WRITE_EVERY_S - (time.monotonic() - since[0]))
+                    wait = None if not waiting else max(0.0, WRITE_EVERY_S - (time.monotonic() - since))
                     ready, pending = cf.wait(pending, timeout=wait, return_when=cf.FIRST_COMPLETED)
-                    for fut in sorted(ready, key=futures.index):
+                    for fut in ready:  # flush() writes them in trial order
                         finished(fut.result())
                     if due(not pending):
                         flush()

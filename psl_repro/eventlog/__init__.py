@@ -314,10 +314,7 @@ def transaction(con: duckdb.DuckDBPyConnection) -> Iterator[duckdb.DuckDBPyConne
 
 def write_trial(con: duckdb.DuckDBPyConnection, row: Mapping, events: Mapping, signals: Mapping) -> None:
     """A trial's events, context signals and its ``trials`` row, in one transaction."""
-    with transaction(con):
-        append(con, "trial_events", events)
-        append(con, "context_signals", signals)
-        append(con, "trials", row)
+    write_trials(con, [(row, events, signals)])
 
 
 def write_trials(con: duckdb.DuckDBPyConnection, trials: Sequence[tuple[Mapping, Mapping, Mapping]]) -> None:

@@ -189,17 +189,15 @@ class RootIndex:
         """A superset of the roots that match ``q``; ``kernels`` (psl/_compiled.py) computes the
         same set compiled, ids ascending (the frozen layout's order, which its walk reads
         front to back)."""
+        if kernels is not None:
+            args = self.compiled_args(node_event)
+            return self.ids.a if args is None else kernels.root_candidates(q, *args)
         n = self.ids.n
         if _rebuild_due(n - self._n_idx, self._n_idx, 64):
             self.rebuild(node_event)
         if not self._usable:
             return self.ids.a
         tail = self.ids.buf[self._n_idx : n]
-        if kernels is not None:
-            if self._mark.shape[0] < node_event.shape[0]:
-                self._mark = np.zeros(2 * node_event.shape[0], dtype=bool)
-            return kernels.root_candidates(q, self._w, self._lo, self._hi, self._base, self._tol, self._flat,
-                                           self._sorted_rank, self._mark, tail, self.ids.a, self._cdf, self._grid)
         qlo = np.clip(q - self._w, self._lo, self._hi) + self._base - self._tol
         qhi = np.clip(q + self._w, self._lo, self._hi) + self._base + self._tol
         D = q.shape[0]

@@ -401,10 +401,7 @@ class PSL(kernels.Backed):
         kern = self._kernels
         if kern is not None:  # the same matching, compiled (psl/_compiled.py); roots in another order
             cand = self._roots.candidates(hist[-1], None, self._node_event.a, kern)  # the kernel skips NaN
-            n_h = self._hyp_node.n
-            if self._hyp_alpha.shape[0] < n_h:
-                self._hyp_alpha = np.empty(2 * n_h)
-            alpha_of = self._hyp_alpha[:n_h]
+            alpha_of = self._alpha_scratch()
             Qr = recent[::-1] * self._invw
             fz = self._frozen
             if fz is not None and fz.node.shape[0] == self._node_event.n:
@@ -458,6 +455,13 @@ class PSL(kernels.Backed):
         order = np.argsort(H)
         H, aH = H[order], aH[order]
         return Match(H, aH, self._hyp_len.buf[H], roots, ra)
+
+    def _alpha_scratch(self) -> np.ndarray:
+        """The compiled matching's scratch: a slot per hypothesis (grown by doubling)."""
+        n_h = self._hyp_node.n
+        if self._hyp_alpha.shape[0] < n_h:
+            self._hyp_alpha = np.empty(2 * n_h)
+        return self._hyp_alpha[:n_h]
 
     def _mu_scaled(self, cols: Columns, ids: np.ndarray, event: np.ndarray) -> np.ndarray:
         """``mu(event, x)`` for the stored vectors ``ids`` of ``cols``, floored at 0."""
@@ -639,29 +643,16 @@ class PSL(kernels.Backed):
         index = self._roots.compiled_args(self._node_event.a)
         if index is None:
             return None
-        n_h = self._hyp_node.n
-        if self._hyp_alpha.shape[0] < n_h:
-            self._hyp_alpha = np.empty(2 * n_h)
         K = min(hist.shape[0], self._max_depth)
         recent = hist[hist.shape[0] - K :]
         best = np.empty(len(self.contexts), dtype=np.int64)
         H, aH, L, p, cs = self._kernels.predict_frozen(
             hist[-1], *index, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, recent[::-1] * self._invw,
-            self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha, fz.scratch_stack, self._hyp_alpha[:n_h],
+            self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha, fz.scratch_stack, self._alpha_scratch(),
             fz.rows_nan, self._hyp_len.buf, self._combined(lv), self._all_confidence(), best)
-        n = H.shape[0]
-        if n == 0:
+        if H.shape[0] == 0:
             return Prediction(None, 0, -1, 0, 0.0, 0.0), dict.fromkeys(self.contexts)
-        targets = self._hyp_target.buf
-        cpreds = {c: (None if b < 0 else targets[H[b]].copy()) for c, b in zip(self.contexts, best.tolist())}
-        total = cs[n - 1]
-        if total <= 0:
-            return Prediction(None, n, -1, 0, 0.0, 0.0), cpreds
-        j = min(int(cs.searchsorted(self._rng(rng).random() * total, side="right")), n - 1)
-        h = int(H[j])
-        s0, s1 = self._hyp_source.buf[h].tolist()
-        return (Prediction(targets[h].copy(), n, h, int(L[j]), float(aH[j]), float(p[j]),
-                           None if s0 < 0 else (s0, s1)), cpreds)
+        return self._drawn(H, aH, L, p, cs, best, rng)
 
     def _predict_compiled(self, m: Match, lv: np.ndarray, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
         """``_predict`` and ``_context_predictions`` with the powers from one compiled pass
@@ -671,15 +662,22 @@ class PSL(kernels.Backed):
         p, cs = np.empty(n), np.empty(n)
         best = np.empty(len(self.contexts), dtype=np.int64)
         self._kernels.powers(m.alpha, m.length, m.ids, self._combined(lv), self._all_confidence(), p, cs, best)
+        return self._drawn(m.ids, m.alpha, m.length, p, cs, best, rng)
+
+    def _drawn(self, ids, alpha, length, p, cs, best, rng) -> tuple[Prediction, dict[str, np.ndarray | None]]:
+        """The prediction and per-context targets from the compiled powers of a non-empty match
+        (``p``, its running sum ``cs``, each context's ``best`` index): the roulette draw is one
+        ``rng.random()``, taken only when some power is positive."""
+        n = ids.shape[0]
         targets = self._hyp_target.buf
-        cpreds = {c: (None if b < 0 else targets[m.ids[b]].copy()) for c, b in zip(self.contexts, best.tolist())}
-        total = cs[-1]
+        cpreds = {c: (None if b < 0 else targets[ids[b]].copy()) for c, b in zip(self.contexts, best.tolist())}
+        total = cs[n - 1]
         if total <= 0:
             return Prediction(None, n, -1, 0, 0.0, 0.0), cpreds
-        j = min(int(np.searchsorted(cs, rng.random() * total, side="right")), n - 1)
-        h = int(m.ids[j])
+        j = min(int(cs.searchsorted(self._rng(rng).random() * total, side="right")), n - 1)
+        h = int(ids[j])
         s0, s1 = self._hyp_source.buf[h].tolist()
-        return (Prediction(targets[h].copy(), n, h, int(m.length[j]), float(m.alpha[j]), float(p[j]),
+        return (Prediction(targets[h].copy(), n, h, int(length[j]), float(alpha[j]), float(p[j]),
                            None if s0 < 0 else (s0, s1)), cpreds)
 
     def context_predictions(self, history) -> dict[str, np.ndarray | None]:
