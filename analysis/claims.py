@@ -516,6 +516,48 @@ def from_log(con, seed: int = metrics.DEFAULT_SEED) -> list[Claim]:
                    facts=log_facts(con), step_seconds=data.step_seconds(con))
 
 
+#: the version of :func:`to_json`'s layout; :func:`from_json` refuses any other
+JSON_FORMAT = 1
+
+
+def _plain(x):
+    """A JSON-ready copy of a Claim's or Part's field (numpy scalars as Python numbers)."""
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x)  # json writes repr: the same float back, NaN as NaN
+    return x
+
+
+def to_json(claims: list[Claim]) -> str:
+    """``claims`` as JSON (every field and part, floats exact), for :func:`from_json`: the run
+    report writes it beside report.md (``claims.json``) and a sweep keeps each point's."""
+    import json
+
+    return json.dumps({"format": JSON_FORMAT, "claims": [_plain(asdict(c)) for c in claims]})
+
+
+def from_json(text: str) -> list[Claim]:
+    """The claims :func:`to_json` wrote, equal field by field (a share margin key back as a float)."""
+    import json
+
+    d = json.loads(text)
+    if not isinstance(d, dict) or d.get("format") != JSON_FORMAT:
+        raise ValueError(f"claims JSON: format {d.get('format') if isinstance(d, dict) else None!r}, "
+                         f"expected {JSON_FORMAT}")
+    out = []
+    for c in d["claims"]:
+        parts = [Part(**{**p, "at_margins": {float(k): v for k, v in p["at_margins"].items()}}) for p in c["parts"]]
+        out.append(Claim(**{**c, "parts": parts}))
+    return out
+
+
 def table(claims: list[Claim]) -> pd.DataFrame:
     df = pd.DataFrame([c.row() for c in claims], columns=["key", "claim", "section", "paper", "ours", "sample",
                                                           "verdict", "rule", "role"])

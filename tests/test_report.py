@@ -147,6 +147,41 @@ def test_claims_table_near_the_top_computed_from_the_log(quick_run):
     assert "durations" in h2[3]
 
 
+def _same(a, b) -> bool:
+    """Equal values, NaN equal to NaN, through dicts and lists."""
+    import math
+
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a):
+        return math.isnan(b)
+    return a == b  # an Outcome name equals its word
+
+
+def test_claims_json_beside_the_report_is_the_logs_claims(quick_run):
+    """claims.json (what a sweep keeps of each point) holds every field of every claim and part,
+    equal to the claims computed from the log again; a wrong format is refused."""
+    from dataclasses import asdict
+
+    from analysis import claims as C
+
+    got = C.from_json((quick_run / "claims.json").read_text(encoding="utf-8"))
+    con = duckdb.connect(str(quick_run / "log.duckdb"), read_only=True)
+    try:
+        want = C.from_log(con)
+    finally:
+        con.close()
+    assert len(got) == len(want) > 10
+    assert _same([asdict(c) for c in got], [asdict(c) for c in want])
+    assert any(p.at_margins for c in got for p in c.parts)  # the float keys came back as floats
+    assert all(isinstance(m, float) for c in got for p in c.parts for m in p.at_margins)
+    assert C.seed_table({0: got, 1: want}).equals(C.seed_table({0: want, 1: want}))
+    with pytest.raises(ValueError, match="format 0, expected 1"):
+        C.from_json('{"format": 0, "claims": []}')
+
+
 def test_figures_link_their_example_runs_to_the_explorer(quick_run):
     """Figure 5's overt and covert examples, chosen by the figure's own rule, open side by side."""
     from paper_figures import fig05_laser_scans as f5

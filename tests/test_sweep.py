@@ -80,6 +80,16 @@ def test_sweep_view_counts_every_points_trials(pool_sweep):
     head = next(x for x in md.splitlines() if x.startswith("| claim | § | counted? |"))
     assert "| seed 0 | seed 1 | seed-level verdict |" in head and "Seed-level verdicts of the 13 counted claims" in md
     assert (pool_sweep / "figures" / "sweep_point_rates.png").stat().st_size > 0
+    # each point's claims were judged in its worker and kept: the same as judging its log here
+    from psl_repro.sweep.report import point_claims
+
+    con = duckdb.connect(str(pool_sweep / "sweep.duckdb"), read_only=True)
+    stored = dict(con.execute("SELECT point_id, claims_json FROM point_claims").fetchall())
+    points = con.execute("SELECT * FROM sweep_points ORDER BY rowid").df()
+    con.close()
+    assert sorted(stored) == ["epochs=1,seed=0", "epochs=1,seed=1"]
+    kept, again = point_claims(pool_sweep, points, stored), point_claims(pool_sweep, points)
+    assert kept[0].equals(again[0]) and len(kept[0]) > 20
     assert "<img" in (pool_sweep / "sweep.html").read_text()
 
 

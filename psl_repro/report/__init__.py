@@ -17,6 +17,10 @@ from psl_repro.report.figures import (CAPTIONS, DIAGNOSTICS, DRAW_ORDER, FIGURE_
 from psl_repro.report.inputs import ReportInputs, gather
 from psl_repro.report.render import Doc, write_text
 
+#: the claims table as JSON (analysis.claims.to_json) beside report.md: for scripts, and for a
+#: sweep, which keeps each point's instead of judging its log again
+CLAIMS_FILE = "claims.json"
+
 #: imported when first used (pandas and the analysis): the command line reads the figure names
 #: from this package at start-up, and starts faster without them
 _SECTION_NAMES = ("GOALLESS_SECTIONS", "SECTIONS", "as_run_facts", "captions", "explore_links", "overt_partner",
@@ -30,7 +34,7 @@ def __getattr__(name: str):
         return importlib.import_module("psl_repro.report.sections")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
-__all__ = ["CAPTIONS", "DIAGNOSTICS", "DRAW_ORDER", "FIGURES", "FIGURE_WORKERS", "FROM_PARTS", "FROM_RESULTS",
+__all__ = ["CAPTIONS", "CLAIMS_FILE", "DIAGNOSTICS", "DRAW_ORDER", "FIGURES", "FIGURE_WORKERS", "FROM_PARTS", "FROM_RESULTS",
            "GOALLESS_FIGURES", "GOALLESS_SECTIONS", "PART_OF", "RECOGNITION_FIGURES", "SECTIONS", "Doc", "Drawing",
            "ReportInputs", "analyse", "as_run_facts", "build", "captions", "draw_figures", "explore_links",
            "figure_names", "finish_run", "gather", "overt_partner", "run_time_parts", "write_report", "write_text"]
@@ -72,6 +76,9 @@ def write_report(con, out: Path, say=print, results=None, analysis_seconds: floa
     md, htm = out / "report.md", out / "report.html"
     write_text(md, doc.markdown(out))
     write_text(htm, doc.html(f"psl_repro report {results.run.get('run_id') or ''}"))
+    from analysis import claims
+
+    write_text(out / CLAIMS_FILE, claims.to_json(results.claims))
     return md, htm
 
 

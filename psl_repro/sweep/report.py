@@ -233,23 +233,38 @@ def fig_parameter(h: pd.DataFrame, key: str, path: Path) -> Path:
 
 
 # ------------------------------------------------------------------ claims over seeds
-def point_claims(out: Path, points: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
-    """The claims table (analysis.claims) of every finished point, from its own log: a frame
-    (point_id, key, claim, section, paper, verdict) and point_id -> its Claim objects."""
+def point_claims(out: Path, points: pd.DataFrame, stored: dict | None = None) -> tuple[pd.DataFrame, dict]:
+    """The claims table (analysis.claims) of every finished point: a frame (point_id, key,
+    claim, section, paper, verdict) and point_id -> its Claim objects. ``stored``: point_id ->
+    the claims JSON its worker kept in ``point_claims`` (computed from the point's log there);
+    a point without it is judged here from its own log."""
     from analysis import claims
     from psl_repro.eventlog import open_log
 
+    stored = stored or {}
     rows, objs = [], {}
     for pid, rel in points.loc[points["status"] == "finished", ["point_id", "log_path"]].itertuples(index=False):
-        con = open_log(Path(out) / rel, read_only=True)
-        try:
-            objs[pid] = claims.from_log(con)
-        finally:
-            con.close()
+        if stored.get(pid) is not None:
+            objs[pid] = claims.from_json(stored[pid])
+        else:
+            _kernels_for_claims()
+            con = open_log(Path(out) / rel, read_only=True)
+            try:
+                objs[pid] = claims.from_log(con)
+            finally:
+                con.close()
         for c in objs[pid]:
             rows.append({"point_id": pid, "key": c.key, "claim": c.claim, "section": c.section, "paper": c.paper,
                          "verdict": c.verdict})
     return pd.DataFrame(rows, columns=["point_id", "key", "claim", "section", "paper", "verdict"]), objs
+
+
+def _kernels_for_claims() -> None:
+    """The compiled analysis kernels, for points judged here: the abbreviation's resemblance over
+    every step is about ten times as fast compiled, the same bits (docs/performance.md, Report)."""
+    from psl_repro.trials import _compiled
+
+    _compiled.load()
 
 
 def seed_level_tables(objs: dict, points: pd.DataFrame, var: list[str]) -> list[tuple[str, pd.DataFrame]]:
@@ -301,6 +316,8 @@ def build(out: Path):
         points = con.execute("SELECT * FROM sweep_points ORDER BY rowid").df()
         has = con.execute("SELECT count(*) FROM information_schema.tables WHERE table_name = 'point_trials'").fetchone()[0]
         trials = con.execute("SELECT * FROM point_trials").df() if has else pd.DataFrame(columns=["point_id", "mode"])
+        stored = dict(con.execute("SELECT point_id, claims_json FROM point_claims").fetchall()) if con.execute(
+            "SELECT count(*) FROM information_schema.tables WHERE table_name = 'point_claims'").fetchone()[0] else {}
         learners, longest = {}, []
         for pid, rel in points.loc[points["status"] == "finished", ["point_id", "log_path"]].itertuples(index=False):
             learners[pid] = _learner_of(Path(out) / rel)
@@ -331,7 +348,7 @@ def build(out: Path):
         d.p(f"**{len(bad)} point(s) did not finish:**")
         d.ul(f"`{r.point_id}`: {r.status}{' — ' + r.error if isinstance(r.error, str) else ''}" for r in bad.itertuples())
 
-    pc, objs = point_claims(out, points)
+    pc, objs = point_claims(out, points, stored)
     if len(pc):
         from analysis import claims as C, verdicts as V
 

@@ -56,16 +56,39 @@ def run_point(config, out_dir: str, report: bool) -> dict:
             con = duckdb.connect(str(out / "log.duckdb"), read_only=True)
             try:
                 n = con.execute("SELECT count(*) FROM trials").fetchone()[0]
+                claims = _claims_of(con, out, report, fh)
             finally:
                 con.close()
-            return {"status": "finished", "error": None, "wall_seconds": time.perf_counter() - t0, "n_trials": n}
+            return {"status": "finished", "error": None, "wall_seconds": time.perf_counter() - t0, "n_trials": n,
+                    "claims_json": claims}
         except Exception as exc:  # recorded in sweep_points; the sweep goes on
             traceback.print_exc(file=fh)
             msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
             return {"status": "failed", "error": msg, "wall_seconds": time.perf_counter() - t0, "n_trials": None}
 
 
+def _claims_of(con, out: Path, report: bool, fh) -> str | None:
+    """The point's claims as JSON (analysis.claims.to_json), for the sweep report: those its run
+    report just wrote (``claims.json``), or computed here from its log when it wrote none (a
+    sweep without point reports), in this worker rather than in the sweep's last minute. None when
+    they cannot be had (the sweep report then computes them from the log, and shows that error)."""
+    try:
+        from psl_repro.report import CLAIMS_FILE
+
+        if report and (out / CLAIMS_FILE).exists():
+            return (out / CLAIMS_FILE).read_text(encoding="utf-8")
+        from analysis import claims
+
+        return claims.to_json(claims.from_log(con))
+    except Exception:  # the point itself finished: recorded in its run.txt, judged by the report
+        traceback.print_exc(file=fh)
+        return None
+
+
 # ------------------------------------------------------------------ sweep.duckdb
+POINT_CLAIMS = "CREATE TABLE IF NOT EXISTS point_claims (point_id VARCHAR, claims_json VARCHAR)"
+
+
 def _create(con, grid: Grid, points: list[Point]) -> None:
     """The whole plan in one transaction, before any work: a sweep.duckdb holds all of it or none."""
     cols = ", ".join(f"{k} {SQL_TYPES.get(k) or _sql_type(k)}" for k in grid.keys)
@@ -77,6 +100,7 @@ def _create(con, grid: Grid, points: list[Point]) -> None:
             ("grid_json", json.dumps(grid.to_dict(), sort_keys=True)), ("started_at", dt.datetime.now().isoformat()),
             ("code_version", code_version()), ("description", grid.description)])
         _insert_points(con, grid, points)
+        con.execute(POINT_CLAIMS)
 
 
 def _insert_points(con, grid: Grid, points: list[Point]) -> None:
@@ -114,12 +138,19 @@ def _transaction(con):
 
 
 def _record(con, point_id: str, res: dict) -> None:
-    """The point's result into its plan row; a point is never reported finished without one."""
-    hit = con.execute("UPDATE sweep_points SET status = ?, error = ?, wall_seconds = ?, n_trials = ?, finished_at = ? "
-                      "WHERE point_id = ? RETURNING point_id", [res["status"], res["error"], res["wall_seconds"],
-                                                                res["n_trials"], dt.datetime.now(), point_id]).fetchall()
-    if len(hit) != 1:
-        raise RuntimeError(f"sweep_points: {len(hit)} plan rows for point {point_id!r}, expected 1")
+    """The point's result into its plan row, and its claims (``point_claims``), in one
+    transaction; a point is never reported finished without its row."""
+    con.execute(POINT_CLAIMS)  # a sweep.duckdb from before point_claims: made on resume
+    with _transaction(con):
+        hit = con.execute("UPDATE sweep_points SET status = ?, error = ?, wall_seconds = ?, n_trials = ?, "
+                          "finished_at = ? WHERE point_id = ? RETURNING point_id",
+                          [res["status"], res["error"], res["wall_seconds"], res["n_trials"], dt.datetime.now(),
+                           point_id]).fetchall()
+        if len(hit) != 1:
+            raise RuntimeError(f"sweep_points: {len(hit)} plan rows for point {point_id!r}, expected 1")
+        con.execute("DELETE FROM point_claims WHERE point_id = ?", [point_id])
+        if res.get("claims_json") is not None:
+            con.execute("INSERT INTO point_claims VALUES (?, ?)", [point_id, res["claims_json"]])
 
 
 def collect_trials(con, out: Path) -> int:
