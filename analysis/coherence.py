@@ -37,6 +37,7 @@ from analysis import data, metrics
 from analysis.distortions import COHERENT_JUMP_M, FIRST_STEPS, JUMP_M, START_S, STORAGE
 from psl_repro.trials.goals import first_goal, outcome
 from psl_repro.outcomes import STEP_SECONDS, Outcome
+from psl_repro import kernels as _kernels
 from psl_repro.psl.membership import membership
 
 #: the paper's storage distortion (Section 7.1): covert storage exit 17.5 s against 4.0 s overt;
@@ -59,6 +60,31 @@ def matching_events(y1, demo_laser, eps: float) -> np.ndarray:
     if not len(d):
         return np.zeros(0, dtype=bool)
     return np.atleast_1d(membership(d, np.asarray(y1, dtype=float)[None, :], float(eps))) > 0.0
+
+
+def matching_events_of(y1s, demo_laser, eps: float) -> np.ndarray:
+    """:func:`matching_events` of each row of ``y1s`` (R, D) at once: an (R, N) mask, equal to
+    calling it per row (``1 - max_d |a_d - b_d| / eps > 0`` is eq. 5's min over dimensions > 0,
+    the same float: the membership falls as the distance grows). Rows or events with NaN take
+    the per-row path, which skips a missing dimension."""
+    Y = np.asarray(y1s, dtype=float).reshape(len(y1s), -1)
+    d = np.asarray(demo_laser, dtype=float)
+    if not len(d) or not len(Y):
+        return np.zeros((len(Y), len(d)), dtype=bool)
+    if not (np.isfinite(Y).all() and np.isfinite(d).all()):
+        return np.array([matching_events(y, d, eps) for y in Y]).reshape(len(Y), len(d))
+    kern = _kernels.loaded()  # the same float: best_membership's 1 - max_d |a_d - b_d| / ε
+    if kern is not None:
+        P = np.ascontiguousarray(d)
+        return np.array([kern.best_membership(P, y[None, :], float(eps))[0] > 0.0 for y in Y])
+    out = np.empty((len(Y), len(d)), dtype=bool)
+    for i in range(0, len(Y), 256):  # at most 256 rows at a time, one sector at a time: no (R, N, D) array
+        y = Y[i:i + 256]
+        far = np.abs(y[:, 0, None] - d[None, :, 0])
+        for k in range(1, d.shape[1]):
+            np.maximum(far, np.abs(y[:, k, None] - d[None, :, k]), out=far)
+        out[i:i + 256] = 1.0 - far / float(eps) > 0.0
+    return out
 
 
 def count_jumps(px, py, jump_m: float = COHERENT_JUMP_M) -> int:
@@ -167,7 +193,8 @@ def run_table(con, plan=None, repetitions: int | None = None) -> tuple[pd.DataFr
                              index=pd.MultiIndex.from_frame(ddf[["demo_id", "step"]]))
     st = data.all_steps(con)
     first = con.sql("SELECT trial_id, laser FROM trial_events WHERE step = 0 ORDER BY trial_id").to_arrow_table()
-    y1 = dict(zip(first.column("trial_id").to_pylist(), data.laser_from_arrow(first)))
+    first_ids, first_laser = first.column("trial_id").to_pylist(), data.laser_from_arrow(first)
+    alias = dict(zip(first_ids, matching_events_of(first_laser, dlaser, eps)))  # each run's e_1 matches
     room_of = {a: plan.room_of([[plan.areas[a].x, plan.areas[a].y]])[0] for a in set(tr["start_area"])} if plan.rooms else {}
     demo_room = {}
     if plan.rooms and len(ddf):
@@ -193,8 +220,8 @@ def run_table(con, plan=None, repetitions: int | None = None) -> tuple[pd.DataFr
                    jumps=count_jumps(px, py, COHERENT_JUMP_M), jumps_05=count_jumps(px, py, JUMP_M),
                    matching_start=float(np.nanmean(NM[a:b][T[a:b] < START_S])) if (T[a:b] < START_S).any() else np.nan,
                    aligned_goal=None, aligned_outcome=None)
-        if r["trial_id"] in y1 and len(dlaser):
-            m = matching_events(y1[r["trial_id"]], dlaser, eps)
+        if r["trial_id"] in alias and len(dlaser):
+            m = alias[r["trial_id"]]
             row["alias_matches"] = int(m.sum())
             if room is not None and m.any():
                 row["alias_in_room"] = float(demo_room[room][m].mean())

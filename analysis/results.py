@@ -50,13 +50,15 @@ class Results:
         return len(self.trials) > 0
 
 
-def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, learned=None) -> dict:
+def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, learned=None,
+                 done: dict | None = None) -> dict:
     """The parts of :func:`compute` that figures draw (the floor plan, storage room, abbreviation,
     first losses), on their own: the report computes them first and draws those figures while the
     rest is computed, then hands them to compute (docs/performance.md, Report). ``ready(key, part)``,
     if given, is called as each part is done (the storage room first: Figure 10 draws longest).
     ``learned``: the trial context the log's trials ran with, when the caller holds it (run-all):
-    the take-over's diagnosis then does not load the model file again (analysis.takeover._model)."""
+    the take-over's diagnosis then does not load the model file again (analysis.takeover._model).
+    ``done``: parts already computed from this log (by key), handed over as they are."""
     from analysis import coherence, lost_match, takeover
 
     tr = data.trials(con) if tr is None else tr
@@ -76,8 +78,8 @@ def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, lea
                       ("abbreviation", lambda: load() or distortions.abbreviation(con, plan=plan)),
                       ("losses", lambda: lost_match.from_log(con) if len(tr) else pd.DataFrame()),
                       ("coherence", lambda: coherence.compute(con, plan) if len(tr) else None),
-                      ("takeover", lambda: takeover.diagnose_or_why(con, model["learned"]))):
-        got[key] = part()
+                      ("takeover", lambda: load() or takeover.diagnose_or_why(con, model["learned"]))):
+        got[key] = done[key] if done and key in done else part()
         ready(key, got[key])
     return {k: got[k] for k in ("plan", "storage", "abbreviation", "losses", "takeover", "coherence")}
 

@@ -191,12 +191,13 @@ WRITE_BATCH = 16
 
 
 def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path, workers: int, show: bool,
-               say=None) -> None:
+               say=None, written=None) -> None:
     """Run ``specs`` and write the trials as they finish, each trial whole: those finished
     within ``WRITE_EVERY_S`` of each other (at most ``WRITE_BATCH``) in one transaction. When
     the run stops on an error or a signal, the finished trials still waiting are written first.
 
-    ``say``, when given, gets one line per written trial (``--verbose``).
+    ``say``, when given, gets one line per written trial (``--verbose``); ``written``, when given,
+    the trial ids of each batch once it is in the log (report.Early).
     """
     from psl_repro.progress import Lines
 
@@ -206,7 +207,7 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
     waiting: list[TrialResult] = []
     since = 0.0  # when the oldest waiting trial finished
 
-    def flush() -> None:
+    def flush(notify: bool = True) -> None:
         nonlocal done
         batch = sorted(waiting, key=lambda r: r.row["trial_id"])
         eventlog.write_trials(con, [(r.row, r.events, r.signals) for r in batch])
@@ -219,6 +220,8 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
                 row = r.row
                 say(f"trial {done}/{len(specs)}: #{row['trial_id']} {row['condition']} {row['mode']} -> "
                     f"{row['outcome']} ({row['end_reason']}, {row['n_steps']} steps)")
+        if written is not None and notify:
+            written([r.row["trial_id"] for r in batch])
 
     def finished(r: TrialResult) -> None:
         nonlocal since
@@ -234,7 +237,7 @@ def run_trials(con, specs: list[TrialSpec], ctx: TrialContext, model_path: Path,
         """The finished trials of a run that stops: written, unless writing is what failed."""
         if waiting and not isinstance(exc, duckdb.Error) and not crash.disk_full(exc):
             try:
-                flush()
+                flush(notify=False)
             except Exception:  # the stop's own error is the one to report
                 pass
 
@@ -360,6 +363,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
             except BaseException:
                 stop_pool(beside[0])
                 raise
+        early = None  # the report's start beside the trials (report.start_early)
         try:
             ctx = TrialContext(plan, psl, demo_classifier(demos, plan), config.settings, run_id, model_id,
                                demo_places(demos), demo_start_poses(demos, plan))
@@ -368,15 +372,23 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
             todo = [s for s in specs if s.trial_id not in done]
             if done:
                 say(f"trials: {len(done)} of {len(specs)} already in the log")
+            if report and workers > 1 and todo:  # the report's start beside the trials (report.start_early)
+                from psl_repro.report import start_early
+
+                early = start_early(con, out, specs, done)
+                todo = early.order(todo)
             t0 = time.perf_counter()
             if todo:
                 _phase(con, run_id, "trials", "start")
-                run_trials(con, todo, ctx, model_path, workers, show, say if verbose else None)
+                run_trials(con, todo, ctx, model_path, workers, show, say if verbose else None,
+                           written=early.wrote if early is not None else None)
                 _phase(con, run_id, "trials", "finish", time.perf_counter() - t0)
                 say(f"trials: ran {len(todo)} in {time.perf_counter() - t0:.1f} s")
             if beside is not None:
                 ensure_verification(con, run_id, plan, demos, profile, config, say, pending=beside[1])
         except BaseException:
+            if early is not None:  # no figure worker outlives the run
+                early.drawing.__exit__(*sys.exc_info())
             if beside is not None:
                 stop_pool(beside[0])
             raise
@@ -385,7 +397,8 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
         from psl_repro.report import finish_run
 
         if report:  # with one worker (a sweep point) the figures are drawn in this process, as the trials ran
-            finish_run(con, out, say, workers=None if workers > 1 else 0, learned=ctx)  # its model: not reloaded
+            finish_run(con, out, say, workers=None if workers > 1 else 0, learned=ctx,  # its model: not reloaded
+                       early=early)
         if state != "finished":
             started = dict(con.execute("SELECT key, value FROM meta").fetchall())["started_at"]
             with eventlog.transaction(con):

@@ -27,6 +27,35 @@ def test_matching_events_is_psl_positive_membership():
     assert C.matching_events(y1, d, eps=0.5).tolist() == [True, False, False, False]
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_matching_events_of_many_runs_is_each_runs(backend, monkeypatch):
+    """The batched form equals matching_events row by row, with the compiled kernel or numpy:
+    random percepts, a distance exactly at ε (no match: membership 0), more than 256 rows, and
+    NaN (the per-row path)."""
+    if backend == "numba":
+        pytest.importorskip("numba")
+        from psl_repro.trials import _compiled
+
+        kern = _compiled.load("numba")
+        monkeypatch.setattr(C._kernels, "loaded", lambda: kern)
+    else:
+        monkeypatch.setattr(C._kernels, "loaded", lambda: None)
+    rng = np.random.default_rng(0)
+    d = rng.uniform(0.0, 6.0, (300, 20))
+    y1s = np.vstack([d[:40] + rng.uniform(-1.0, 1.0, (40, 20)), rng.uniform(0.0, 6.0, (230, 20)), d[:3]])
+    y1s[-1] = d[7]
+    y1s[-1, 4] = d[7, 4] + 1.5  # exactly at ε in one sector
+    for eps in (0.5, 1.5, 3.0):
+        got = C.matching_events_of(y1s, d, eps)
+        assert got.shape == (273, 300)
+        assert np.array_equal(got, np.array([C.matching_events(y, d, eps) for y in y1s]))
+    assert not C.matching_events_of(y1s, d, 1.5)[-1, 7]
+    d[5, 3] = np.nan  # a missing sector is skipped, as eq. 5 skips it
+    y1s[0, 2] = np.nan
+    assert np.array_equal(C.matching_events_of(y1s, d, 1.5), np.array([C.matching_events(y, d, 1.5) for y in y1s]))
+    assert C.matching_events_of(y1s, d[:0], 1.5).shape == (273, 0)
+
+
 def test_start_room_share_jumps_and_exit():
     inside = [True] * 4 + [False] * 20
     assert C.start_room_share(inside) == pytest.approx(0.4)

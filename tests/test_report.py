@@ -386,3 +386,64 @@ def test_compute_hands_figure_7_its_goal_rates_before_the_rest(quick_log):
     assert [k for k, _ in got] == ["judged"] and got[0][1]["judged"] is r.judged and got[0][1]["seed"] == r.seed
     for key in ("rates", "overall", "path_rates", "path_all", "trials"):
         pd.testing.assert_frame_equal(a[key], b[key])
+
+
+def _deep_equal(a, b) -> bool:
+    """Equal parts: frames, arrays, dicts and lists of them, NaN equal to NaN."""
+    import numpy as np
+    import pandas as pd
+
+    if isinstance(a, pd.DataFrame) or isinstance(a, pd.Series):
+        return type(a) is type(b) and a.equals(b)
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_deep_equal(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return type(a) is type(b) and len(a) == len(b) and all(_deep_equal(x, y) for x, y in zip(a, b))
+    return _same(a, b)
+
+
+def test_early_parts_read_only_their_runs_and_wait_for_all_of_them(quick_log, tmp_path):
+    """report.Early (run-all's parts done beside the trials): its trials come first, a group is done
+    only once all its trials are written, and its part, computed from a log that holds nothing
+    else, is the part of the whole log (docs/performance.md, Report)."""
+    import shutil
+
+    from analysis import distortions
+    from psl_repro.report.figures import Early
+    from psl_repro.trials.conditions import PROFILES, trial_list
+    from psl_repro.world.floorplan import load_map
+
+    full = duckdb.connect(str(quick_log), read_only=True)
+    want = {"abbreviation": distortions.abbreviation(full), "storage": distortions.storage_room(full)}
+    full.close()
+    specs = trial_list(load_map(), PROFILES["quick"], 0)
+    queued = []
+
+    class Drawing:  # what Early hands the figures to
+        def queue(self, name, frames):
+            queued.append(name)
+
+    shutil.copy(quick_log, tmp_path / "log.duckdb")
+    con = duckdb.connect(str(tmp_path / "log.duckdb"))
+    try:
+        early = Early(con, Drawing(), specs)
+        groups = [set(ids) for _, ids, _ in early.groups]
+        assert len(groups) == 3 and all(groups)
+        first = [s.trial_id for s in early.order(list(reversed(specs)))][:len(set().union(*groups))]
+        assert set(first) == set().union(*groups)
+        keep = groups[0] | groups[1]  # the abbreviation's runs and the storage room's: the others are gone
+        for t in ("trial_events", "context_signals", "trials"):
+            con.execute(f"DELETE FROM {t} WHERE trial_id NOT IN ({', '.join(map(str, keep))})")
+        *head, last = sorted(groups[0])
+        early.wrote(head)
+        assert early.parts == {} and queued == []  # not yet whole
+        early.wrote([last])
+        assert list(early.parts) == ["abbreviation"] and queued == ["fig11_bed_elevator"]
+        early.wrote(groups[1])
+        assert list(early.parts) == ["abbreviation", "storage"] and queued[-1] == "fig10_storage_room"
+        for key in want:
+            assert _deep_equal(early.parts[key], want[key]), key
+    finally:
+        con.close()

@@ -180,15 +180,20 @@ class Drawing:
 
     def add(self, name: str, log) -> None:
         """Read figure ``name``'s frames from ``log`` (paper_figures.common.Log) and queue it."""
-        self.names.append(name)
         try:
             frames = importlib.import_module(f"paper_figures.{name}").frames(log)
         except Exception as exc:  # as a failed render: reported, not fatal
             if crash.disk_full(exc):
                 raise
             traceback.print_exc()
+            self.names.append(name)
             self.done[name] = (None, f"{type(exc).__name__}: {exc}".splitlines()[0])
             return
+        self.queue(name, frames)
+
+    def queue(self, name: str, frames: dict) -> None:
+        """Queue figure ``name`` drawn from ``frames`` (its module's ``frames(log)``)."""
+        self.names.append(name)
         rank = DRAW_ORDER.index(name) if name in DRAW_ORDER else len(DRAW_ORDER)
         with self.cv:
             self.todo.append((rank, name, frames))
@@ -241,11 +246,83 @@ class Drawing:
         return out
 
 
-def analyse(con, drawing: Drawing, learned=None):
+def _early_groups():
+    """What can be done while the other trials run (:class:`Early`): (the figure_parts key it
+    computes or None, which trials it reads, the figures it then queues). Each reads only the runs
+    its test selects: the bed → elevator runs (the abbreviation), every run from the storage room
+    (the storage room's tests cover every such run), the bed → kitchen runs (Figures 5 and 6)."""
+    from analysis.distortions import ABBREVIATION, STORAGE
+    from paper_figures.fig05_laser_scans import CONDITION
+
+    return (("abbreviation", lambda c: c.name == f"{ABBREVIATION[0]}-{ABBREVIATION[1]}", ("fig11_bed_elevator",)),
+            ("storage", lambda c: c.goal_area is not None and c.start_area == STORAGE[0], ("fig10_storage_room",)),
+            (None, lambda c: c.name == CONDITION, ("fig05_laser_scans", "fig06_context_signals")))
+
+
+class Early:
+    """The parts of the report that need only some trials, done as soon as those are in the log
+    while the others still run (run-all with two or more workers; docs/performance.md, Report):
+    :meth:`order` puts those trials first, :meth:`wrote` is told each batch written, and each
+    group, once all its trials are written, computes its part of results.figure_parts and queues
+    its figures in ``drawing``. A part or figure that fails here is simply left to the report,
+    which computes it again and says what went wrong. Each group reads the log through a
+    ``Log`` of its own, so nothing read before the last trial reaches the other figures."""
+
+    def __init__(self, con, drawing: Drawing, specs, written=()):
+        self.con, self.drawing = con, drawing
+        self.parts: dict = {}  # figure_parts key -> its part
+        self.written = set(written)
+        self.groups = [(key, {s.trial_id for s in specs if pick(s.condition)}, figs)
+                       for key, pick, figs in _early_groups()]
+        self.groups = [g for g in self.groups if g[1]]
+        if self.groups:
+            self.wrote(())  # a resumed run may hold a group whole already
+
+    def order(self, specs: list) -> list:
+        """``specs`` with each group's trials first (groups in order, each in spec order): they are
+        all in the log soonest. Where a trial runs does not change what it logs."""
+        rank = {}
+        for i, (_, ids, _) in enumerate(self.groups):
+            for t in ids:
+                rank.setdefault(t, i)
+        return sorted(specs, key=lambda s: rank.get(s.trial_id, len(self.groups)))  # stable
+
+    def wrote(self, trial_ids) -> None:
+        """Trials ``trial_ids`` are in the log: every group now whole is done."""
+        self.written.update(trial_ids)
+        left = []
+        for key, ids, figs in self.groups:
+            if ids <= self.written:
+                self._do(key, figs)
+            else:
+                left.append((key, ids, figs))
+        self.groups = left
+
+    def _do(self, key, figs) -> None:
+        from analysis import distortions
+        from paper_figures.common import Log
+
+        log = Log(self.con)
+        try:
+            if key is not None:
+                compute = {"abbreviation": distortions.abbreviation, "storage": distortions.storage_room}[key]
+                self.parts[key] = compute(self.con, plan=log.plan())
+                log.add(**{key: self.parts[key]})
+            got = {f: importlib.import_module(f"paper_figures.{f}").frames(log) for f in figs}
+        except Exception as exc:  # the report computes it again, and reports the error there
+            if crash.disk_full(exc):
+                raise
+            return
+        for f, frames in got.items():
+            self.drawing.queue(f, frames)
+
+
+def analyse(con, drawing: Drawing, learned=None, early: Early | None = None):
     """``(results.compute, its seconds)`` with the figures drawn beside it: those that need only the
     log from the start, Figures 10-11 and the diagnostics each once its part of results.figure_parts is done, Figure 7
     as soon as results.compute has its goal rates (docs/performance.md, Report). ``drawing.results()`` then waits for them.
-    ``learned``: the trial context the log's trials ran with, if held in memory (results.figure_parts)."""
+    ``learned``: the trial context the log's trials ran with, if held in memory (results.figure_parts).
+    ``early``: the parts and figures :class:`Early` did while the trials ran (not done again)."""
     from analysis import install_views, results as R
     from paper_figures.common import Log
 
@@ -253,14 +330,14 @@ def analyse(con, drawing: Drawing, learned=None):
     log = Log(con)
     names = figure_names(con)
     for name in names:
-        if name not in FROM_PARTS + FROM_RESULTS:
+        if name not in FROM_PARTS + FROM_RESULTS and name not in drawing.names:  # (report.start_early's)
             drawing.add(name, log)
     t0 = time.perf_counter()
 
     def ready(key, part):  # each figure of a part queued as soon as its part is done
         log.add(**{key: part})
         for name in names:
-            if name in FROM_PARTS and PART_OF[name] == key:
+            if name in FROM_PARTS and PART_OF[name] == key and name not in drawing.names:
                 drawing.add(name, log)
 
     def rates_ready(key, part):  # Figure 7 from the goal rates, as soon as compute has them
@@ -269,7 +346,8 @@ def analyse(con, drawing: Drawing, learned=None):
             if name in FROM_RESULTS and name not in drawing.names:
                 drawing.add(name, log)
 
-    parts = R.figure_parts(con, plan=log.plan(), ready=ready, learned=learned)
+    parts = R.figure_parts(con, plan=log.plan(), ready=ready, learned=learned,
+                           done=early.parts if early is not None else None)
     log.add(**parts)
     r = R.compute(con, parts=parts, ready=rates_ready)
     seconds = time.perf_counter() - t0
