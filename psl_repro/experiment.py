@@ -375,7 +375,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
             if report and workers > 1 and todo:  # the report's start beside the trials (report.start_early)
                 from psl_repro.report import start_early
 
-                early = start_early(con, out, specs, done)
+                early = start_early(con, out, specs, done, learned=ctx)
                 todo = early.order(todo)
             t0 = time.perf_counter()
             if todo:

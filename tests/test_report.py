@@ -406,18 +406,20 @@ def _deep_equal(a, b) -> bool:
 
 def test_early_parts_read_only_their_runs_and_wait_for_all_of_them(quick_log, tmp_path):
     """report.Early (run-all's parts done beside the trials): its trials come first, a group is done
-    only once all its trials are written, and its part, computed from a log that holds nothing
-    else, is the part of the whole log (docs/performance.md, Report)."""
+    only once all its trials are written, and its parts, computed from a log that holds nothing
+    else, are the parts of the whole log (docs/performance.md, Report)."""
     import shutil
 
-    from analysis import distortions
+    from analysis import distortions, lost_match, takeover
     from psl_repro.report.figures import Early
     from psl_repro.trials.conditions import PROFILES, trial_list
     from psl_repro.world.floorplan import load_map
 
     full = duckdb.connect(str(quick_log), read_only=True)
-    want = {"abbreviation": distortions.abbreviation(full), "storage": distortions.storage_room(full)}
+    want = {"abbreviation": distortions.abbreviation(full), "storage": distortions.storage_room(full),
+            "losses": lost_match.from_log(full), "takeover": takeover.diagnose_or_why(full)}
     full.close()
+    assert want["takeover"]["available"] and len(want["losses"])
     specs = trial_list(load_map(), PROFILES["quick"], 0)
     queued = []
 
@@ -425,16 +427,19 @@ def test_early_parts_read_only_their_runs_and_wait_for_all_of_them(quick_log, tm
         def queue(self, name, frames):
             queued.append(name)
 
-    shutil.copy(quick_log, tmp_path / "log.duckdb")
+    for name in ("log.duckdb", "model.npz"):
+        shutil.copy(quick_log.parent / name, tmp_path / name)
     con = duckdb.connect(str(tmp_path / "log.duckdb"))
     try:
         early = Early(con, Drawing(), specs)
         groups = [set(ids) for _, ids, _ in early.groups]
-        assert len(groups) == 3 and all(groups)
-        first = [s.trial_id for s in early.order(list(reversed(specs)))][:len(set().union(*groups))]
-        assert set(first) == set().union(*groups)
+        assert len(groups) == 4 and all(groups)
+        assert groups[3] == {s.trial_id for s in specs if s.mode == "overt"}
+        first = [s.trial_id for s in early.order(list(reversed(specs)))][:len(set().union(*groups[:3]))]
+        assert set(first) == set().union(*groups[:3])
         keep = groups[0] | groups[1]  # the abbreviation's runs and the storage room's: the others are gone
-        for t in ("trial_events", "context_signals", "trials"):
+        tables = ("trial_events", "context_signals", "trials")
+        for t in tables:
             con.execute(f"DELETE FROM {t} WHERE trial_id NOT IN ({', '.join(map(str, keep))})")
         *head, last = sorted(groups[0])
         early.wrote(head)
@@ -443,6 +448,15 @@ def test_early_parts_read_only_their_runs_and_wait_for_all_of_them(quick_log, tm
         assert list(early.parts) == ["abbreviation"] and queued == ["fig11_bed_elevator"]
         early.wrote(groups[1])
         assert list(early.parts) == ["abbreviation", "storage"] and queued[-1] == "fig10_storage_room"
+        con.execute(f"ATTACH '{quick_log}' AS whole (READ_ONLY)")  # the overt runs back, the covert ones not
+        back = ", ".join(map(str, groups[3] - keep))
+        for t in tables:
+            con.execute(f"INSERT INTO {t} SELECT * FROM whole.{t} WHERE trial_id IN ({back})")
+        con.execute("DETACH whole")
+        early.wrote(groups[2] & groups[3])
+        assert "losses" not in early.parts  # Figures 5-6 need the covert bed-kitchen runs too
+        early.wrote(groups[3])
+        assert list(early.parts)[2:] == ["losses", "takeover"] and queued[-2:] == ["diag_lost_matches", "diag_takeover"]
         for key in want:
             assert _deep_equal(early.parts[key], want[key]), key
     finally:

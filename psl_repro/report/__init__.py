@@ -100,13 +100,14 @@ def _import_early() -> None:
             return
 
 
-def start_early(con, out: Path, specs, written=(), workers: int | None = None) -> Early:
+def start_early(con, out: Path, specs, written=(), learned=None, workers: int | None = None) -> Early:
     """The report's start, made before the trials (run-all with two or more workers): the
     figure worker is spawned and imports while the trials run, the figures that need only the
     demonstrations (EARLY_FIGURES) are queued, this process imports the analysis in a thread of
     its own, and the parts that need only some trials are done once those are written
     (:class:`Early`: run its ``order`` over ``specs``, tell its ``wrote`` each batch written;
-    ``written``: the trials already in the log). Hand it to :func:`finish_run`; on an error,
+    ``written``: the trials already in the log; ``learned``: the trial context the trials run with,
+    for the take-over's diagnosis). Hand it to :func:`finish_run`; on an error,
     leave its ``drawing`` as a context manager is left (``__exit__``), which stops the worker
     (docs/performance.md, Report)."""
     from paper_figures.common import Log
@@ -116,7 +117,7 @@ def start_early(con, out: Path, specs, written=(), workers: int | None = None) -
         log = Log(con)
         for name in EARLY_FIGURES:
             drawing.add(name, log)
-        early = Early(con, drawing, specs, written)
+        early = Early(con, drawing, specs, written, learned)
     except BaseException as exc:
         drawing.__exit__(type(exc), exc, exc.__traceback__)
         raise

@@ -247,16 +247,22 @@ class Drawing:
 
 
 def _early_groups():
-    """What can be done while the other trials run (:class:`Early`): (the figure_parts key it
-    computes or None, which trials it reads, the figures it then queues). Each reads only the runs
-    its test selects: the bed → elevator runs (the abbreviation), every run from the storage room
-    (the storage room's tests cover every such run), the bed → kitchen runs (Figures 5 and 6)."""
+    """What can be done while the other trials run (:class:`Early`): (the figure_parts keys it
+    computes, which trials it reads, the figures it then queues). Each reads only the runs its test
+    selects: the bed → elevator runs (the abbreviation), every run from the storage room (the
+    storage room's tests cover every such run), the bed → kitchen runs (Figures 5 and 6), and the
+    overt runs (the first losses and the take-over, which read overt runs alone)."""
     from analysis.distortions import ABBREVIATION, STORAGE
     from paper_figures.fig05_laser_scans import CONDITION
 
-    return (("abbreviation", lambda c: c.name == f"{ABBREVIATION[0]}-{ABBREVIATION[1]}", ("fig11_bed_elevator",)),
-            ("storage", lambda c: c.goal_area is not None and c.start_area == STORAGE[0], ("fig10_storage_room",)),
-            (None, lambda c: c.name == CONDITION, ("fig05_laser_scans", "fig06_context_signals")))
+    def goal(s):
+        return s.condition.goal_area is not None
+
+    return ((("abbreviation",), lambda s: s.condition.name == f"{ABBREVIATION[0]}-{ABBREVIATION[1]}",
+             ("fig11_bed_elevator",)),
+            (("storage",), lambda s: goal(s) and s.condition.start_area == STORAGE[0], ("fig10_storage_room",)),
+            ((), lambda s: s.condition.name == CONDITION, ("fig05_laser_scans", "fig06_context_signals")),
+            (("losses", "takeover"), lambda s: goal(s) and s.mode == "overt", ("diag_lost_matches", "diag_takeover")))
 
 
 class Early:
@@ -268,12 +274,11 @@ class Early:
     which computes it again and says what went wrong. Each group reads the log through a
     ``Log`` of its own, so nothing read before the last trial reaches the other figures."""
 
-    def __init__(self, con, drawing: Drawing, specs, written=()):
-        self.con, self.drawing = con, drawing
+    def __init__(self, con, drawing: Drawing, specs, written=(), learned=None):
+        self.con, self.drawing, self.learned = con, drawing, learned
         self.parts: dict = {}  # figure_parts key -> its part
         self.written = set(written)
-        self.groups = [(key, {s.trial_id for s in specs if pick(s.condition)}, figs)
-                       for key, pick, figs in _early_groups()]
+        self.groups = [(keys, {s.trial_id for s in specs if pick(s)}, figs) for keys, pick, figs in _early_groups()]
         self.groups = [g for g in self.groups if g[1]]
         if self.groups:
             self.wrote(())  # a resumed run may hold a group whole already
@@ -298,23 +303,26 @@ class Early:
                 left.append((key, ids, figs))
         self.groups = left
 
-    def _do(self, key, figs) -> None:
-        from analysis import distortions
+    def _do(self, keys, figs) -> None:
+        from analysis import distortions, lost_match, takeover
         from paper_figures.common import Log
 
         log = Log(self.con)
+        compute = {"abbreviation": lambda: distortions.abbreviation(self.con, plan=log.plan()),
+                   "storage": lambda: distortions.storage_room(self.con, plan=log.plan()),
+                   "losses": lambda: lost_match.from_log(self.con),
+                   "takeover": lambda: takeover.diagnose_or_why(self.con, self.learned)}
         try:
-            if key is not None:
-                compute = {"abbreviation": distortions.abbreviation, "storage": distortions.storage_room}[key]
-                self.parts[key] = compute(self.con, plan=log.plan())
-                log.add(**{key: self.parts[key]})
-            got = {f: importlib.import_module(f"paper_figures.{f}").frames(log) for f in figs}
+            got = {key: compute[key]() for key in keys}
+            log.add(**got)
+            frames = {f: importlib.import_module(f"paper_figures.{f}").frames(log) for f in figs}
         except Exception as exc:  # the report computes it again, and reports the error there
             if crash.disk_full(exc):
                 raise
             return
-        for f, frames in got.items():
-            self.drawing.queue(f, frames)
+        self.parts.update(got)
+        for f, fr in frames.items():
+            self.drawing.queue(f, fr)
 
 
 def analyse(con, drawing: Drawing, learned=None, early: Early | None = None):
