@@ -160,6 +160,14 @@ def note(ax, text: str, **kw) -> None:
             bbox=dict(boxstyle="round,pad=0.4", fc="white", ec="#9b1c1c", lw=0.8), zorder=20, **kw)
 
 
+def empty(ax, text: str) -> None:
+    """A panel without its data: the note, and no 0-1 scales (in a fixed layout their tick labels could
+    reach over the figure's edge)."""
+    note(ax, text)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
 PLACE_MARKER = dict(ls="none", marker=".", ms=2.2, alpha=0.6)
 
 

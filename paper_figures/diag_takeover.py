@@ -41,29 +41,50 @@ def frames(log) -> dict:
     return {"plan": log.plan(), "takeover": log.takeover()}
 
 
+#: the panels' places (inches from the lower left corner: left, bottom, width, height), as large as
+#: constrained layout made them: the plan (its colour bar beside it), who matches (its twin's label
+#: on the right), who drove
+MAP, MATCHES, DROVE = (0.59, 0.51, 4.01, 4.42), (5.86, 0.51, 3.85, 4.42), (10.75, 0.51, 3.21, 4.42)
+#: the trial ids below the last panel are drawn upright: the panels' bottom rises by this much per digit
+#: over three (inches)
+DIGIT = 0.065
+
+
+def places(runs) -> list[tuple[float, ...]]:
+    """MAP, MATCHES and DROVE, their bottom raised for trial ids of more than three digits."""
+    digits = max([len(str(t)) for t in runs["trial_id"]] if len(runs) else [0])
+    rise = DIGIT * max(0, digits - 3)
+    return [(left, bottom + rise, width, height - rise) for left, bottom, width, height in (MAP, MATCHES, DROVE)]
+
+
 def render(f: dict, out_dir) -> Path:
     """The diagnostic from ``frames``' result alone."""
     plan, diag = f["plan"], f["takeover"]
     b = takeover.focus(diag)
+    runs = diag["runs"] if b is not None else []
+    runs = runs[runs["behavior"] == b] if len(runs) else runs
     with style.context():
-        fig = style.figure(14.0, 5.4)
-        ax, bx, cx = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.25, 1.2, 1]})
+        fig = style.figure(14.0, 5.4, fixed={})
+        ax, bx, cx = (style.place(fig, *at) for at in places(runs))
         draw_plan(ax, plan, area_names=False)
         common.map_axes(ax, plan, pad=0.8)
         if b is None:
-            for a in (ax, bx, cx):
-                common.note(a, diag.get("why") or "nothing to diagnose")
+            common.note(ax, diag.get("why") or "nothing to diagnose")
+            for a in (bx, cx):
+                common.empty(a, diag.get("why") or "nothing to diagnose")
             return style.save(fig, Path(out_dir) / FILENAME)
         contexts = diag["contexts"]
         route = diag["routes"].get(b)
-        runs = diag["runs"]
-        runs = runs[runs["behavior"] == b] if len(runs) else runs
         check = diag["check"]
         check = check[check["behavior"] == b] if len(check) else check
         if route is not None and len(route):
             sc = ax.scatter(route["x"], route["y"], c=route["other_power_share"], cmap="plasma", vmin=0, vmax=1,
                             s=5, zorder=5)
-            fig.colorbar(sc, ax=ax, fraction=0.04, pad=0.01, label="power share of other origins on the route")
+            ax.apply_aspect()  # the plan's box at its equal aspect: the colour bar beside it, 3/4 as high
+            box = ax.get_position()
+            w = fig.get_figwidth()
+            cax = fig.add_axes((box.x1 + 0.04 / w, box.y0 + box.height / 8, 0.16 / w, box.height * 3 / 4))
+            fig.colorbar(sc, cax=cax, label="power share of other origins on the route")
         if len(runs):
             on = runs[runs["onset_x"].notna()]
             ax.plot(np.vstack([on["onset_x"], on["turn_x"]]), np.vstack([on["onset_y"], on["turn_y"]]),
@@ -106,7 +127,7 @@ def render(f: dict, out_dir) -> Path:
             bx.legend(h1 + h2, l1 + l2, loc="lower left", frameon=False, fontsize=style.SMALL_SIZE)
             bx.set_title("who matches along the route (an exact drive, the run's λ)")
         else:
-            common.note(bx, "no model to recompute the matches (model file missing)")
+            common.empty(bx, "no model to recompute the matches (model file missing)")
         if len(runs):
             r = runs.sort_values("trial_id").reset_index(drop=True)
             bottom = np.zeros(len(r))
@@ -127,9 +148,9 @@ def render(f: dict, out_dir) -> Path:
             cx.legend(loc="upper right", frameon=False, fontsize=style.SMALL_SIZE, ncol=2)
             cx.set_title("who drove before the turn-away")
         else:
-            common.note(cx, "no lost run")
-        fig.suptitle("Diagnostic: where a demonstrated route is taken over by the other behaviours' hypotheses "
-                     "(analysis/takeover.py)")
+            common.empty(cx, "no lost run")
+        style.suptitle(fig, "Diagnostic: where a demonstrated route is taken over by the other behaviours' "
+                       "hypotheses (analysis/takeover.py)")
         return style.save(fig, Path(out_dir) / FILENAME)
 
 

@@ -117,6 +117,23 @@ def frames(log) -> dict:
     return {"plan": log.plan(), "demos": [d for d in load_demos(log.con) if np.isfinite(d.x).any()]}
 
 
+#: margins (inches): the y tick labels and label, the title, the x tick labels and label
+LEFT, RIGHT, TOP, XLABEL = 0.59, 0.05, 0.46, 0.55
+#: the legend below the plan (inches): one row per behaviour, its padding and a gap to the edge; AXES_GAP: its
+#: distance below the plan as a share of the plan's height (the legend's bbox_to_anchor)
+LEGEND_ROW, LEGEND_PAD, AXES_GAP = 0.167, 0.17, 0.07
+
+
+def layout(width: float, height: float, rows: int) -> dict:
+    """Fixed margins (figure fractions) for Figure 4 at ``width`` x ``height`` inches with a legend of
+    ``rows`` behaviours below the plan, which is placed ``AXES_GAP`` of its height below it."""
+    legend = rows * LEGEND_ROW + LEGEND_PAD
+    # bottom = AXES_GAP * (height - TOP - bottom) + legend: the plan's height depends on the margin
+    bottom = max(XLABEL, (AXES_GAP * (height - TOP) + legend) / (1.0 + AXES_GAP))
+    return {"left": LEFT / width, "right": 1.0 - RIGHT / width, "bottom": bottom / height,
+            "top": 1.0 - TOP / height}
+
+
 def render(f: dict, out_dir: str | Path) -> Path:
     """Figure 4 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
@@ -125,7 +142,7 @@ def render(f: dict, out_dir: str | Path) -> Path:
         xmin, ymin, xmax, ymax = plan.bounds
         width = 7.0
         height = min(10.0, width * (ymax - ymin + 1.0) / (xmax - xmin + 1.0) + 0.9)
-        fig = style.figure(width, height)
+        fig = style.figure(width, height, fixed=layout(width, height, len(plan.behaviors)))
         ax = fig.add_subplot()
         paths = np.vstack([d.path[np.isfinite(d.path).all(axis=1)] for d in demos]) if demos else None
         draw_plan(ax, plan, avoid=paths[::5] if paths is not None else None)
@@ -140,7 +157,7 @@ def render(f: dict, out_dir: str | Path) -> Path:
             n = sum(d.behavior == b.name for d in demos)
             handles.append(Line2D([], [], color=style.context_color(b.context, known), lw=1.6,
                                   label=f"{b.name}: {s.name} ({s.label}) → {g.name} ({g.label}), {n} demos"))
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, -0.07), ncol=1, frameon=False)
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, -AXES_GAP), ncol=1, frameon=False)
         ax.set_xlim(xmin - 0.5, xmax + 0.5)
         ax.set_ylim(ymin - 0.5, ymax + 0.5)
         ax.set_aspect("equal")

@@ -78,6 +78,11 @@ def headline_from_judged(judged: dict):
     return pd.concat([path[path["mode"] != "covert"], place[place["mode"] == "covert"]]).sort_index()
 
 
+#: margins and gap (figure fractions): room for the title, the two-line condition names and the legend;
+#: the panels as wide as constrained layout made them
+LAYOUT = {"left": 0.048, "right": 0.996, "bottom": 0.155, "top": 0.9, "wspace": 0.124}
+
+
 def render(f: dict, out_dir) -> Path:
     """Figure 7 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
@@ -85,7 +90,7 @@ def render(f: dict, out_dir) -> Path:
     tr, plan, rates, overall, path_rates, path_all = (f[k] for k in ("trials", "plan", "rates", "overall",
                                                                     "path_rates", "path_all"))
     with style.context():
-        fig = style.figure(11.0, 4.6)
+        fig = style.figure(11.0, 4.6, fixed=LAYOUT)
         gs = fig.add_gridspec(1, 2, width_ratios=[4.2, 1.3])
         ax, ax2 = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
         conds = list(dict.fromkeys(tr["condition"]))
@@ -145,7 +150,7 @@ def render(f: dict, out_dir) -> Path:
                    for o in metrics.OUTCOMES]
         handles.append(Line2D([], [], ls="none", marker="D", ms=5, mfc="#d4a017", mec="black",
                               label="covert: correct by the dead-reckoned path"))
-        fig.legend(handles=handles, loc="outside lower center", ncol=4, frameon=False)
+        style.bottom_legend(fig, handles=handles, ncol=4)
         fig.suptitle("Figure 7: goal-reach frequencies (overt by the true path, covert by the imagined place: "
                      "the report's headline judgement)")
         return style.save(fig, Path(out_dir) / FILENAME)

@@ -37,13 +37,19 @@ def frames(log) -> dict:
     return {"result": log.storage(), "plan": data.rooms_plan(log.plan())[0]}
 
 
+#: margins and gaps (figure fractions): room for the title, the panels' titles and labels, and between
+#: the right panels for the legend below the matching panel; the panels as large as constrained
+#: layout made them
+LAYOUT = {"left": 0.062, "right": 0.997, "bottom": 0.068, "top": 0.926, "wspace": 0.137, "hspace": 0.53}
+
+
 def render(f: dict, out_dir) -> Path:
     """Figure 10 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Polygon
     res, plan = f["result"], f["plan"]
     with style.context(style.DENSE):
-        fig = style.figure(12.0, 7.4)
+        fig = style.figure(12.0, 7.4, fixed=LAYOUT)
         gs = fig.add_gridspec(2, 2, width_ratios=[1.1, 1.0])
         am, an, ad = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[0, 1]), fig.add_subplot(gs[1, 1])
         room = res.get("room")
@@ -51,11 +57,12 @@ def render(f: dict, out_dir) -> Path:
             am.add_patch(Polygon(plan.rooms[room].polygon, closed=True, fc=ROOM_FACE, ec="none", zorder=0))
         draw_plan(am, plan, area_names=False)
         common.map_axes(am, plan, pad=1.0)
-        fig.suptitle(f"Figure 10: {res.get('condition', '').replace('-', ' → ')}, distortion in the {room} room "
-                     "(shaded)")
+        style.suptitle(fig, f"Figure 10: {res.get('condition', '').replace('-', ' → ')}, distortion in the {room} "
+                       "room (shaded)")
         if not res.get("available"):
-            for ax in (am, an, ad):
-                common.note(ax, f"not available: {res.get('note')}")
+            common.note(am, f"not available: {res.get('note')}")
+            for ax in (an, ad):
+                common.empty(ax, f"not available: {res.get('note')}")
             return style.save(fig, Path(out_dir) / FILENAME)
         st = res["steps"]
         for _tid, g in st.groupby("trial_id", sort=True):

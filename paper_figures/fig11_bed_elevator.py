@@ -49,25 +49,42 @@ def frames(log) -> dict:
     return {"result": log.abbreviation(), "plan": data.rooms_plan(log.plan())[0]}
 
 
+#: the panels' places (inches from the lower left corner: left, bottom, width, height), as large as
+#: constrained layout made them: the paths; the magnified jump (its limits widened to fill the place at
+#: an equal aspect: :func:`filling`) with its colour bar to the right; the resemblance below it
+PATHS = (0.75, 0.51, 4.95, 6.25)
+MAGNIFIED = (6.5, 3.53, 4.69, 3.0)
+COLORBAR = (11.32, 3.83, 0.12, 2.4)
+RESEMBLANCE = (6.5, 0.51, 4.69, 1.99)
+
+
+def filling(x0: float, x1: float, y0: float, y1: float, width: float, height: float) -> tuple[float, ...]:
+    """The limits ``x0, x1, y0, y1`` widened about their centre along one axis, so that a place of
+    ``width`` x ``height`` shows them at an equal aspect: the magnified view fills its place."""
+    scale = max((x1 - x0) / width, (y1 - y0) / height)  # metres per inch
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    return cx - scale * width / 2, cx + scale * width / 2, cy - scale * height / 2, cy + scale * height / 2
+
+
 def render(f: dict, out_dir) -> Path:
     """Figure 11 from ``frames``' result alone."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Rectangle
     res, plan = f["result"], f["plan"]
     with style.context(style.DENSE):
-        fig = style.figure(12.0, 7.6)
-        gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1.0], height_ratios=[1.5, 1.0])
-        am, az, ar = fig.add_subplot(gs[:, 0]), fig.add_subplot(gs[0, 1]), fig.add_subplot(gs[1, 1])
+        fig = style.figure(12.0, 7.6, fixed={})
+        am, az, ar = (style.place(fig, *at) for at in (PATHS, MAGNIFIED, RESEMBLANCE))
         for ax in (am, az):
             draw_plan(ax, plan, area_names=False)
         common.map_axes(am, plan, pad=1.0)
         xmin, ymin, xmax, ymax = plan.bounds
         am.set_ylim(ymin - 5.0, ymax + 0.5)  # room for the legend below the plan
-        fig.suptitle(f"Figure 11: {res.get('condition', '').replace('-', ' → ')}: paths, imagined places and a "
-                     "jump ahead" + (f"\n(runs with a jump: {skip_counts(res['runs'])})" if res.get("available") else ""))
+        style.suptitle(fig, f"Figure 11: {res.get('condition', '').replace('-', ' → ')}: paths, imagined places and "
+                       "a jump ahead" + (f"\n(runs with a jump: {skip_counts(res['runs'])})" if res.get("available") else ""))
         if not res.get("available"):
-            for ax in (am, az, ar):
+            for ax in (am, az):
                 common.note(ax, f"not available: {res.get('note')}")
+            common.empty(ar, f"not available: {res.get('note')}")
             return style.save(fig, Path(out_dir) / FILENAME)
         runs, series = res["runs"], res["series"]
         ap = res["approach"]
@@ -88,7 +105,7 @@ def render(f: dict, out_dir) -> Path:
             am.plot(s["src_x"], s["src_y"], color=SRC_COLOR, ls="none", zorder=8, marker=".", ms=2.5)
             # magnified: the imagined places alone, as points coloured by time (a line would draw every jump)
             sc = az.scatter(s["src_x"], s["src_y"], c=s["t"], cmap="viridis", s=7, zorder=8, lw=0)
-            fig.colorbar(sc, ax=az, shrink=0.8, pad=0.02).set_label("time [s]")
+            fig.colorbar(sc, cax=style.place(fig, *COLORBAR)).set_label("time [s]")
             handles += [Line2D([], [], color=MODE_COLOR["covert"], lw=1.6, label=f"covert trial {ex['trial_id']}: dead-reckoned path"),
                         Line2D([], [], color=SRC_COLOR, marker=".", ls="none",
                                label=f"trial {ex['trial_id']}: imagined places (where its percepts were recorded)")]
@@ -99,8 +116,10 @@ def render(f: dict, out_dir) -> Path:
                                 arrowprops=dict(arrowstyle="->", color="#9b1c1c", lw=1.6))
                     ax.plot([fx], [fy], "o", mfc="none", mec="#9b1c1c", ms=9, mew=1.5, zorder=9)
                 pad = 1.5
-                az.set_xlim(min(fx, tx) - pad, max(fx, tx) + pad)
-                az.set_ylim(min(fy, ty) - pad, max(fy, ty) + pad)
+                x0, x1, y0, y1 = filling(min(fx, tx) - pad, max(fx, tx) + pad, min(fy, ty) - pad, max(fy, ty) + pad,
+                                         *MAGNIFIED[2:])
+                az.set_xlim(x0, x1)
+                az.set_ylim(y0, y1)
                 az.set_title(f"jump ahead at {ex['skip_s']:.1f} s (median-time run)\n"
                              f"from ({fx:.1f}, {fy:.1f}) ({ex['skip_from_room'] or 'no room'}), "
                              f"{ex['skip_m']:.1f} m along the route")
@@ -112,7 +131,7 @@ def render(f: dict, out_dir) -> Path:
             else:
                 common.note(az, f"covert trial {ex['trial_id']}: its percepts never skip ahead by more than "
                                 f"{distortions.SKIP_M:g} m")
-            az.set_aspect("equal")
+            az.set_aspect("equal", adjustable="datalim")
             az.set_xlabel("x [m]")
             az.set_ylabel("y [m]")
         else:

@@ -97,6 +97,21 @@ def figure(width: float, height: float, fixed: dict | None = None) -> Figure:
     return Figure(figsize=(width, height), layout="constrained")
 
 
+def place(fig: Figure, left: float, bottom: float, width: float, height: float, **kwargs):
+    """An axes of a fixed figure at a place given in inches from its lower left corner."""
+    w, h = fig.get_size_inches()
+    return fig.add_axes((left / w, bottom / h, width / w, height / h), **kwargs)
+
+
+#: the gap above a fixed figure's title (inches): constrained layout's padding
+TITLE_PAD = 0.04
+
+
+def suptitle(fig: Figure, text: str, **kwargs):
+    """The figure's title, ``TITLE_PAD`` below its top edge (where constrained layout puts it)."""
+    return fig.suptitle(text, y=1.0 - TITLE_PAD / fig.get_figheight(), **kwargs)
+
+
 def bottom_legend(fig: Figure, **kwargs):
     """A figure legend centred below the axes: outside them under constrained layout, in the bottom
     margin of a fixed figure (:func:`figure`)."""
