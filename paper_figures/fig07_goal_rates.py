@@ -151,8 +151,8 @@ def render(f: dict, out_dir) -> Path:
         handles.append(Line2D([], [], ls="none", marker="D", ms=5, mfc="#d4a017", mec="black",
                               label="covert: correct by the dead-reckoned path"))
         style.bottom_legend(fig, handles=handles, ncol=4)
-        fig.suptitle("Figure 7: goal-reach frequencies (overt by the true path, covert by the imagined place: "
-                     "the report's headline judgement)")
+        style.suptitle(fig, "Figure 7: goal-reach frequencies (overt by the true path, covert by the imagined "
+                       "place: the report's headline judgement)")
         return style.save(fig, Path(out_dir) / FILENAME)
 
 

@@ -85,9 +85,10 @@ def context_color(name: str, known: tuple[str, ...] = ()) -> str:
 def figure(width: float, height: float, fixed: dict | None = None) -> Figure:
     """A new figure (inches), not registered with pyplot: with constrained layout, or with the fixed
     margins and gaps ``fixed`` (``subplots_adjust``'s fractions: left, right, bottom, top, wspace,
-    hspace), which draws in about a third less time (no layout solve and no extra draw for it;
-    docs/performance.md, Report). A fixed figure places its legend below the axes by
-    :func:`bottom_legend`."""
+    hspace; ``{}`` for a figure whose axes are all placed by :func:`place`), which draws in about a
+    quarter less time (no layout solve and no extra draw for it; docs/performance.md, Report). A fixed
+    figure places its legend below the axes by :func:`bottom_legend`, its title by :func:`suptitle`
+    and a colour bar in an axes of its own (``fig.colorbar(..., cax=place(...))``)."""
     from matplotlib.figure import Figure
 
     if fixed is not None:
