@@ -85,9 +85,10 @@ def context_color(name: str, known: tuple[str, ...] = ()) -> str:
 def figure(width: float, height: float, fixed: dict | None = None) -> Figure:
     """A new figure (inches), not registered with pyplot: with constrained layout, or with the fixed
     margins and gaps ``fixed`` (``subplots_adjust``'s fractions: left, right, bottom, top, wspace,
-    hspace), which draws in about a third less time (no layout solve and no extra draw for it;
-    docs/performance.md, Report). A fixed figure places its legend below the axes by
-    :func:`bottom_legend`."""
+    hspace; ``{}`` for a figure whose axes are all placed by :func:`place`), which draws in about a
+    quarter less time (no layout solve and no extra draw for it; docs/performance.md, Report). A fixed
+    figure places its legend below the axes by :func:`bottom_legend`, its title by :func:`suptitle`
+    and a colour bar in an axes of its own (``fig.colorbar(..., cax=place(...))``)."""
     from matplotlib.figure import Figure
 
     if fixed is not None:
@@ -95,6 +96,21 @@ def figure(width: float, height: float, fixed: dict | None = None) -> Figure:
         fig.subplots_adjust(**fixed)
         return fig
     return Figure(figsize=(width, height), layout="constrained")
+
+
+def place(fig: Figure, left: float, bottom: float, width: float, height: float, **kwargs):
+    """An axes of a fixed figure at a place given in inches from its lower left corner."""
+    w, h = fig.get_size_inches()
+    return fig.add_axes((left / w, bottom / h, width / w, height / h), **kwargs)
+
+
+#: the gap above a fixed figure's title (inches): constrained layout's padding
+TITLE_PAD = 0.04
+
+
+def suptitle(fig: Figure, text: str, **kwargs):
+    """The figure's title, ``TITLE_PAD`` below its top edge (where constrained layout puts it)."""
+    return fig.suptitle(text, y=1.0 - TITLE_PAD / fig.get_figheight(), **kwargs)
 
 
 def bottom_legend(fig: Figure, **kwargs):
