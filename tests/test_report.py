@@ -461,3 +461,16 @@ def test_early_parts_read_only_their_runs_and_wait_for_all_of_them(quick_log, tm
             assert _deep_equal(early.parts[key], want[key]), key
     finally:
         con.close()
+
+
+def test_a_drawing_entered_twice_keeps_its_one_worker(tmp_path):
+    """report.start_early enters the run's Drawing before the trials and finish_run's ``with``
+    enters it again: the same pool and feeders, not a second worker beside the first."""
+    from psl_repro.report.figures import Drawing
+
+    d = Drawing(tmp_path, workers=1)
+    with d:
+        pool, feeders = d.pool, list(d.feeders)
+        with d as again:
+            assert again is d and d.pool is pool and d.feeders == feeders
+    assert d.closed

@@ -142,8 +142,12 @@ class Drawing:
         self.closed = False
         self.cv = threading.Condition()
         self.closer: threading.Thread | None = None  # shuts the pool down once results() has every figure
+        self.entered = False
 
     def __enter__(self):
+        if self.entered:  # report.start_early's, entered before the trials: finish_run enters it again
+            return self
+        self.entered = True
         if self.workers:
             from psl_repro.workers import exit_with_parent, signals_deferred
 
