@@ -56,6 +56,7 @@ OTHER_005 = {
     ("psl_repro/sweep/differ.py", "ALPHA = 0.05"): "significance level",
     ("analysis/verdicts.py", "SHARE_MARGINS = (0.05, 0.10, 0.15)"): "share margins",
     ("analysis/verdicts.py", "ALPHA = 0.05"): "significance level",
+    ("paper_figures/fig04_environment.py", "LEFT, RIGHT, TOP, XLABEL = 0.59, 0.05, 0.46, 0.55"): "in, figure margin",
     ("analysis/metrics.py", "def tost(a, b=None, margin_sd: float = 0.5, alpha: float = 0.05) -> dict:"):
         "significance level",
 }
