@@ -372,20 +372,36 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
             todo = [s for s in specs if s.trial_id not in done]
             if done:
                 say(f"trials: {len(done)} of {len(specs)} already in the log")
+            check_lines: list[str] | None = None  # the check beside, logged during the trials: its lines
             if report and workers > 1 and todo:  # the report's start beside the trials (report.start_early)
                 from psl_repro.report import start_early
 
-                early = start_early(con, out, specs, done, learned=ctx)
+                early = start_early(con, out, specs, done, learned=ctx, checked=beside is None)
                 todo = early.order(todo)
+
+            def wrote(ids) -> None:  # after each batch: the check's result once it is in, then report.Early
+                nonlocal check_lines
+                if check_lines is None and beside is not None and beside[1].done() and beside[1].exception() is None:
+                    check_lines = []  # logged now, for the take-over; said after the trials' progress
+                    ensure_verification(con, run_id, plan, demos, profile, config, check_lines.append,
+                                        pending=beside[1])
+                    early.check_logged()
+                early.wrote(ids)
+
             t0 = time.perf_counter()
             if todo:
                 _phase(con, run_id, "trials", "start")
                 run_trials(con, todo, ctx, model_path, workers, show, say if verbose else None,
-                           written=early.wrote if early is not None else None)
+                           written=wrote if early is not None else None)
                 _phase(con, run_id, "trials", "finish", time.perf_counter() - t0)
                 say(f"trials: ran {len(todo)} in {time.perf_counter() - t0:.1f} s")
-            if beside is not None:
+            if check_lines is not None:
+                for line in check_lines:
+                    say(line)
+            elif beside is not None:
                 ensure_verification(con, run_id, plan, demos, profile, config, say, pending=beside[1])
+                if early is not None:
+                    early.check_logged()
         except BaseException:
             if early is not None:  # no figure worker outlives the run
                 early.drawing.__exit__(*sys.exc_info())

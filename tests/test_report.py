@@ -258,14 +258,22 @@ def test_the_figure_worker_let_go_early_is_gone_when_the_report_is(quick_log, tm
 
 
 @pytest.mark.slow
-def test_the_api_draws_what_the_figures_command_draws(quick_log, tmp_path):
-    """api.figures and api.report are what `figures` and `figures --report` call (psl_repro/api.py)."""
+def test_the_api_draws_what_the_figures_command_draws(quick_log, tmp_path, monkeypatch):
+    """api.figures and api.report are what `figures` and `figures --report` call (psl_repro/api.py),
+    here with two of the figures (every figure is drawn by the figures command's test and the
+    serial report's)."""
     from psl_repro import api
+    from psl_repro.report import figures as F
 
+    monkeypatch.setattr(F, "FIGURES", ("fig04_environment", "fig09_execution_times"))
+    monkeypatch.setattr(F, "DIAGNOSTICS", ())
     figs = api.figures(quick_log, tmp_path / "f")
-    assert len(figs) == 11 and all(p is not None and p.parent == tmp_path / "f" for p, _ in figs.values())
+    assert list(figs) == ["fig04_environment", "fig09_execution_times"]
+    assert all(p is not None and p.parent == tmp_path / "f" and p.stat().st_size > 0 for p, _ in figs.values())
     md, htm = api.report(quick_log, tmp_path / "r")
-    assert md == tmp_path / "r" / "report.md" and htm.is_file() and "## Figures" in md.read_text(encoding="utf-8")
+    text = md.read_text(encoding="utf-8")
+    assert md == tmp_path / "r" / "report.md" and htm.is_file() and "## Figures" in text
+    assert "figures/fig09_execution_times.png" in text and "figures/fig05_laser_scans.png" not in text
 
 
 def test_exit_1_is_a_failed_check_and_2_bad_usage(monkeypatch, tmp_path, capsys):
@@ -406,8 +414,9 @@ def _deep_equal(a, b) -> bool:
 
 def test_early_parts_read_only_their_runs_and_wait_for_all_of_them(quick_log, tmp_path):
     """report.Early (run-all's parts done beside the trials): its trials come first, a group is done
-    only once all its trials are written, and its parts, computed from a log that holds nothing
-    else, are the parts of the whole log (docs/performance.md, Report)."""
+    only once all its trials are written (the take-over also once the check is logged), and its
+    parts, computed from a log that holds nothing else, are the parts of the whole log
+    (docs/performance.md, Report)."""
     import shutil
 
     from analysis import distortions, lost_match, takeover
@@ -433,8 +442,8 @@ def test_early_parts_read_only_their_runs_and_wait_for_all_of_them(quick_log, tm
     try:
         early = Early(con, Drawing(), specs)
         groups = [set(ids) for _, ids, _ in early.groups]
-        assert len(groups) == 4 and all(groups)
-        assert groups[3] == {s.trial_id for s in specs if s.mode == "overt"}
+        assert len(groups) == 5 and all(groups)
+        assert groups[3] == groups[4] == {s.trial_id for s in specs if s.mode == "overt"}
         first = [s.trial_id for s in early.order(list(reversed(specs)))][:len(set().union(*groups[:3]))]
         assert set(first) == set().union(*groups[:3])
         keep = groups[0] | groups[1]  # the abbreviation's runs and the storage room's: the others are gone
@@ -456,7 +465,9 @@ def test_early_parts_read_only_their_runs_and_wait_for_all_of_them(quick_log, tm
         early.wrote(groups[2] & groups[3])
         assert "losses" not in early.parts  # Figures 5-6 need the covert bed-kitchen runs too
         early.wrote(groups[3])
-        assert list(early.parts)[2:] == ["losses", "takeover"] and queued[-2:] == ["diag_lost_matches", "diag_takeover"]
+        assert list(early.parts)[2:] == ["losses"] and queued[-1] == "diag_lost_matches"
+        early.check_logged()  # the take-over reads the demonstration check's failed runs too
+        assert list(early.parts)[3:] == ["takeover"] and queued[-1] == "diag_takeover"
         for key in want:
             assert _deep_equal(early.parts[key], want[key]), key
     finally:

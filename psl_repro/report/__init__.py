@@ -100,14 +100,16 @@ def _import_early() -> None:
             return
 
 
-def start_early(con, out: Path, specs, written=(), learned=None, workers: int | None = None) -> Early:
+def start_early(con, out: Path, specs, written=(), learned=None, checked: bool = False,
+                workers: int | None = None) -> Early:
     """The report's start, made before the trials (run-all with two or more workers): the
     figure worker is spawned and imports while the trials run, the figures that need only the
     demonstrations (EARLY_FIGURES) are queued, this process imports the analysis in a thread of
     its own, and the parts that need only some trials are done once those are written
     (:class:`Early`: run its ``order`` over ``specs``, tell its ``wrote`` each batch written;
     ``written``: the trials already in the log; ``learned``: the trial context the trials run with,
-    for the take-over's diagnosis). Hand it to :func:`finish_run`; on an error,
+    for the take-over's diagnosis; ``checked``: the demonstration check's result is in the log
+    already, or none will come, else tell its ``check_logged``). Hand it to :func:`finish_run`; on an error,
     leave its ``drawing`` as a context manager is left (``__exit__``), which stops the worker
     (docs/performance.md, Report)."""
     from paper_figures.common import Log
@@ -117,7 +119,7 @@ def start_early(con, out: Path, specs, written=(), learned=None, workers: int | 
         log = Log(con)
         for name in EARLY_FIGURES:
             drawing.add(name, log)
-        early = Early(con, drawing, specs, written, learned)
+        early = Early(con, drawing, specs, written, learned, checked)
     except BaseException as exc:
         drawing.__exit__(type(exc), exc, exc.__traceback__)
         raise

@@ -254,8 +254,9 @@ def _early_groups():
     """What can be done while the other trials run (:class:`Early`): (the figure_parts keys it
     computes, which trials it reads, the figures it then queues). Each reads only the runs its test
     selects: the bed → elevator runs (the abbreviation), every run from the storage room (the
-    storage room's tests cover every such run), the bed → kitchen runs (Figures 5 and 6), and the
-    overt runs (the first losses and the take-over, which read overt runs alone)."""
+    storage room's tests cover every such run), the bed → kitchen runs (Figures 5 and 6), the
+    overt runs (the first losses), and the overt runs with the demonstration check's result (the
+    take-over, which also reads the check's failed runs: :meth:`Early.check_logged`)."""
     from analysis.distortions import ABBREVIATION, STORAGE
     from paper_figures.fig05_laser_scans import CONDITION
 
@@ -266,7 +267,12 @@ def _early_groups():
              ("fig11_bed_elevator",)),
             (("storage",), lambda s: goal(s) and s.condition.start_area == STORAGE[0], ("fig10_storage_room",)),
             ((), lambda s: s.condition.name == CONDITION, ("fig05_laser_scans", "fig06_context_signals")),
-            (("losses", "takeover"), lambda s: goal(s) and s.mode == "overt", ("diag_lost_matches", "diag_takeover")))
+            (("losses",), lambda s: goal(s) and s.mode == "overt", ("diag_lost_matches",)),
+            (("takeover",), lambda s: goal(s) and s.mode == "overt", ("diag_takeover",)))
+
+
+#: the parts that read the demonstration check's result too: done only once it is logged
+AFTER_CHECK = ("takeover",)
 
 
 class Early:
@@ -278,10 +284,11 @@ class Early:
     which computes it again and says what went wrong. Each group reads the log through a
     ``Log`` of its own, so nothing read before the last trial reaches the other figures."""
 
-    def __init__(self, con, drawing: Drawing, specs, written=(), learned=None):
+    def __init__(self, con, drawing: Drawing, specs, written=(), learned=None, checked: bool = False):
         self.con, self.drawing, self.learned = con, drawing, learned
         self.parts: dict = {}  # figure_parts key -> its part
         self.written = set(written)
+        self.checked = checked  # the demonstration check's result is in the log (or none will come)
         self.groups = [(keys, {s.trial_id for s in specs if pick(s)}, figs) for keys, pick, figs in _early_groups()]
         self.groups = [g for g in self.groups if g[1]]
         if self.groups:
@@ -301,11 +308,17 @@ class Early:
         self.written.update(trial_ids)
         left = []
         for key, ids, figs in self.groups:
-            if ids <= self.written:
+            if ids <= self.written and (self.checked or not set(key) & set(AFTER_CHECK)):
                 self._do(key, figs)
             else:
                 left.append((key, ids, figs))
         self.groups = left
+
+    def check_logged(self) -> None:
+        """The demonstration check's result is in the log now (or the run has none): the parts
+        that read it (AFTER_CHECK) may be done once their trials are written."""
+        self.checked = True
+        self.wrote(())
 
     def _do(self, keys, figs) -> None:
         from analysis import distortions, lost_match, takeover
