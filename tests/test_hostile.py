@@ -72,7 +72,7 @@ class InlineExecutor:
         return "inline"
 
 
-def fake_point(config, out_dir: str, report: bool, workers: int = 1) -> dict:
+def fake_point(config, out_dir: str, report: bool) -> dict:
     """A point that 'runs' three trials: a log with a trials table, like run_point's."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -357,7 +357,7 @@ def test_sweep_with_a_failed_point_exits_1(capsys, tmp_path, monkeypatch):
     import psl_repro.sweep.executors as ex
 
     monkeypatch.setattr(ex, "make_executor", lambda kind, workers, scheduler=None: InlineExecutor())
-    monkeypatch.setattr(sweep_run, "run_point", lambda c, o, r, w=1: {"status": "failed", "error": "boom",
+    monkeypatch.setattr(sweep_run, "run_point", lambda c, o, r: {"status": "failed", "error": "boom",
                                                                  "wall_seconds": 0.0, "n_trials": None})
     grid = tmp_path / "g.toml"
     grid.write_text(GRID + "seed = [0]\n")
@@ -605,26 +605,3 @@ def test_progress_lines_of_analyze_and_figures(capsys, monkeypatch, quick_log, t
         ["figures", "--db", str(quick_log), "--out", str(tmp_path / "f")]
     assert main(argv) == 0
     assert f"{command}: working" in capsys.readouterr().err
-
-
-def test_the_last_point_of_a_process_pool_has_every_worker(monkeypatch, tmp_path):
-    """The last point submitted starts last and runs alone at the end: it gets the executor's
-    tail_workers (a process pool's size; Dask: 1), every other point one worker."""
-    import psl_repro.sweep.executors as ex
-
-    assert ex.ProcessExecutor(3).tail_workers == 3 and ex.DaskExecutor.tail_workers == 1
-    got = []
-
-    class Pool(InlineExecutor):
-        tail_workers = 2
-
-    def point(config, out_dir, report, workers=1):
-        got.append((Path(out_dir).name, workers))
-        return fake_point(config, out_dir, report, workers)
-
-    monkeypatch.setattr(ex, "make_executor", lambda kind, workers, scheduler=None: Pool())
-    monkeypatch.setattr(sweep_run, "run_point", point)
-    grid = tmp_path / "g.toml"
-    grid.write_text(GRID + "seed = [0, 1, 2]\n")
-    sweep_run.run_sweep(grid, tmp_path / "s", say=lambda *_: None, report=False)
-    assert got == [("seed=0", 1), ("seed=1", 1), ("seed=2", 2)]

@@ -25,9 +25,6 @@ class ProcessExecutor:
     def __init__(self, workers: int):
         self.workers = workers
         self._pool = None
-        # the last point submitted starts last (the pool's queue is first in, first out) and
-        # runs alone once the others end: its trials get every worker (the same log either way)
-        self.tail_workers = workers
 
     def __enter__(self):
         from psl_repro.workers import exit_with_parent
@@ -57,9 +54,6 @@ class ProcessExecutor:
 
 
 class DaskExecutor:
-    #: a Dask worker is one thread and its points may start in any order: every point one worker
-    tail_workers = 1
-
     def __init__(self, workers: int, scheduler: str | None = None):
         try:
             import distributed  # noqa: F401

@@ -2,8 +2,7 @@
 
 The parent alone writes ``DIR/sweep.duckdb``; each point's worker alone writes its own log
 (one writer per file). Trials inside a point run serially; the points run in parallel on the
-executor, except that the last point of a process pool, which runs alone once the others end,
-has its trials on every worker (a point's log does not depend on its worker count). A failed point is recorded with its error and the sweep goes on; ``--resume`` skips
+executor. A failed point is recorded with its error and the sweep goes on; ``--resume`` skips
 finished points and completes unfinished ones without duplicating a trial.
 """
 
@@ -41,9 +40,8 @@ def point_dir(out: Path, point: Point) -> Path:
     return Path(out) / "points" / point.point_id
 
 
-def run_point(config, out_dir: str, report: bool, workers: int = 1) -> dict:
-    """One point in a worker: run-all into ``out_dir`` with ``workers`` trial workers (1, or
-    the executor's ``tail_workers`` for the last point); never raises."""
+def run_point(config, out_dir: str, report: bool) -> dict:
+    """One point in a worker: run-all at 1 worker into ``out_dir``; never raises."""
     from psl_repro.experiment import run_all
 
     os.environ["PSL_REPRO_NO_PROGRESS"] = "1"  # one bar over points, in the parent
@@ -54,7 +52,7 @@ def run_point(config, out_dir: str, report: bool, workers: int = 1) -> dict:
         def say(line):
             print(line, file=fh, flush=True)
         try:
-            run_all(config, out=out, workers=workers, resume=True, say=say, report=report)
+            run_all(config, out=out, workers=1, resume=True, say=say, report=report)
             con = duckdb.connect(str(out / "log.duckdb"), read_only=True)
             try:
                 n = con.execute("SELECT count(*) FROM trials").fetchone()[0]
@@ -298,13 +296,10 @@ def run_sweep(grid_path, out, executor: str = "processes", scheduler: str | None
             futures = {}
             from psl_repro.workers import signals_deferred
 
-            for i, p in enumerate(todo):
+            for p in todo:
                 con.execute("UPDATE sweep_points SET status = 'running' WHERE point_id = ?", [p.point_id])
-                # the last point runs alone at the end: its trials on every worker the executor allows
-                w = getattr(exe, "tail_workers", 1) if i == len(todo) - 1 else 1
                 with signals_deferred():  # a Ctrl-C while a worker starts lands after, not inside its start
-                    futures[exe.submit(run_point, configs[p.point_id], str(point_dir(out, p)), grid.point_reports,
-                                       w)] = p
+                    futures[exe.submit(run_point, configs[p.point_id], str(point_dir(out, p)), grid.point_reports)] = p
             for fut in exe.as_completed(list(futures)) if futures else ():
                 p = futures[fut]
                 try:
