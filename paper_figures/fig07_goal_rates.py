@@ -99,8 +99,10 @@ def render(f: dict, out_dir) -> Path:
             r = rates[rates["mode"] == mode].set_index("condition").reindex(conds)
             x = np.arange(len(conds)) + (k - 0.5) * w
             stacked(ax, x, [row for _, row in r.iterrows()], w * 0.92)
-            lo, hi = 100 * r[f"{Outcome.CORRECT}_lo"].to_numpy(), 100 * r[f"{Outcome.CORRECT}_hi"].to_numpy()
-            c = 100 * r[Outcome.CORRECT].to_numpy()
+            # as floats: a log without trials gives empty columns of objects
+            lo = 100 * r[f"{Outcome.CORRECT}_lo"].to_numpy(dtype=float)
+            hi = 100 * r[f"{Outcome.CORRECT}_hi"].to_numpy(dtype=float)
+            c = 100 * r[Outcome.CORRECT].to_numpy(dtype=float)
             ok = np.isfinite(lo)
             ax.errorbar(x[ok], c[ok], yerr=[c[ok] - lo[ok], hi[ok] - c[ok]], fmt="none", ecolor="#d4a017",
                         elinewidth=1.2, capsize=2)

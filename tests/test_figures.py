@@ -43,6 +43,22 @@ def test_figure_script_runs_alone(quick_log, tmp_path):
 
 
 @pytest.mark.slow
+def test_figure_7_of_a_log_without_trials_says_so(quick_log, tmp_path):
+    """A log whose trials are gone: Figure 7 draws its note instead of failing on empty columns."""
+    copy = tmp_path / "none.duckdb"
+    shutil.copy(quick_log, copy)
+    con = duckdb.connect(str(copy))
+    for t in ("trial_events", "context_signals", "trials"):
+        con.execute(f"DELETE FROM {t}")
+    con.close()
+    from paper_figures import fig07_goal_rates
+
+    png = fig07_goal_rates.draw(copy, tmp_path / "f")
+    check_png(png)
+    a = np.asarray(Image.open(png).convert("RGB"), dtype=int)
+    assert ((abs(a[..., 0] - 0x9b) < 20) & (a[..., 1] < 60) & (a[..., 2] < 60)).sum() > 50  # the note's dark red
+
+
 def test_figures_without_their_data_say_so(quick_log, tmp_path):
     """No covert runs and no bed-elevator runs: figures still draw, with a note in them."""
     copy = tmp_path / "thin.duckdb"
