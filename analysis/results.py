@@ -50,6 +50,29 @@ class Results:
         return len(self.trials) > 0
 
 
+#: the parts of :func:`figure_parts`, in the order it computes them
+PARTS = ("storage", "abbreviation", "losses", "coherence", "takeover")
+
+
+def compute_part(key: str, con, plan, learned=None, has_trials: bool = True):
+    """One part of :func:`figure_parts` (PARTS) from the log: the report's ``Early`` computes the
+    ones it can beside the trials the same way. ``has_trials``: the log holds trials (without,
+    the first losses are empty and there is no coherence)."""
+    from analysis import coherence, lost_match, takeover
+
+    if key == "storage":
+        return distortions.storage_room(con, plan=plan)
+    if key == "abbreviation":
+        return distortions.abbreviation(con, plan=plan)
+    if key == "losses":
+        return lost_match.from_log(con) if has_trials else pd.DataFrame()
+    if key == "coherence":
+        return coherence.compute(con, plan) if has_trials else None
+    if key == "takeover":
+        return takeover.diagnose_or_why(con, learned)
+    raise KeyError(f"no figure part {key!r} (parts: {', '.join(PARTS)})")
+
+
 def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, learned=None,
                  done: dict | None = None) -> dict:
     """The parts of :func:`compute` that figures draw (the floor plan, storage room, abbreviation,
@@ -59,7 +82,7 @@ def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, lea
     ``learned``: the trial context the log's trials ran with, when the caller holds it (run-all):
     the take-over's diagnosis then does not load the model file again (analysis.takeover._model).
     ``done``: parts already computed from this log (by key), handed over as they are."""
-    from analysis import coherence, lost_match, takeover
+    from analysis import takeover
 
     tr = data.trials(con) if tr is None else tr
     plan = data.plan_from_log(con) if plan is None else plan  # read once for every part
@@ -74,12 +97,13 @@ def figure_parts(con, tr: pd.DataFrame | None = None, plan=None, ready=None, lea
                 pass
 
     got = {"plan": plan}
-    for key, part in (("storage", lambda: distortions.storage_room(con, plan=plan)),
-                      ("abbreviation", lambda: load() or distortions.abbreviation(con, plan=plan)),
-                      ("losses", lambda: lost_match.from_log(con) if len(tr) else pd.DataFrame()),
-                      ("coherence", lambda: coherence.compute(con, plan) if len(tr) else None),
-                      ("takeover", lambda: load() or takeover.diagnose_or_why(con, model["learned"]))):
-        got[key] = done[key] if done and key in done else part()
+    for key in PARTS:
+        if done and key in done:
+            got[key] = done[key]
+        else:
+            if key in ("abbreviation", "takeover"):
+                load()
+            got[key] = compute_part(key, con, plan, model["learned"], has_trials=bool(len(tr)))
         ready(key, got[key])
     return {k: got[k] for k in ("plan", "storage", "abbreviation", "losses", "takeover", "coherence")}
 

@@ -354,7 +354,7 @@ def run_all(config: RunConfig, out: Path | None = None, workers: int | None = No
         else:
             # the check in its own process while this one trains, and on while the trials run: it
             # outlasts training, and without --strict-verify (which runs it first) its verdict is a
-            # warning that nothing before the report reads (docs/performance.md)
+            # warning that only the report reads (its take-over part waits for it; docs/performance.md)
             from psl_repro.workers import stop_pool
 
             try:

@@ -396,15 +396,15 @@ class PSL(kernels.Backed):
         if self._node_event.n == 0:
             e_i, e_f = np.zeros(0, dtype=np.int64), np.zeros(0)
             return Match(e_i, e_f, e_i, e_i, e_f)
-        K = min(hist.shape[0], self._max_depth)
-        recent = hist[hist.shape[0] - K :]
+        recent = self._recent(hist)
+        K = recent.shape[0]
         kern = self._kernels
         if kern is not None:  # the same matching, compiled (psl/_compiled.py); roots in another order
             cand = self._roots.candidates(hist[-1], None, self._node_event.a, kern)  # the kernel skips NaN
             alpha_of = self._alpha_scratch()
             Qr = recent[::-1] * self._invw
-            fz = self._frozen
-            if fz is not None and fz.node.shape[0] == self._node_event.n:
+            fz = self._frozen_now()
+            if fz is not None:
                 H, aH, roots, ra = kern.match_frozen(cand, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, Qr,
                                                      self._hyps_of._mat, fz.scratch_nodes, fz.scratch_alpha,
                                                      fz.scratch_stack, alpha_of, fz.rows_nan)
@@ -422,8 +422,8 @@ class PSL(kernels.Backed):
         a = alpha_columns(cols.take(cand, axis=1), Q[:, 0:1], present, sn)
         keep = a > 0
         roots, ra = cand[keep], a[keep]
-        fz = self._frozen
-        if fz is not None and fz.node.shape[0] == self._node_event.n and not sn and K > 1 and roots.size:
+        fz = self._frozen_now()
+        if fz is not None and not sn and K > 1 and roots.size:
             uniform = None
             if nan:
                 masks = np.isnan(recent)
@@ -455,6 +455,15 @@ class PSL(kernels.Backed):
         order = np.argsort(H)
         H, aH = H[order], aH[order]
         return Match(H, aH, self._hyp_len.buf[H], roots, ra)
+
+    def _recent(self, hist: np.ndarray) -> np.ndarray:
+        """The newest events of ``hist`` that an LHS can reach (at most the deepest node's depth)."""
+        return hist[hist.shape[0] - min(hist.shape[0], self._max_depth) :]
+
+    def _frozen_now(self) -> FrozenForest | None:
+        """The frozen layout if it holds every node (a library taught after its freeze has none)."""
+        fz = self._frozen
+        return fz if fz is not None and fz.node.shape[0] == self._node_event.n else None
 
     def _alpha_scratch(self) -> np.ndarray:
         """The compiled matching's scratch: a slot per hypothesis (grown by doubling)."""
@@ -636,15 +645,13 @@ class PSL(kernels.Backed):
         """``_match`` and ``_predict_compiled`` on the frozen layout in one compiled call
         (``predict_frozen``, psl/_compiled.py): the same matches, powers and draw; None when
         the layout or the root index is not there (the caller then takes the two steps)."""
-        fz = self._frozen
-        n_nodes = self._node_event.n
-        if fz is None or fz.node.shape[0] != n_nodes:
+        fz = self._frozen_now()
+        if fz is None:
             return None
         index = self._roots.compiled_args(self._node_event.a)
         if index is None:
             return None
-        K = min(hist.shape[0], self._max_depth)
-        recent = hist[hist.shape[0] - K :]
+        recent = self._recent(hist)
         best = np.empty(len(self.contexts), dtype=np.int64)
         H, aH, L, p, cs = self._kernels.predict_frozen(
             hist[-1], *index, fz.pos_of_node, fz.end, fz.depth, fz.rows, fz.node, recent[::-1] * self._invw,

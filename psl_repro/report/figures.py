@@ -321,16 +321,12 @@ class Early:
         self.wrote(())
 
     def _do(self, keys, figs) -> None:
-        from analysis import distortions, lost_match, takeover
+        from analysis.results import compute_part
         from paper_figures.common import Log
 
         log = Log(self.con)
-        compute = {"abbreviation": lambda: distortions.abbreviation(self.con, plan=log.plan()),
-                   "storage": lambda: distortions.storage_room(self.con, plan=log.plan()),
-                   "losses": lambda: lost_match.from_log(self.con),
-                   "takeover": lambda: takeover.diagnose_or_why(self.con, self.learned)}
         try:
-            got = {key: compute[key]() for key in keys}
+            got = {key: compute_part(key, self.con, log.plan(), self.learned) for key in keys}
             log.add(**got)
             frames = {f: importlib.import_module(f"paper_figures.{f}").frames(log) for f in figs}
         except Exception as exc:  # the report computes it again, and reports the error there

@@ -242,12 +242,18 @@ def point_claims(out: Path, points: pd.DataFrame, stored: dict | None = None) ->
     from psl_repro.eventlog import open_log
 
     stored = stored or {}
+    finished = points.loc[points["status"] == "finished", ["point_id", "log_path"]]
+    if any(stored.get(pid) is None for pid in finished["point_id"]):
+        # judged here: the abbreviation's resemblance over every step is about ten times as fast
+        # compiled, the same bits (docs/performance.md, Report)
+        from psl_repro.trials import _compiled
+
+        _compiled.load()
     rows, objs = [], {}
-    for pid, rel in points.loc[points["status"] == "finished", ["point_id", "log_path"]].itertuples(index=False):
+    for pid, rel in finished.itertuples(index=False):
         if stored.get(pid) is not None:
             objs[pid] = claims.from_json(stored[pid])
         else:
-            _kernels_for_claims()
             con = open_log(Path(out) / rel, read_only=True)
             try:
                 objs[pid] = claims.from_log(con)
@@ -257,14 +263,6 @@ def point_claims(out: Path, points: pd.DataFrame, stored: dict | None = None) ->
             rows.append({"point_id": pid, "key": c.key, "claim": c.claim, "section": c.section, "paper": c.paper,
                          "verdict": c.verdict})
     return pd.DataFrame(rows, columns=["point_id", "key", "claim", "section", "paper", "verdict"]), objs
-
-
-def _kernels_for_claims() -> None:
-    """The compiled analysis kernels, for points judged here: the abbreviation's resemblance over
-    every step is about ten times as fast compiled, the same bits (docs/performance.md, Report)."""
-    from psl_repro.trials import _compiled
-
-    _compiled.load()
 
 
 def seed_level_tables(objs: dict, points: pd.DataFrame, var: list[str]) -> list[tuple[str, pd.DataFrame]]:
@@ -314,10 +312,11 @@ def build(out: Path):
     try:
         meta = dict(con.execute("SELECT key, value FROM sweep_meta").fetchall())
         points = con.execute("SELECT * FROM sweep_points ORDER BY rowid").df()
-        has = con.execute("SELECT count(*) FROM information_schema.tables WHERE table_name = 'point_trials'").fetchone()[0]
-        trials = con.execute("SELECT * FROM point_trials").df() if has else pd.DataFrame(columns=["point_id", "mode"])
-        stored = dict(con.execute("SELECT point_id, claims_json FROM point_claims").fetchall()) if con.execute(
-            "SELECT count(*) FROM information_schema.tables WHERE table_name = 'point_claims'").fetchone()[0] else {}
+        tables = {r[0] for r in con.execute("SELECT table_name FROM information_schema.tables").fetchall()}
+        trials = (con.execute("SELECT * FROM point_trials").df() if "point_trials" in tables
+                  else pd.DataFrame(columns=["point_id", "mode"]))
+        stored = (dict(con.execute("SELECT point_id, claims_json FROM point_claims").fetchall())
+                  if "point_claims" in tables else {})
         learners, longest = {}, []
         for pid, rel in points.loc[points["status"] == "finished", ["point_id", "log_path"]].itertuples(index=False):
             learners[pid] = _learner_of(Path(out) / rel)
